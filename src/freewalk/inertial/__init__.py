@@ -1,0 +1,1 @@
+"""Inertial orientation and navigation: FQA, complementary filter, gait, ZUPT. Pure."""

@@ -1,0 +1,1 @@
+"""The foot and head locomotion mapping (Ch. V). Pure."""

@@ -1,0 +1,1 @@
+"""Readers and writers at the edges: CARMEN, TUM, ROS bags, IMU recordings, sessions."""

@@ -1,0 +1,1 @@
+"""Redirected-walking controllers and resets (Ch. II-D, VI). Pure."""

@@ -1,0 +1,1 @@
+"""Plots (matplotlib, headless) and the Panda3D viewer."""

@@ -64,7 +64,7 @@ def _resolve(ref: str) -> Callable[..., object]:
     module, _, name = ref.partition(":")
     fn = getattr(importlib.import_module(module), name)
     assert callable(fn)
-    return fn  # type: ignore[no-any-return]
+    return fn
 
 
 def is_bag(path: Path) -> bool:
@@ -93,7 +93,7 @@ def read_head_text(path: Path, n_bytes: int = 8192) -> str:
     opener = gzip.open if path.name.endswith(".gz") else open
     try:
         with opener(path, "rb") as fh:
-            return fh.read(n_bytes).decode("utf-8", errors="replace")  # type: ignore[no-any-return]
+            return fh.read(n_bytes).decode("utf-8", errors="replace")
     except (OSError, EOFError) as exc:
         raise InputError(f"cannot read ({exc})", path=path) from exc
 

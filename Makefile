@@ -20,7 +20,7 @@ demo: $(STAMP)
 	$(VENV)/bin/freewalk demo
 
 lint: $(STAMP)
-	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m ruff check .
 
 typecheck: $(STAMP)
 	$(PY) -m mypy

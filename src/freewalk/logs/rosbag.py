@@ -1,0 +1,349 @@
+"""ROS bags in and out: ROS 1 (.bag), ROS 2 (rosbag2 folders, sqlite3 or MCAP), via rosbags.
+
+Reading: :func:`iter_bag` yields ``(topic, t_s, item)`` in log-time order, where item is a
+LaserScan, an ImuSample (its sensor_msgs/MagneticField on ``<topic>/mag`` folded in), a
+TfSample, a PoseSample or a dict (std_msgs/String holding JSON); t_s is the message's header
+stamp.  :func:`read_bag_scans` / :func:`read_bag_imu` collect one topic into a LaserLog /
+ImuLog for the commands that take a recording (``--laser-topic`` / ``--imu-topic``).
+
+rosbags' indexed readers come first.  When they reject a file, an index-free linear scan
+(:mod:`freewalk.logs.rosbag_scan`) recovers every complete record: this reads an MCAP
+recording whose process was killed (no footer) and a ROS 1 bag with a malformed index (the
+real ``scan_tools-demo.bag``).  Only when that also fails is the bag rejected, with one
+message saying what is wrong and how to repair it.
+
+Writing: :class:`BagWriter` writes a ROS 2 bag folder (MCAP, rosbag2 format 9) and keeps it
+readable up to the last flush even if the process is killed: every ``flush_interval_s`` it
+closes the pending MCAP chunk, flushes it to the OS, and atomically rewrites metadata.yaml.
+:func:`write_ros1_bag` writes a ROS 1 bag (for round-trip tests and for ROS 1 users).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from freewalk.errors import FormatError, InputError, require
+from freewalk.log import get_logger
+from freewalk.logs import rosbag_codec as codec
+from freewalk.logs.rosbag_bagmeta import metadata_yaml
+from freewalk.logs.rosbag_codec import PoseSample, TfSample
+from freewalk.logs.rosbag_scan import RawBag, scan_mcap, scan_ros1
+from freewalk.logs.sources import ImuLog, LaserLog
+from freewalk.sensors.messages import ImuSample, ImuSeries, LaserScan
+
+log = get_logger(__name__)
+BagObject = LaserScan | ImuSample | TfSample | PoseSample | dict[str, object] | str
+BagItem = tuple[str, float, BagObject]
+REPAIR_HINT = ("repair it with `rosbag reindex FILE` (ROS 1) or `ros2 bag reindex FOLDER` "
+               "(ROS 2), or re-record it")
+KNOWN_TYPES = {codec.SCAN_TYPE, codec.IMU_TYPE, codec.MAG_TYPE, codec.TF_TYPE,
+               codec.POSE_TYPE, codec.STRING_TYPE}
+
+# --------------------------------------------------------------------------- raw messages
+RawMsg = tuple[str, str, int, Any]  # topic, msgtype, log time ns, deserialized message
+
+
+def _typestore(ros1: bool) -> Any:
+    typesys = require("rosbags.typesys", "ros")
+    stores = typesys.Stores  # type: ignore[attr-defined]
+    return typesys.get_typestore(stores.ROS1_NOETIC if ros1 else stores.ROS2_HUMBLE)  # type: ignore[attr-defined]
+
+
+def _bag_parts(path: Path) -> tuple[Path, bool]:
+    """(path rosbags should open, is ROS 1); a bare .mcap/.db3 inside a bag folder -> the folder."""
+    if path.suffix == ".bag":
+        return path, True
+    if path.is_file() and (path.parent / "metadata.yaml").is_file():
+        return path.parent, False
+    return path, False
+
+
+def _iter_anyreader(path: Path) -> Iterator[RawMsg]:
+    anyreader = require("rosbags.highlevel", "ros")
+    with anyreader.AnyReader([path], default_typestore=_typestore(path.suffix == ".bag")) as r:  # type: ignore[attr-defined]
+        conns = [c for c in r.connections if c.msgtype in KNOWN_TYPES]
+        for conn, log_ns, raw in r.messages(connections=conns):
+            yield conn.topic, conn.msgtype, int(log_ns), r.deserialize(raw, conn.msgtype)
+
+
+def _raw_scan(path: Path) -> RawBag:
+    """The index-free scan of a ROS 1 bag, an MCAP file, or the MCAP files of a bag folder."""
+    if path.suffix == ".bag":
+        return scan_ros1(path)
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+    if not files or any(f.suffix != ".mcap" for f in files):
+        raise FormatError("rosbags cannot read this bag and it holds no MCAP file to scan; "
+                          + REPAIR_HINT, path=path)
+    merged = RawBag()
+    for i, f in enumerate(files):  # connection ids are per file: offset them apart
+        part, base = scan_mcap(f), 100_000 * i
+        merged.connections.update({base + k: v for k, v in part.connections.items()})
+        merged.messages += [(t, base + c, d) for t, c, d in part.messages]
+        merged.truncated |= part.truncated
+    merged.messages.sort(key=lambda m: m[0])
+    return merged
+
+
+def _iter_scanned(bag: RawBag) -> Iterator[RawMsg]:
+    ts = _typestore(bag.serialization == "ros1")
+    deser = ts.deserialize_ros1 if bag.serialization == "ros1" else ts.deserialize_cdr
+    for log_ns, cid, data in bag.messages:
+        topic, msgtype = bag.connections.get(cid, ("", ""))
+        if msgtype in KNOWN_TYPES:
+            yield topic, msgtype, log_ns, deser(data, msgtype)
+
+
+def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
+    """Messages of a bag and how they were read (meta: reader, truncated)."""
+    p, _ = _bag_parts(path)
+    if not p.exists():
+        raise InputError("no such bag", path=path)
+    try:
+        msgs = list(_iter_anyreader(p))
+        return iter(msgs), {"reader": "rosbags"}
+    except Exception as first:  # rosbags raises many types here (even AssertionError)
+        reason = f"{type(first).__name__}: {first}".strip(": ")
+    try:
+        bag = _raw_scan(p)
+    except FormatError:
+        raise
+    except Exception as exc:  # a file broken beyond the record structure
+        raise FormatError(f"unreadable bag ({reason}; a linear scan failed too: {exc}); "
+                          + REPAIR_HINT, path=path) from None
+    if not bag.messages:
+        raise FormatError(f"unreadable bag ({reason}) and a linear scan found no messages; "
+                          + REPAIR_HINT, path=path)
+    log.warning("%s: rosbags rejected the bag (%s); read %d messages by a linear scan%s",
+                path, reason, len(bag.messages),
+                " (the file ends inside a record: data after it is lost)" if bag.truncated else "")
+    return _iter_scanned(bag), {"reader": "linear-scan", "index_error": reason,
+                                "truncated": bag.truncated}
+
+
+# --------------------------------------------------------------------------- public reading
+
+
+def _convert(raw: Iterable[RawMsg]) -> Iterator[BagItem]:
+    """RawMsg -> BagItem, folding each MagneticField into the Imu of the same stamp."""
+    pending: dict[str, tuple[float, Any]] = {}  # imu topic -> (log time, Imu msg)
+
+    def flush() -> Iterator[BagItem]:
+        for topic, (_, msg) in pending.items():
+            s = codec.msg_to_imu(msg)
+            yield topic, s.t_s, s
+        pending.clear()
+
+    for topic, msgtype, _log_ns, msg in raw:
+        if msgtype == codec.MAG_TYPE:
+            imu_topic = topic.removesuffix("/mag")
+            held = pending.pop(imu_topic, None)
+            if held is not None and held[1].header.stamp == msg.header.stamp:
+                s = codec.msg_to_imu(held[1], msg)
+                yield imu_topic, s.t_s, s
+            elif held is not None:
+                pending[imu_topic] = held
+            continue
+        yield from flush()
+        if msgtype == codec.IMU_TYPE:
+            pending[topic] = (_log_ns, msg)
+        elif msgtype == codec.SCAN_TYPE:
+            scan = codec.msg_to_scan(msg)
+            yield topic, scan.t_s, scan
+        elif msgtype == codec.TF_TYPE:
+            for tf in codec.msg_to_tfs(msg):
+                yield topic, tf.t_s, tf
+        elif msgtype == codec.POSE_TYPE:
+            pose = codec.msg_to_pose(msg)
+            yield topic, pose.t_s, pose
+        elif msgtype == codec.STRING_TYPE:
+            yield topic, _log_ns * 1e-9, codec.msg_to_json(msg)
+    yield from flush()
+
+
+def iter_bag(path: str | Path) -> Iterator[BagItem]:
+    """Every known message of a bag: (topic, t_s, LaserScan|ImuSample|TfSample|PoseSample|dict)."""
+    raw, _ = _iter_raw(Path(path))
+    yield from _convert(raw)
+
+
+def _pick_topic(path: Path, found: dict[str, int], topic: str | None, kind: str) -> str:
+    if topic is not None:
+        if topic not in found:
+            raise FormatError(f"no {kind} messages on topic '{topic}'; {kind} topics here: "
+                              f"{', '.join(sorted(found)) or 'none'}", path=path)
+        return topic
+    if len(found) != 1:
+        what = "no" if not found else "several"
+        raise FormatError(f"{what} {kind} topics ({', '.join(sorted(found)) or 'none'}); "
+                          f"choose one with --{'laser' if kind == 'LaserScan' else 'imu'}-topic",
+                          path=path)
+    return next(iter(found))
+
+
+def _collect(path: Path, cls: type, kind: str, topic: str | None) -> tuple[str, list[Any],
+                                                                           dict[str, object]]:
+    raw, meta = _iter_raw(path)
+    by_topic: dict[str, list[Any]] = {}
+    for t, _, item in _convert(raw):
+        if isinstance(item, cls):
+            by_topic.setdefault(t, []).append(item)
+    chosen = _pick_topic(path, {k: len(v) for k, v in by_topic.items()}, topic, kind)
+    return chosen, by_topic[chosen], meta
+
+
+def read_bag_scans(path: str | Path, topic: str | None = None) -> LaserLog:
+    """The sensor_msgs/LaserScan messages of one topic (the only one when topic is None)."""
+    p = Path(path)
+    chosen, scans, meta = _collect(p, LaserScan, "LaserScan", topic)
+    return LaserLog(scans=scans, source=str(p), meta={**meta, "topic": chosen})
+
+
+def read_bag_imu(path: str | Path, topic: str | None = None) -> ImuLog:
+    """The sensor_msgs/Imu messages of one topic, with <topic>/mag folded in."""
+    p = Path(path)
+    chosen, samples, meta = _collect(p, ImuSample, "Imu", topic)
+    return ImuLog(imu=ImuSeries.from_samples(samples), source=str(p), format="rosbag",
+                  meta={**meta, "topic": chosen})
+
+
+# --------------------------------------------------------------------------- writing
+
+
+class BagWriter:
+    """A ROS 2 bag folder (MCAP) written as messages arrive, readable up to the last flush.
+
+    Log times: ``log_time_s`` when given (the recorder passes the host receive time), else the
+    message's own stamp.  Use as a context manager; leaving the block (also by an exception or
+    Ctrl-C) closes the bag with everything written so far.
+    """
+
+    def __init__(self, path: str | Path, flush_interval_s: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        rosbag2 = require("rosbags.rosbag2", "ros")
+        self.path = Path(path)
+        if self.path.exists():
+            raise InputError("exists already; give a new output folder", path=self.path)
+        self.flush_interval_s = flush_interval_s
+        self._clock = clock
+        self._ts = _typestore(False)
+        self._w = rosbag2.Writer(self.path, version=9,  # type: ignore[attr-defined]
+                                 storage_plugin=rosbag2.StoragePlugin.MCAP)  # type: ignore[attr-defined]
+        self._w.open()
+        self._conns: dict[tuple[str, str], Any] = {}
+        self.counts: dict[str, int] = {}
+        self._last_flush = clock()
+        self._closed = False
+        self._write_metadata()
+
+    # -- context manager
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    # -- messages
+    def write_scan(self, topic: str, scan: LaserScan, frame_id: str = "laser",
+                   log_time_s: float | None = None) -> None:
+        self._write(topic, codec.SCAN_TYPE, codec.scan_to_msg(self._ts, scan, frame_id),
+                    scan.t_s if log_time_s is None else log_time_s)
+
+    def write_imu(self, topic: str, sample: ImuSample, frame_id: str | None = None,
+                  log_time_s: float | None = None) -> None:
+        imu, mag = codec.imu_to_msgs(self._ts, sample, frame_id)
+        t_log = sample.t_s if log_time_s is None else log_time_s
+        self._write(topic, codec.IMU_TYPE, imu, t_log)
+        if mag is not None:
+            self._write(topic.rstrip("/") + "/mag", codec.MAG_TYPE, mag, t_log)
+
+    def write_tf(self, t_s: float, parent: str, child: str, T_xyz_q: Sequence[float],
+                 topic: str = "/tf") -> None:
+        """T_parent_child as (x, y, z, qw, qx, qy, qz) on /tf (tf2_msgs/TFMessage)."""
+        v = np.asarray(T_xyz_q, dtype=float)
+        tf = TfSample(t_s, parent, child, v[:3], v[3:7])
+        self._write(topic, codec.TF_TYPE, codec.tf_to_msg(self._ts, tf), t_s)
+
+    def write_pose(self, topic: str, t_s: float, position_m: Sequence[float],
+                   quaternion: Sequence[float], frame_id: str = "map") -> None:
+        """A geometry_msgs/PoseStamped; quaternion [w, x, y, z]."""
+        pose = PoseSample(t_s, frame_id, np.asarray(position_m, float),
+                          np.asarray(quaternion, float))
+        self._write(topic, codec.POSE_TYPE, codec.pose_to_msg(self._ts, pose), t_s)
+
+    def write_json(self, topic: str, t_s: float, data: dict[str, object]) -> None:
+        """Run metadata as std_msgs/String holding one JSON object."""
+        self._write(topic, codec.STRING_TYPE, codec.json_to_msg(self._ts, data), t_s)
+
+    # -- plumbing
+    def _write(self, topic: str, msgtype: str, msg: Any, log_time_s: float) -> None:
+        if self._closed:
+            raise InputError("bag is closed", path=self.path)
+        conn = self._conns.get((topic, msgtype))
+        if conn is None:
+            conn = self._w.add_connection(topic, msgtype, typestore=self._ts)
+            self._conns[(topic, msgtype)] = conn
+        data = self._ts.serialize_cdr(msg, msgtype)
+        self._w.write(conn, max(0, codec.stamp_ns(log_time_s)), data)
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        if self._clock() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Make everything written so far durable: close the chunk, flush, rewrite metadata."""
+        storage = self._w.storage
+        if storage is None:
+            return
+        storage.close_chunk() if storage.chunk.bio.tell() else None
+        storage.bio.flush()
+        os.fsync(storage.bio.fileno())
+        self._write_metadata()
+        self._last_flush = self._clock()
+
+    def _write_metadata(self) -> None:
+        from freewalk.logs.atomic import write_text_atomic
+
+        write_text_atomic(self.path / "metadata.yaml", metadata_yaml(self._w))
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary, footer) and metadata.yaml; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._w.close()
+
+
+def write_ros1_bag(path: str | Path, items: Iterable[tuple[str, BagObject]]) -> Path:
+    """Write (topic, LaserScan | ImuSample) items to a ROS 1 bag (mag on <topic>/mag)."""
+    rosbag1 = require("rosbags.rosbag1", "ros")
+    ts = _typestore(True)
+    p = Path(path)
+    if p.exists():
+        raise InputError("exists already", path=p)
+    conns: dict[tuple[str, str], Any] = {}
+    with rosbag1.Writer(p) as w:  # type: ignore[attr-defined]
+        def put(topic: str, msgtype: str, msg: Any, t_s: float) -> None:
+            if (topic, msgtype) not in conns:
+                conns[(topic, msgtype)] = w.add_connection(topic, msgtype, typestore=ts)
+            w.write(conns[(topic, msgtype)], max(0, codec.stamp_ns(t_s)),
+                    ts.serialize_ros1(msg, msgtype))
+
+        for topic, obj in items:
+            if isinstance(obj, LaserScan):
+                put(topic, codec.SCAN_TYPE, codec.scan_to_msg(ts, obj), obj.t_s)
+            elif isinstance(obj, ImuSample):
+                imu, mag = codec.imu_to_msgs(ts, obj)
+                put(topic, codec.IMU_TYPE, imu, obj.t_s)
+                if mag is not None:
+                    put(topic + "/mag", codec.MAG_TYPE, mag, obj.t_s)
+            else:
+                raise InputError(f"write_ros1_bag writes scans and IMU samples, not "
+                                 f"{type(obj).__name__}", path=p)
+    return p

@@ -51,7 +51,7 @@ def _lines(path: Path) -> Iterator[tuple[int, str]]:
     opener = gzip.open if path.name.endswith(".gz") else open
     try:
         with opener(path, "rb") as raw:
-            text = io.TextIOWrapper(raw, encoding="utf-8", errors="replace")  # type: ignore[arg-type]
+            text = io.TextIOWrapper(raw, encoding="utf-8", errors="replace")
             yield from enumerate(text, start=1)
     except (OSError, EOFError, gzip.BadGzipFile) as exc:
         raise FormatError(f"cannot read the log: {exc} (truncated or not a CARMEN log?)",

@@ -1,0 +1,87 @@
+"""Push/Pull Reactive APF redirection (Thomas & Rosenberg, IEEE VR 2019), as OpenRDW codes it.
+
+OpenRDW ``ThomasAPF_Redirector.cs`` (shared/reference/redirected-walking.md 1.3):
+the push term of the potential ``U(x) = sum_ob 1 / ||x - x_ob||`` over the nearest
+point ``x_ob`` of every boundary and obstacle edge; its negative gradient::
+
+    ng = normalize( sum_ob (x - x_ob) / ||x - x_ob||^3 )
+
+The user is steered toward ng: ``dir`` = the side ng lies on (+ = left),
+curvature = curvature x |v|, rotation = g x |omega| (g = with/against gain), both
+capped; only the larger is applied.  No thresholds, no baseline, no smoothing.
+A translation gain of x0.86 (OpenRDW ``MIN_TRANS_GAIN`` = -0.14, virtual / real)
+is applied while walking against the gradient (dot(ng, heading) < 0), as in the
+OpenRDW code.  ng also serves the reset-to-gradient strategy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from freewalk.redirect.base import Observation, RoomBoundary, Steering, UserMotion
+from freewalk.redirect.common import outside_room, pose_room
+from freewalk.redirect.limits import Limits
+from freewalk.redirect.resets import Resetter
+
+
+@dataclass(frozen=True)
+class ThomasApfConfig:
+    """OpenRDW constants of the Thomas APF redirector."""
+
+    translation_gain_against: float = 0.86  # 1 + MIN_TRANS_GAIN
+
+
+def push_gradient(xy: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """(unit negative gradient (2,), nearest distance, nearest point) of the push potential."""
+    a = segments[:, 0:2]
+    e = segments[:, 2:4] - a
+    ee = np.einsum("ij,ij->i", e, e)
+    s = np.clip(np.einsum("ij,ij->i", xy - a, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    dvec = xy - (a + s[:, None] * e)  # from each nearest point to the user
+    d = np.maximum(np.hypot(dvec[:, 0], dvec[:, 1]), 1e-6)
+    g = (dvec / (d**3)[:, None]).sum(axis=0)
+    n = math.hypot(float(g[0]), float(g[1]))
+    i = int(np.argmin(d))
+    return (g / n if n > 0 else g), float(d[i]), xy - dvec[i]
+
+
+class ThomasApfController:
+    """Steer along the negative gradient of the wall push potential."""
+
+    name = "apf-thomas"
+    needs_scan = False
+    needs_pose = True
+
+    def __init__(self, limits: Limits, room: RoomBoundary | None = None,
+                 config: ThomasApfConfig | None = None, resetter: Resetter | None = None) -> None:
+        self.limits = limits
+        self.room = room
+        self.config = config or ThomasApfConfig()
+        self.resetter = resetter or Resetter()
+
+    def reset_state(self) -> None:
+        """Stateless."""
+
+    def step(self, motion: UserMotion, obs: Observation) -> Steering:
+        xy, heading, room = pose_room(self.name, self.room, obs, motion)
+        if not room.contains(xy):
+            return outside_room(xy, heading, room, self.limits, motion)
+        # Negative gradient of the push potential.
+        ng, dist, q = push_gradient(xy, room.segments)
+        grad_rad = math.atan2(float(ng[1]), float(ng[0]))
+        reset = self.resetter.check_pose(xy, heading, room, gradient_rad=grad_rad,
+                                         nearest=(dist, q))
+        if reset is not None:
+            return Steering(0.0, reset=reset, target_rad=grad_rad - heading)
+        theta = math.atan2(math.sin(grad_rad - heading), math.cos(grad_rad - heading))
+        d = 1.0 if theta >= 0.0 else -1.0
+        # The larger of curvature and rotation, signed toward ng.
+        rot_c = self.limits.walking_rate_rad_s(motion.linear_speed_m_s)
+        rot_r = self.limits.turning_rate_rad_s(motion.angular_speed_rad_s, d)
+        against = math.cos(theta) < 0.0 and motion.linear_speed_m_s > 0.0
+        gt = self.config.translation_gain_against if against else 1.0
+        return Steering(d * max(rot_c, rot_r), gains={"curvature": rot_c, "rotation": rot_r},
+                        target_rad=theta, translation_gain=gt)

@@ -1,0 +1,136 @@
+"""Localisation against a fixed line map (dissertation Ch. IV-C, Fig. 52-55).
+
+The separated localisation is the line-based SLAM cycle without the merge: every
+new scan is matched against the map built beforehand, and the map is never
+changed, so the error of one cycle does not carry into the next (the
+dissertation's argument for bounded error).  Per scan:
+
+1. Predict the pose: the caller's prior (odometry, the runtime's fused pose) or,
+   without one, the last pose moved by the last motion (constant velocity).
+2. Match the scan's points against the map by line-to-point ICP, with the
+   local-minimum escape (:mod:`freewalk.mapping.line_icp`).
+3. Accept the match when it is ok; otherwise keep the prediction and flag the scan.
+
+:class:`Localizer` is the step function (``update(scan, T_prior)``);
+:func:`localize_scans` is the batch helper.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from freewalk.geometry.se2 import se2_compose, se2_relative
+from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.mapping.line_icp import EscapeConfig, LineIcpConfig, SegmentIndex, match_with_escape
+from freewalk.mapping.linemap import LineMap
+from freewalk.sensors.messages import LaserScan
+
+FloatArray = NDArray[np.float64]
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class LocalizerConfig:
+    """Localisation parameters (Ch. IV-C); the matcher's own are in ``icp`` and ``escape``."""
+
+    icp: LineIcpConfig = field(default_factory=LineIcpConfig)
+    escape: EscapeConfig = field(default_factory=EscapeConfig)
+    constant_velocity: bool = True  # predict with the last motion when no prior is given
+    min_points: int = 20  # a scan with fewer valid returns is not matched
+
+
+@dataclass(frozen=True)
+class LocalizationResult:
+    """One scan's pose in the map; ``ok`` False means the prediction was kept."""
+
+    t_s: float
+    T_map_laser: FloatArray
+    ok: bool
+    rmse_m: float
+    n_pairs: int
+    iterations: int
+    restarts: int
+    inlier_fraction: float
+    reason: str = ""
+
+
+class Localizer:
+    """Scan-by-scan localisation against a fixed LineMap (the step function)."""
+
+    def __init__(self, line_map: LineMap, config: LocalizerConfig | None = None,
+                 T_init: ArrayLike | None = None) -> None:
+        self.config = config or LocalizerConfig()
+        self.line_map = line_map
+        self.index = SegmentIndex(line_map.segments, self.config.icp.sample_spacing_m)
+        self._pose = np.zeros(3) if T_init is None else np.asarray(T_init, dtype=float).copy()
+        self._motion = np.zeros(3)
+
+    @property
+    def pose(self) -> FloatArray:
+        """The last estimate T_map_laser."""
+        return self._pose.copy()
+
+    def reset(self, T_map_laser: ArrayLike) -> None:
+        """Start again from a known pose (no motion)."""
+        self._pose = np.asarray(T_map_laser, dtype=float).copy()
+        self._motion = np.zeros(3)
+
+    def predict(self) -> FloatArray:
+        """Step 1 without a prior: the last pose moved by the last motion."""
+        if not self.config.constant_velocity:
+            return self._pose.copy()
+        return se2_compose(self._pose, self._motion)
+
+    def update(self, scan: LaserScan, T_prior: ArrayLike | None = None) -> LocalizationResult:
+        """Locate one scan in the map; returns its pose T_map_laser."""
+        prior = self.predict() if T_prior is None else np.asarray(T_prior, dtype=float)
+        points = scan.points_xy()
+        if points.shape[0] < self.config.min_points:
+            return self._keep(scan.t_s, prior, f"too few valid points ({points.shape[0]})")
+        # Step 2: line-to-point ICP with the escape.
+        match, restarts = match_with_escape(points, self.index, prior, self.config.icp,
+                                            self.config.escape)
+        if not match.ok:
+            return self._keep(scan.t_s, prior, match.reason, match)
+        # Step 3: accept; remember the motion for the next prediction.
+        T = match.T_target_source
+        self._motion = se2_relative(self._pose, T)
+        self._pose = T.copy()
+        return LocalizationResult(t_s=scan.t_s, T_map_laser=T.copy(), ok=True,
+                                  rmse_m=match.rmse_m, n_pairs=match.n_pairs,
+                                  iterations=match.iterations, restarts=restarts,
+                                  inlier_fraction=match.inlier_fraction)
+
+    def _keep(self, t_s: float, prior: FloatArray, reason: str,
+              match: object | None = None) -> LocalizationResult:
+        """A failed scan: keep the prediction, flag it, go on."""
+        self._motion = se2_relative(self._pose, prior)
+        self._pose = prior.copy()
+        rmse = float(getattr(match, "rmse_m", float("inf")))
+        return LocalizationResult(t_s=t_s, T_map_laser=prior.copy(), ok=False, rmse_m=rmse,
+                                  n_pairs=int(getattr(match, "n_pairs", 0)),
+                                  iterations=int(getattr(match, "iterations", 0)), restarts=0,
+                                  inlier_fraction=float(getattr(match, "inlier_fraction", 0.0)),
+                                  reason=reason)
+
+
+def localize_scans(line_map: LineMap, scans: Sequence[LaserScan], T_init: ArrayLike,
+                   config: LocalizerConfig | None = None,
+                   on_progress: ProgressFn | None = None
+                   ) -> tuple[Trajectory2D, list[LocalizationResult]]:
+    """Localise every scan (the batch helper); one pose per scan, in the map's frame."""
+    loc = Localizer(line_map, config, T_init)
+    results: list[LocalizationResult] = []
+    for i, scan in enumerate(scans):
+        results.append(loc.update(scan))
+        if on_progress is not None:
+            on_progress(i + 1, len(scans))
+    poses = np.array([r.T_map_laser for r in results]).reshape(-1, 3)
+    traj = Trajectory2D(t_s=np.array([s.t_s for s in scans], dtype=float), poses=poses,
+                        frame=line_map.frame, child_frame="laser",
+                        meta={"ok": [r.ok for r in results]})
+    return traj, results

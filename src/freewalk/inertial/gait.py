@@ -11,7 +11,13 @@ A bare threshold chatters around heel strike and toe-off, so two guards are adde
 * hysteresis: enter swing above ``threshold_rad_s``, leave it only below
   ``release_rad_s`` (<= threshold);
 * minimum stance duration: the quiet state must have lasted ``min_stance_s``
-  before the sample counts as stance (a brief lull mid-swing is not a ZUPT).
+  before the sample counts as stance (a brief lull mid-swing is not a ZUPT);
+* an optional accelerometer gate: quiet also needs | |a| - g | <= ``accel_tol_m_s2``.
+  On the real GX5 walks the pitch rate crosses zero mid-swing, so |omega_xy| alone
+  dips below 1 rad/s for 5-80 ms while the foot moves at several m/s; there
+  | |a| - g | is 2-30 m/s^2, against 0.3-2.3 m/s^2 in true stance.  None (the
+  default) is the dissertation's rule; ``ZUPT_GAIT`` below is the setting the
+  foot dead reckoning uses.
 
 The rule is causal, so the streaming detector and the vectorised batch agree
 sample for sample.  Repeated or non-monotonic timestamps do not advance the
@@ -40,12 +46,16 @@ class GaitConfig:
     threshold_rad_s: float = 1.0
     release_rad_s: float | None = None
     min_stance_s: float = 0.05
+    accel_tol_m_s2: float | None = None
+    gravity_m_s2: float = 9.80665
 
     def validated(self) -> GaitConfig:
         rel = self.threshold_rad_s if self.release_rad_s is None else self.release_rad_s
         if not (self.threshold_rad_s > 0 and 0 < rel <= self.threshold_rad_s):
             raise ConfigError(f"gait thresholds must satisfy 0 < release ({rel}) <= "
                               f"threshold ({self.threshold_rad_s}) rad/s")
+        if self.accel_tol_m_s2 is not None and not self.accel_tol_m_s2 > 0:
+            raise ConfigError(f"accel_tol_m_s2 must be > 0, got {self.accel_tol_m_s2}")
         if not self.min_stance_s >= 0:
             raise ConfigError(f"min_stance_s must be >= 0, got {self.min_stance_s}")
         return self
@@ -66,15 +76,22 @@ class GaitPhaseDetector:
 
     def update(self, sample: ImuSample) -> bool:
         g = sample.gyro_rad_s
-        return self.update_rate(sample.t_s, math.hypot(float(g[0]), float(g[1])))
+        dev = 0.0
+        if self.config.accel_tol_m_s2 is not None:
+            a = sample.accel_m_s2
+            dev = abs(math.sqrt(float(a[0]) ** 2 + float(a[1]) ** 2 + float(a[2]) ** 2)
+                      - self.config.gravity_m_s2)
+        return self.update_rate(sample.t_s, math.hypot(float(g[0]), float(g[1])), dev)
 
-    def update_rate(self, t_s: float, w_xy_rad_s: float) -> bool:
-        """The same rule from a time and |omega_xy| (eq. 5.2)."""
+    def update_rate(self, t_s: float, w_xy_rad_s: float, accel_dev_m_s2: float = 0.0) -> bool:
+        """The same rule from a time, |omega_xy| (eq. 5.2) and | |a| - g |."""
         c = self.config
         t = t_s if t_s > self._t else self._t  # never step back in time
         self._t = t
-        if not w_xy_rad_s <= c.threshold_rad_s:  # NaN counts as motion
-            self._quiet = False
+        tol = c.accel_tol_m_s2
+        if not w_xy_rad_s <= c.threshold_rad_s or (tol is not None
+                                                   and not accel_dev_m_s2 <= tol):
+            self._quiet = False  # NaN counts as motion
         elif w_xy_rad_s < c.release or (self._quiet and w_xy_rad_s <= c.threshold_rad_s):
             if not self._quiet or math.isnan(self._quiet_since):
                 self._quiet_since = t
@@ -101,7 +118,11 @@ def detect_stance(imu: ImuSeries, config: GaitConfig = GaitConfig()) -> BoolArra
     # hysteresis: +1 forces quiet, -1 forces motion, 0 keeps the previous state
     event = np.zeros(n, dtype=np.int8)
     event[w < c.release] = 1
-    event[~(w <= c.threshold_rad_s)] = -1
+    motion = ~(w <= c.threshold_rad_s)
+    if c.accel_tol_m_s2 is not None:
+        dev = np.abs(np.linalg.norm(imu.accel_m_s2, axis=1) - c.gravity_m_s2)
+        motion |= ~(dev <= c.accel_tol_m_s2)
+    event[motion] = -1
     idx = np.where(event != 0, np.arange(n), -1)
     last = np.maximum.accumulate(idx)
     quiet = np.where(last >= 0, event[np.maximum(last, 0)] == 1, True)

@@ -1,0 +1,150 @@
+"""The foot pipeline of Fig. 19: stance detection -> complementary filter -> ZUPT strapdown.
+
+``track_foot(imu, config)`` runs the three stages on an ImuSeries and returns the
+stance flags, the orientation and the dead-reckoned track.  The evaluation
+helpers compare a track with ground truth: footprints measured at known stride
+numbers (``footprint_error``) or a walk that ends where it started
+(``loop_closure_error``).  Pure: numpy only.
+
+Detector choices (``FootTrackConfig.detector``):
+
+* ``"zupt"`` (default): eq. 5.2's |omega_xy| < 1.0 rad/s plus a 40 ms minimum
+  stance and the accelerometer gate | |a| - g | <= 2 m/s^2 (``ZUPT_GAIT``); chosen on
+  the real GX5 walks, where the bare rule fires mid-swing (see gait.py);
+* ``"gait"``: the dissertation's rule as configured in ``gait`` (what locomotion uses);
+* ``"shoe"``: the SHOE GLRT detector (Skog 2010).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from freewalk.errors import ConfigError
+from freewalk.inertial.complementary import ComplementaryConfig, complementary_batch
+from freewalk.inertial.gait import GaitConfig, detect_stance
+from freewalk.inertial.shoe import ShoeConfig, detect_zero_velocity
+from freewalk.inertial.strapdown import ZuptConfig, ZuptResult, zupt_navigate
+from freewalk.sensors.messages import ImuSeries
+
+FloatArray = NDArray[np.float64]
+DETECTORS = ("zupt", "gait", "shoe")
+ZUPT_GAIT = GaitConfig(threshold_rad_s=1.0, min_stance_s=0.04, accel_tol_m_s2=2.0)
+# Indoors the magnetometer made the footprint error worse on every GX5 walk (2.9-5.5%
+# against 0.4-0.8% with gyro-only yaw, benchmarks/inertial.py), so the foot track
+# does not use it by default; the filter's own default (the dissertation's FQA) does.
+FOOT_FILTER = ComplementaryConfig(use_mag=False)
+
+
+@dataclass(frozen=True)
+class FootTrackConfig:
+    """One config for the whole foot pipeline (each part's defaults are documented there)."""
+
+    detector: str = "zupt"
+    zupt_gait: GaitConfig = ZUPT_GAIT
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    shoe: ShoeConfig = field(default_factory=ShoeConfig)
+    filter: ComplementaryConfig = FOOT_FILTER
+    zupt: ZuptConfig = field(default_factory=ZuptConfig)
+
+
+@dataclass(frozen=True, eq=False)
+class FootTrack:
+    """The pipeline's output: stance flags, orientation (N, 4), ZUPT track."""
+
+    stance: NDArray[np.bool_]
+    q: FloatArray
+    zupt: ZuptResult
+    heading_offset_rad: float
+    meta: dict[str, object] = field(default_factory=dict)
+
+    def footprint_poses(self) -> FloatArray:
+        """(K, 3) [x, y, heading] per stance; heading = foot yaw + the mounting offset."""
+        z = self.zupt
+        yaw = np.angle(np.exp(1j * (z.stride_yaw_rad + self.heading_offset_rad)))
+        return np.column_stack([z.stride_positions_m[:, :2], yaw])
+
+
+def detect(imu: ImuSeries, config: FootTrackConfig) -> NDArray[np.bool_]:
+    """Stance flags with the configured detector."""
+    if config.detector == "zupt":
+        return detect_stance(imu, config.zupt_gait)
+    if config.detector == "gait":
+        return detect_stance(imu, config.gait)
+    if config.detector == "shoe":
+        return detect_zero_velocity(imu, config.shoe)
+    raise ConfigError(f"unknown stance detector {config.detector!r}; "
+                      f"choose one of {', '.join(DETECTORS)}")
+
+
+def heading_offset(z: ZuptResult, min_stride_m: float = 0.3) -> float:
+    """The circular median angle from the foot's x axis to its direction of travel.
+
+    A sensor strapped on backwards (the GX5 walks) gives about pi; 0 when unknown.
+    """
+    d = np.diff(z.stride_positions_m[:, :2], axis=0)
+    ok = np.linalg.norm(d, axis=1) >= min_stride_m
+    if not np.any(ok):
+        return 0.0
+    rel = np.arctan2(d[ok, 1], d[ok, 0]) - z.stride_yaw_rad[:-1][ok]
+    c = np.exp(1j * rel)
+    return float(np.angle(np.median(c.real) + 1j * np.median(c.imag)))
+
+
+def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> FootTrack:
+    """Detect stance, estimate orientation, dead-reckon (Fig. 19)."""
+    if len(imu) < 2:
+        raise ConfigError(f"need at least 2 IMU samples, got {len(imu)}")
+    stance = detect(imu, config)
+    q = complementary_batch(imu, stance, config.filter)
+    ok = np.all(np.isfinite(q), axis=1)
+    if not np.any(ok):
+        raise ConfigError("no usable accelerometer sample to initialise the orientation")
+    q[~ok] = q[int(np.argmax(ok))]  # rows before the first fix hold the first orientation
+    z = zupt_navigate(imu, stance, q, config.zupt)
+    return FootTrack(stance, q, z, heading_offset(z), meta=dict(z.meta))
+
+
+def _align_rotation(est: FloatArray, ref: FloatArray) -> float:
+    """The rotation angle about the origin that best maps est onto ref (least squares)."""
+    h = est.T @ ref
+    return math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+
+
+def footprint_error(track: FootTrack, footprints_m: FloatArray,
+                    stride_numbers: NDArray[np.int64]) -> dict[str, float | int]:
+    """Footprint error: our k-th stance vs the footprint measured at stride k.
+
+    Both tracks start at the origin (stride 0); ours is rotated about the origin
+    onto the truth (least squares, the level frame's heading is arbitrary).
+    Stride k is our k-th detected stance, so a missed or extra stance shifts
+    every later footprint: the stride counts are reported beside the error.
+    """
+    fp = track.zupt.stride_positions_m[:, :2] - track.zupt.stride_positions_m[:1, :2]
+    gt = np.asarray(footprints_m, dtype=float)
+    k = np.asarray(stride_numbers, dtype=np.int64)
+    use = k < fp.shape[0]
+    est, ref = fp[k[use]], gt[use]
+    a = _align_rotation(est, ref)
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    err = np.linalg.norm(est @ rot.T - ref, axis=1)
+    dist = float(np.sum(np.linalg.norm(np.diff(gt, axis=0), axis=1)))
+    return {"strides_truth": int(k.max()), "strides_detected": track.zupt.n_strides,
+            "footprints_compared": int(use.sum()), "distance_truth_m": dist,
+            "distance_est_m": track.zupt.distance_m,
+            "mean_error_m": float(err.mean()), "max_error_m": float(err.max()),
+            "end_error_m": float(err[-1]), "mean_error_pct": 100.0 * float(err.mean()) / dist,
+            "alignment_deg": math.degrees(a)}
+
+
+def loop_closure_error(track: FootTrack) -> dict[str, float]:
+    """A walk that ends at its start: the horizontal start-to-end distance vs the path length."""
+    p = track.zupt.positions_m
+    end = float(np.linalg.norm(p[-1, :2] - p[0, :2]))
+    dist = track.zupt.distance_m
+    return {"end_to_start_m": end, "path_length_m": dist,
+            "error_pct": 100.0 * end / dist if dist > 0 else float("nan"),
+            "vertical_end_m": float(p[-1, 2] - p[0, 2])}

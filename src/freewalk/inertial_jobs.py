@@ -1,0 +1,111 @@
+"""The ``track`` job: read a foot-IMU recording, run the foot pipeline, evaluate, write.
+
+``track_file(path, ...)`` is the one library call behind ``freewalk track``: it
+loads the file (format from the header unless given), runs
+:func:`freewalk.inertial.pipeline.track_foot`, and evaluates against whatever
+ground truth the file has (SensorConnect footprints; loop closure when the
+caller says the walk is a loop).  The trajectory has one pose per detected
+stance in the level ``odom`` frame whose origin is the first footprint; its
+heading is the direction the foot travels (foot yaw + the measured mounting
+offset).  Output files are written atomically.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.inertial.pipeline import (
+    FootTrack,
+    FootTrackConfig,
+    footprint_error,
+    loop_closure_error,
+)
+from freewalk.inertial.pipeline import (
+    track_foot as _track_foot,
+)
+from freewalk.logs.sources import ImuLog, load_imu_log
+
+
+@dataclass(frozen=True, eq=False)
+class TrackReport:
+    """What ``freewalk track`` prints and writes."""
+
+    log: ImuLog
+    track: FootTrack
+    trajectory: Trajectory2D
+    summary: dict[str, object] = field(default_factory=dict)
+    footprints: dict[str, float | int] | None = None
+    loop: dict[str, float] | None = None
+
+
+def trajectory_of(track: FootTrack) -> Trajectory2D:
+    """One pose [x, y, heading] per stance, origin at the first footprint (frame odom)."""
+    poses = track.footprint_poses()
+    if len(poses):
+        poses[:, :2] -= poses[0, :2]
+    return Trajectory2D(t_s=track.zupt.stride_t_s.copy(), poses=poses, frame="odom",
+                        child_frame="foot_imu",
+                        meta={"heading_offset_rad": track.heading_offset_rad})
+
+
+def track_log(log: ImuLog, config: FootTrackConfig | None = None,
+              loop: bool = False) -> TrackReport:
+    """Run the foot pipeline on a loaded recording and evaluate it."""
+    config = config or FootTrackConfig()
+    tr = _track_foot(log.imu, config)
+    imu = log.imu
+    summary: dict[str, object] = {
+        "file": log.source, "format": log.format, "samples": len(imu),
+        "duration_s": float(imu.t_s[-1] - imu.t_s[0]), "rate_hz": imu.rate_hz,
+        "detector": config.detector, "magnetometer": bool(config.filter.use_mag
+                                                          and imu.mag_t is not None),
+        "strides": tr.zupt.n_strides, "distance_m": tr.zupt.distance_m,
+        "start_to_end_m": float(np.linalg.norm(tr.zupt.positions_m[-1, :2])),
+        "stance_share": float(tr.stance.mean()),
+        "mounting_heading_offset_deg": float(np.degrees(tr.heading_offset_rad)),
+    }
+    counts = log.meta.get("counts", {})
+    if isinstance(counts, dict):
+        for key in ("repeated_timestamps", "non_monotonic", "nan_rows", "gaps",
+                    "saturated_accel", "saturated_gyro"):
+            if counts.get(key):
+                summary[f"input_{key}"] = counts[key]
+    fp = None
+    if "footprints_m" in log.meta and "footprint_strides" in log.meta:
+        fp = footprint_error(tr, np.asarray(log.meta["footprints_m"]),
+                             np.asarray(log.meta["footprint_strides"]))
+        summary.update({"strides_truth": fp["strides_truth"],
+                        "distance_truth_m": fp["distance_truth_m"],
+                        "footprint_error_mean_m": fp["mean_error_m"],
+                        "footprint_error_pct": fp["mean_error_pct"]})
+    lp = None
+    if loop:
+        lp = loop_closure_error(tr)
+        summary.update({"loop_closure_m": lp["end_to_start_m"],
+                        "loop_closure_pct": lp["error_pct"]})
+    return TrackReport(log, tr, trajectory_of(tr), summary, fp, lp)
+
+
+def track_file(path: str | Path, fmt: str | None = None, topic: str | None = None,
+               config: FootTrackConfig | None = None, loop: bool = False) -> TrackReport:
+    """Load an IMU recording (format detected from its header) and track the foot."""
+    return track_log(load_imu_log(path, fmt, topic), config, loop)
+
+
+def write_outputs(report: TrackReport, trajectory: Path | None = None,
+                  plot: Path | None = None) -> list[Path]:
+    """Write the TUM trajectory and / or the plot; returns the written paths."""
+    out: list[Path] = []
+    if trajectory is not None:
+        from freewalk.logs.tum import write_tum_2d
+
+        out.append(write_tum_2d(trajectory, report.trajectory))
+    if plot is not None:
+        from freewalk.viz.track import plot_track
+
+        out.append(plot_track(report, plot))
+    return out

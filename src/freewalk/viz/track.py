@@ -1,0 +1,61 @@
+"""Plot a foot track: the dead-reckoned path, one point per stance, the measured footprints."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from freewalk.logs.atomic import atomic_path
+
+if TYPE_CHECKING:
+    from freewalk.inertial_jobs import TrackReport
+
+
+def plot_track(report: TrackReport, path: str | Path) -> Path:
+    """Write a PNG (Agg backend) of the track, seen from above; returns the path.
+
+    With footprints, our track is rotated about the origin onto them (the
+    alignment used for the error) so that both are drawn in the truth's frame.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    z = report.track.zupt
+    p = z.positions_m[:, :2] - z.stride_positions_m[:1, :2] if len(z.stride_positions_m) \
+        else z.positions_m[:, :2]
+    fp = z.stride_positions_m[:, :2] - z.stride_positions_m[:1, :2] if len(
+        z.stride_positions_m) else np.zeros((0, 2))
+    a = math.radians(float(report.footprints["alignment_deg"])) if report.footprints else 0.0
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    p, fp = p @ rot.T, fp @ rot.T
+    fig, ax = plt.subplots(figsize=(7, 6), dpi=110)
+    ax.plot(p[:, 0], p[:, 1], lw=0.8, color="tab:blue", label="foot path (ZUPT)")
+    ax.plot(fp[:, 0], fp[:, 1], "o", ms=3, color="tab:blue", label=f"stances ({len(fp)})")
+    gt = report.log.meta.get("footprints_m")
+    if gt is not None:
+        g = np.asarray(gt, dtype=float)
+        ax.plot(g[:, 0], g[:, 1], "x", ms=5, color="tab:red",
+                label=f"measured footprints ({len(g)})")
+    ax.plot([0.0], [0.0], "k^", ms=7, label="start")
+    title = f"{Path(report.log.source).name}: {z.distance_m:.1f} m, {z.n_strides} strides"
+    if report.footprints:
+        title += f", footprint error {report.footprints['mean_error_pct']:.2f}%"
+    if report.loop:
+        title += f", loop closure {report.loop['error_pct']:.2f}%"
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    out = Path(path)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    return out

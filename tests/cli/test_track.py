@@ -1,0 +1,53 @@
+"""``freewalk track``: smoke on real recordings, outputs, and one-line errors with exit 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from freewalk.cli import app, main
+from freewalk.logs.tum import read_tum_2d
+
+
+def test_track_xio_loop_writes_tum_and_plot(shared_data: Path, tmp_path: Path) -> None:
+    tum, png = tmp_path / "t.tum", tmp_path / "t.png"
+    res = CliRunner().invoke(app, ["track", str(shared_data / "imu/xio-gait-tracking/"
+                                                "short_walk.csv.gz"), "--loop",
+                                   "--trajectory", str(tum), "--plot", str(png)])
+    assert res.exit_code == 0, res.output
+    assert "loop_closure_pct" in res.output and "strides" in res.output
+    traj = read_tum_2d(tum, frame="odom")
+    assert len(traj) > 10 and traj.poses[0, :2].tolist() == [0.0, 0.0]
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_track_sensorconnect_reports_footprint_error(shared_data: Path) -> None:
+    path = shared_data / "imu/gait-driven/SensorConnectData_31.csv.gz"
+    res = CliRunner().invoke(app, ["track", str(path), "--format", "sensorconnect"])
+    assert res.exit_code == 0, res.output
+    assert "footprint_error_pct" in res.output and "strides_truth" in res.output
+
+
+@pytest.mark.parametrize(("args", "text"), [
+    (["--format", "nope"], "unknown IMU format"),
+    (["--detector", "nope"], "--detector must be one of"),
+    ([], "unknown IMU file format"),
+])
+def test_bad_input_exits_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                         args: list[str], text: str) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    with pytest.raises(SystemExit) as info:
+        main(["track", str(bad), *args])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("freewalk: error:") and text in err[0]
+
+
+def test_missing_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["track", str(tmp_path / "none.csv")])
+    assert info.value.code == 2
+    assert "no such file" in capsys.readouterr().err

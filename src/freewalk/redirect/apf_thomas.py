@@ -36,16 +36,23 @@ class ThomasApfConfig:
 
 def push_gradient(xy: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
     """(unit negative gradient (2,), nearest distance, nearest point) of the push potential."""
-    a = segments[:, 0:2]
-    e = segments[:, 2:4] - a
-    ee = np.einsum("ij,ij->i", e, e)
-    s = np.clip(np.einsum("ij,ij->i", xy - a, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
-    dvec = xy - (a + s[:, None] * e)  # from each nearest point to the user
-    d = np.maximum(np.hypot(dvec[:, 0], dvec[:, 1]), 1e-6)
-    g = (dvec / (d**3)[:, None]).sum(axis=0)
-    n = math.hypot(float(g[0]), float(g[1]))
-    i = int(np.argmin(d))
-    return (g / n if n > 0 else g), float(d[i]), xy - dvec[i]
+    x, y = float(xy[0]), float(xy[1])
+    gx = gy = 0.0
+    best, bx, by = math.inf, x, y
+    for x1, y1, x2, y2 in segments.tolist():
+        ex, ey = x2 - x1, y2 - y1
+        ee = ex * ex + ey * ey
+        s = ((x - x1) * ex + (y - y1) * ey) / ee if ee > 0.0 else 0.0
+        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+        dx, dy = x - (x1 + s * ex), y - (y1 + s * ey)  # from the nearest point to the user
+        d = max(math.hypot(dx, dy), 1e-6)
+        gx += dx / d**3
+        gy += dy / d**3
+        if d < best:
+            best, bx, by = d, x - dx, y - dy
+    n = math.hypot(gx, gy)
+    g = np.array([gx / n, gy / n]) if n > 0 else np.zeros(2)
+    return g, best, np.array([bx, by])
 
 
 class ThomasApfController:

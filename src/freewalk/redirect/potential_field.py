@@ -10,12 +10,15 @@ A relative controller: it needs only the laser scan (laser frame = body frame, F
    NED/FRD angles are clockwise-positive, and every rule below is odd in theta,
    so the mirror maps it onto itself).
 2. The two overrides of Fig. 72:
-   - front: if the range straight ahead < 10.0 m and |theta| < 5 deg, the target
+   - front (latched): if the range straight ahead < 10.0 m and |theta| < 5 deg, the target
      becomes the opposite of the heading, signed by theta: the coefficient is
      +-1, and this holds until the front range exceeds 10.0 m again;
-   - near: else, if the smallest range < 4.0 m, the target is directly opposite
-     that range vector.  (Which override wins when both hold is not stated; we
-     let the latched front override win, since it is the one a wall ahead needs.)
+   - near: if the smallest range < 4.0 m, the target is directly opposite that
+     range vector.  (Which override wins when both hold is not stated; we follow
+     the text's order, near first, so a close side wall is never turned into;
+     ``front_first`` flips it -- the front latch still updates either way.  When
+     the nearest return is within 5 deg of straight ahead, "opposite" is +-180 deg and
+     its sign would flip with noise; we keep the last steering direction -- our choice.)
 3. Rate: the largest of the 1.0 deg/s baseline, 13.0 x |v| (eq. 6.4, deg/s per
    m/s) and 0.2 x |omega| (eq. 6.5), times the coefficient sin(theta / 2), with no
    clamp (the dissertation omits it, Ch. VI-B.4).  The gains come from the limits
@@ -47,6 +50,8 @@ class PotentialFieldConfig:
     front_range_m: float = 10.0
     front_angle_deg: float = 5.0
     front_halfwidth_deg: float = 0.5  # beams counted as "the front step" (0 deg +- this)
+    ambiguous_deg: float = 5.0  # near override: nearest return within this of straight ahead
+    front_first: bool = False  # which override wins when both hold (text order: near first)
 
 
 class PotentialFieldController:
@@ -121,7 +126,7 @@ class PotentialFieldController:
 
     def _override(self, theta0: float, rr: np.ndarray, valid: np.ndarray,
                   front_mask: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> float:
-        """The target angle after the two conditions of Fig. 72."""
+        """The target angle after the two conditions of Fig. 72 (near first, then front)."""
         cfg = self.config
         fm = front_mask & valid
         front = float(rr[fm].min()) if np.any(fm) else math.inf
@@ -130,11 +135,17 @@ class PotentialFieldController:
             self._front_sign = 0.0
         elif self._front_sign == 0.0 and abs(theta0) < math.radians(cfg.front_angle_deg):
             self._front_sign = 1.0 if theta0 >= 0.0 else -1.0
-        if self._front_sign != 0.0:
-            return self._front_sign * math.pi
+        front_theta = self._front_sign * math.pi if self._front_sign != 0.0 else None
+        if cfg.front_first and front_theta is not None:
+            return front_theta
         # Near condition: away from the nearest range vector.
         near = np.where(valid, rr, np.inf)
         i = int(np.argmin(near))
         if near[i] < cfg.near_range_m:
-            return math.atan2(-sin_a[i], -cos_a[i])
-        return theta0
+            theta = math.atan2(-sin_a[i], -cos_a[i])
+            # Nearest return (almost) straight ahead: "opposite" is ambiguous; keep turning
+            # the way we were (our choice, the same spirit as the front latch).
+            if abs(theta) > math.pi - math.radians(cfg.ambiguous_deg):
+                theta = self._last_sign * math.pi
+            return theta
+        return theta0 if front_theta is None else front_theta

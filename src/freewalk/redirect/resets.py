@@ -125,3 +125,19 @@ class ResetExecution:
         """World rotation (rad, + = CCW) for this frame's real turn; advances the reset."""
         self.remaining_rad = max(0.0, self.remaining_rad - abs(real_yaw_change_rad))
         return real_yaw_change_rad * (1.0 - self._ratio)
+
+
+def turn_away_request(xy: np.ndarray, heading_rad: float, room: RoomBoundary,
+                      kind: str = "forced") -> ResetRequest:
+    """A reset that turns the user to face straight away from the nearest wall (>= 30 deg)."""
+    dist, q = room.nearest(xy)
+    if dist > 1e-9:
+        away = math.atan2(float(xy[1] - q[1]), float(xy[0] - q[0]))
+        if not room.contains(xy):
+            away += math.pi  # outside: the room lies the other way
+    else:
+        away = math.atan2(float(room.center_xy[1] - xy[1]), float(room.center_xy[0] - xy[0]))
+    turn = _wrap(away - heading_rad)
+    if abs(turn) < math.radians(30.0):
+        turn = math.radians(30.0) * (sign(turn) or 1.0)
+    return ResetRequest(kind=kind, turn_rad=turn, reason="wall contact")

@@ -118,6 +118,61 @@ class Localizer:
                                   reason=reason)
 
 
+@dataclass(frozen=True)
+class SearchConfig:
+    """The coarse global search for the first pose (a choice: the dissertation starts at a
+    known origin).  Poses on a grid are scored by how many scan points land on the map."""
+
+    step_m: float = 1.0  # position grid over the map's bounds
+    step_rad: float = float(np.deg2rad(10.0))  # heading grid
+    n_points: int = 60  # scan points used for scoring
+    inlier_m: float = 0.3  # a point within this of the map counts
+    clearance_m: float = 0.3  # candidate positions at least this far from every wall
+    n_refine: int = 12  # best candidates refined by ICP
+
+
+def global_localize(line_map: LineMap, scan: LaserScan, config: LocalizerConfig | None = None,
+                    search: SearchConfig | None = None) -> LocalizationResult:
+    """The pose of one scan in the map with no prior: grid search, then ICP on the best.
+
+    A symmetric room (a plain rectangle) has several equally good answers; the
+    search returns one of them.
+    """
+    cfg, sc = config or LocalizerConfig(), search or SearchConfig()
+    loc = Localizer(line_map, cfg)
+    tree = loc.index.tree
+    pts = scan.points_xy()
+    if tree is None or pts.shape[0] < cfg.min_points:
+        return loc._keep(scan.t_s, np.zeros(3), "no map or too few points for the search")
+    sub = pts[np.linspace(0, len(pts) - 1, min(sc.n_points, len(pts))).astype(int)]
+    x0, y0, x1, y1 = line_map.bounds()
+    gx, gy = np.meshgrid(np.arange(x0, x1, sc.step_m), np.arange(y0, y1, sc.step_m))
+    cand = np.column_stack([gx.ravel(), gy.ravel()])
+    cand = cand[tree.query(cand, k=1)[0] >= sc.clearance_m]
+    scored: list[tuple[float, FloatArray]] = []
+    for h in np.arange(-np.pi, np.pi, sc.step_rad):
+        # Score every position at this heading: scan points within inlier_m of the map.
+        c, s = np.cos(h), np.sin(h)
+        rot = sub @ np.array([[c, s], [-s, c]])
+        d, _ = tree.query((cand[:, None, :] + rot[None]).reshape(-1, 2), k=1,
+                          distance_upper_bound=sc.inlier_m)
+        score = np.isfinite(d).reshape(len(cand), -1).sum(axis=1)
+        for k in np.argsort(-score)[:sc.n_refine]:
+            scored.append((float(score[k]), np.array([cand[k, 0], cand[k, 1], h])))
+    scored.sort(key=lambda item: -item[0])
+    best: LocalizationResult | None = None
+    for _, T in scored[:sc.n_refine]:
+        loc.reset(T)
+        res = loc.update(scan, T_prior=T)
+        if res.ok and (best is None or (res.inlier_fraction, -res.rmse_m)
+                       > (best.inlier_fraction, -best.rmse_m)):
+            best = res
+    if best is None:
+        return loc._keep(scan.t_s, scored[0][1] if scored else np.zeros(3),
+                         "the global search found no pose")
+    return best
+
+
 def localize_scans(line_map: LineMap, scans: Sequence[LaserScan], T_init: ArrayLike,
                    config: LocalizerConfig | None = None,
                    on_progress: ProgressFn | None = None

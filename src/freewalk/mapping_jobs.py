@@ -1,0 +1,219 @@
+"""The ``map`` and ``localize`` jobs: sources in, maps, trajectories, figures and errors out.
+
+``map_source`` and ``localize_source`` are the library calls behind
+``freewalk map`` and ``freewalk localize``.  A SOURCE is a recording (a CARMEN log
+or a ROS bag, through :func:`freewalk.logs.sources.load_laser_log`) or
+``sim:ROOM`` (a simulated walk with the UTM-30LX model, :mod:`freewalk.sim.carrier`).
+
+Frames: ``map`` mode gives one pose per scan in the first scan's frame (eq. 3.11);
+its ground truth is re-expressed in that frame, and the map file records the true
+pose of that frame in the source's world (``provenance["T_world_map"]``) when the
+source has ground truth.  ``localize`` gives poses in the map's frame and
+uses ``T_world_map`` to express the new source's ground truth in it.
+Output files are written atomically.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from freewalk.errors import ConfigError, InputError, MapError
+from freewalk.geometry.se2 import se2_compose, se2_inverse
+from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.logs.sources import LaserLog, load_laser_log
+from freewalk.mapping.line_merge import merge_lines
+from freewalk.mapping.linemap import LineMap, transform_segments
+from freewalk.mapping.lines import extract_segments
+from freewalk.mapping.localize import LocalizerConfig, global_localize, localize_scans
+from freewalk.mapping.mapbuild import build_map_separated
+from freewalk.mapping.slam_line import run_line_slam
+
+FloatArray = NDArray[np.float64]
+ProgressFn = Callable[[int, int], None]
+MODES = ("line", "point")
+WALKS = ("loop", "random")
+
+
+@dataclass(frozen=True, eq=False)
+class MappingReport:
+    """What ``freewalk map`` / ``freewalk localize`` print and write."""
+
+    log: LaserLog
+    line_map: LineMap
+    trajectory: Trajectory2D
+    ground_truth: Trajectory2D | None
+    summary: dict[str, object] = field(default_factory=dict)
+
+
+def load_source(source: str, seed: int = 0, laser_topic: str | None = None,
+                walk: str = "loop", length_m: float = 60.0) -> LaserLog:
+    """A LaserLog from a file or from ``sim:ROOM`` (a walk of ``walk`` kind and length)."""
+    if source.startswith("sim:"):
+        from freewalk.sim.carrier import simulate_walk
+        from freewalk.sim.rooms import load_room
+
+        if walk not in WALKS:
+            raise ConfigError(f"--walk must be one of {', '.join(WALKS)}, got {walk!r}")
+        return simulate_walk(load_room(source[4:]), walk, length_m, seed)
+    log = load_laser_log(source, laser_topic)
+    if not log.scans:
+        raise InputError("the log holds no laser scans", path=source)
+    return log
+
+
+class _Timer:
+    """Per-scan wall time from the progress callback (called once after each scan)."""
+
+    def __init__(self, forward: ProgressFn | None) -> None:
+        self.forward = forward
+        self.ms: list[float] = []
+        self._t = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        self.ms.append(1e3 * (now - self._t))
+        self._t = now
+        if self.forward is not None:
+            self.forward(done, total)
+
+
+def _in_frame(T_world_frame: ArrayLike, gt: Trajectory2D, frame: str) -> Trajectory2D:
+    poses = se2_compose(se2_inverse(T_world_frame), gt.poses)
+    return Trajectory2D(t_s=gt.t_s.copy(), poses=poses, frame=frame, child_frame="laser")
+
+
+def _summary(log: LaserLog, traj: Trajectory2D, gt: Trajectory2D | None, ms: list[float],
+             ok: list[bool]) -> dict[str, object]:
+    from freewalk.mapping.metrics import evaluate
+
+    out: dict[str, object] = {
+        "source": log.source, "scans": len(traj), "flagged scans": int(len(ok) - sum(ok)),
+        "ms per scan p50": float(np.median(ms)) if ms else float("nan"),
+        "ms per scan p95": float(np.percentile(ms, 95)) if ms else float("nan"),
+        "path length m": traj.path_length_m()}
+    if gt is not None and len(gt) == len(traj) and len(traj) > 1:
+        err = np.hypot(*(traj.positions_xy - gt.positions_xy).T)
+        e = evaluate(traj.poses, gt.poses)
+        out.update({"position error rms m": float(np.sqrt(np.mean(err ** 2))),
+                    "position error p99 m": float(np.percentile(err, 99)),
+                    "end-point error m": float(err[-1]),
+                    "ATE rmse (aligned) m": e.ate_m.rmse,
+                    "relative error per step m": e.rel_step_m.mean})
+    return out
+
+
+def _point_mode(log: LaserLog, on_progress: ProgressFn) -> tuple[LineMap, Trajectory2D]:
+    """Point SLAM (freewalk.mapping.slam_point); the map gets lines of keyframe scans too."""
+    from freewalk.mapping.slam_point import run_point_slam
+
+    traj, map_xy, _ = run_point_slam(log.scans, on_progress=on_progress)
+    segs, last = np.empty((0, 4)), None
+    for scan, T in zip(log.scans, traj.poses, strict=True):
+        if last is not None and np.hypot(*(T[:2] - last[:2])) < 1.0:
+            continue  # lines of scans 1 m apart, placed at the point-SLAM poses
+        new = transform_segments(T, extract_segments(scan.points_xy()))
+        segs = merge_lines(segs, new, T, "replace", (scan.angle_min_rad, scan.angle_max_rad),
+                           scan.range_max_m)
+        last = T
+    return LineMap(segments=segs, points=map_xy, provenance={"builder": "point-slam"}), traj
+
+
+def map_source(source: str, mode: str = "line", separated: bool = False, seed: int = 0,
+               laser_topic: str | None = None, walk: str = "loop", length_m: float = 60.0,
+               on_progress: ProgressFn | None = None) -> MappingReport:
+    """Build a map from a source: line SLAM, the separated map building, or point SLAM."""
+    if mode not in MODES:
+        raise ConfigError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if mode == "point" and separated:
+        raise ConfigError("--separated builds a line map; it cannot be combined with "
+                          "--mode point")
+    log = load_source(source, seed, laser_topic, walk, length_m)
+    timer = _Timer(on_progress)
+    if mode == "point":
+        line_map, traj = _point_mode(log, timer)
+    elif separated:
+        line_map, traj = build_map_separated(log.scans, on_progress=timer)
+    else:
+        line_map, traj, _ = run_line_slam(log.scans, on_progress=timer)
+    prov = dict(line_map.provenance)
+    prov.update({"source": log.source, "mode": mode, "separated": separated, "seed": seed})
+    gt = None
+    if log.ground_truth is not None and len(log.ground_truth) == len(traj):
+        prov["T_world_map"] = [float(v) for v in log.ground_truth.poses[0]]
+        gt = _in_frame(log.ground_truth.poses[0], log.ground_truth, "map")
+    line_map = LineMap(line_map.segments, line_map.points, provenance=prov)
+    ok = [bool(v) for v in traj.meta.get("ok", [True] * len(traj))]  # type: ignore[attr-defined]
+    summary = _summary(log, traj, gt, timer.ms, ok)
+    summary["map segments"] = len(line_map)
+    return MappingReport(log, line_map, traj, gt, summary)
+
+
+def localize_source(source: str, map_path: str | Path, seed: int = 1,
+                    laser_topic: str | None = None, walk: str = "random",
+                    length_m: float = 60.0, initial: ArrayLike | None = None,
+                    search: bool = False, on_progress: ProgressFn | None = None) -> MappingReport:
+    """Localise every scan of a source against a map file.
+
+    The first pose: ``initial`` when given; else a global search when ``search``;
+    else, when the source has ground truth and the map knows its place in that
+    world (``T_world_map``), the true first pose (the dissertation's runs started
+    at a known origin); else the map's origin.
+    """
+    from freewalk.logs.mapfile import read_map
+
+    line_map = read_map(map_path)
+    if len(line_map) == 0:
+        raise MapError("the map holds no line segments to localise against", path=map_path)
+    log = load_source(source, seed, laser_topic, walk, length_m)
+    T_world_map = line_map.provenance.get("T_world_map")
+    gt = None
+    if log.ground_truth is not None and T_world_map is not None:
+        gt = _in_frame(np.asarray(T_world_map, dtype=float), log.ground_truth, line_map.frame)
+    config = LocalizerConfig()
+    if initial is not None:
+        T0 = np.asarray(initial, dtype=float)
+    elif search:
+        T0 = global_localize(line_map, log.scans[0], config).T_map_laser
+    elif gt is not None:
+        T0 = gt.poses[0]
+    else:
+        T0 = np.zeros(3)
+    timer = _Timer(on_progress)
+    traj, results = localize_scans(line_map, log.scans, T0, config, timer)
+    summary = _summary(log, traj, gt, timer.ms, [r.ok for r in results])
+    summary["map segments"] = len(line_map)
+    summary["escape restarts"] = int(sum(r.restarts for r in results))
+    return MappingReport(log, line_map, traj, gt, summary)
+
+
+def write_outputs(report: MappingReport, out_map: Path | None = None,
+                  trajectory: Path | None = None, ground_truth: Path | None = None,
+                  plot: Path | None = None, title: str = "") -> list[Path]:
+    """Write whichever outputs were asked for; returns their paths."""
+    from freewalk.logs.tum import write_tum_2d
+
+    written: list[Path] = []
+    if out_map is not None:
+        from freewalk.logs.mapfile import write_map
+
+        written.append(write_map(out_map, report.line_map))
+    if trajectory is not None:
+        written.append(write_tum_2d(trajectory, report.trajectory))
+    if ground_truth is not None:
+        if report.ground_truth is None:
+            raise InputError("the source has no ground truth to write (--ground-truth)",
+                             path=report.log.source)
+        written.append(write_tum_2d(ground_truth, report.ground_truth))
+    if plot is not None:
+        from freewalk.viz.maps import plot_map
+
+        written.append(plot_map(plot, report.line_map, report.trajectory, report.ground_truth,
+                                title or f"{report.log.source}: {len(report.line_map)} lines, "
+                                f"{len(report.trajectory)} scans"))
+    return written

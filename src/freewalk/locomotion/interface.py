@@ -1,0 +1,210 @@
+"""The combined locomotion interface: IMU samples in, one state per display frame out.
+
+Feed the foot and head IMU samples as they arrive (each at its own rate, 100-1000 Hz) and
+ask for a :class:`LocomotionFrame` at each display frame (60-90 Hz).  Per foot sample:
+gait phase (eq. 5.2, :mod:`freewalk.inertial.gait`), orientation (the adaptive
+complementary filter, :mod:`freewalk.inertial.complementary`), then the foot mechanism
+(:mod:`freewalk.locomotion.foot`).  Per head sample: the device's orientation (or, when a
+sample has none, a gyro + FQA complementary filter) and the head mechanism
+(:mod:`freewalk.locomotion.head`), whose discrepancy correction adjusts the body's yaw.
+
+Frames: the interface's world is its own level frame ``locomotion`` (z up, x along the
+virtual body's initial facing); ``delta_world_xy_m`` is the move since the previous frame in
+it, ``delta_body_xy_m`` the same move in the body's heading frame at the frame time
+(x forward, y left), which a redirection controller composes with its own rotation.
+The step functions are pure over small NamedTuple states; this class only holds them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from freewalk.errors import InputError
+from freewalk.inertial.complementary import ComplementaryConfig, ComplementaryFilter
+from freewalk.inertial.gait import GaitConfig, GaitPhaseDetector
+from freewalk.locomotion.foot import DIRECTIONS, FootConfig, FootState, foot_step, quat_yaw
+from freewalk.locomotion.head import HeadConfig, HeadState, head_step
+from freewalk.sensors.messages import ImuSample, ImuSeries
+
+Quat = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class LocomotionConfig:
+    """All of Ch. V's parameters: foot, head, gait phase and the foot's orientation filter.
+
+    head_filter: used only for head samples that carry no orientation of their own
+    (a constant gain: the head has no stance; our choice).
+    """
+
+    foot: FootConfig = field(default_factory=FootConfig)
+    head: HeadConfig = field(default_factory=HeadConfig)
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    orientation: ComplementaryConfig = field(default_factory=ComplementaryConfig)
+    head_filter: ComplementaryConfig = field(
+        default_factory=lambda: ComplementaryConfig(gain_stance_per_s=0.5,
+                                                    gain_swing_per_s=0.5))
+
+
+@dataclass(frozen=True)
+class LocomotionFrame:
+    """The state at one display frame (angles in rad, ENU/FLU conventions).
+
+    delta_world_xy_m: move since the previous frame in the ``locomotion`` frame;
+    delta_body_xy_m: the same move in the body's heading frame (forward, left);
+    body_yaw_rad: the virtual body's facing D (counter-clockwise, 0 = initial facing);
+    body_yaw_delta_rad: its change since the previous frame;
+    head_*: the virtual head relative to the body (pitch > 0 nose down, REP 103);
+    step_direction: the current or last swing's direction (forward/backward/left/right,
+    "none" before the first step); n_steps: swings so far.
+    """
+
+    t_s: float
+    delta_world_xy_m: tuple[float, float]
+    delta_body_xy_m: tuple[float, float]
+    body_yaw_rad: float
+    body_yaw_delta_rad: float
+    head_roll_rad: float
+    head_pitch_rad: float
+    head_yaw_rel_body_rad: float
+    in_stance: bool
+    step_direction: str
+    n_steps: int
+    position_xy_m: tuple[float, float]
+
+
+class LocomotionInterface:
+    """Streaming interface: ``feed_foot`` / ``feed_head`` per sample, ``frame(t)`` per frame."""
+
+    def __init__(self, config: LocomotionConfig | None = None) -> None:
+        self.config = config or LocomotionConfig()
+        self._fcfg = self.config.foot.validated()
+        self._hcfg = self.config.head.validated()
+        self._gait = GaitPhaseDetector(self.config.gait)
+        self._ori = ComplementaryFilter(self.config.orientation)
+        self._head_ori = ComplementaryFilter(self.config.head_filter)
+        self.foot_state = FootState()
+        self.head_state = HeadState()
+        self._in_stance = True
+        self._foot_yaw: float | None = None
+        self._t_foot = math.nan
+        self._t_head = math.nan
+        self._yaw_at_head = 0.0          # D when the head was last updated
+        self._last = (0.0, 0.0, 0.0)     # x, y, D at the previous frame
+        self.counts = {"foot": 0, "head": 0, "foot_dropped": 0, "head_dropped": 0,
+                       "frames": 0}
+
+    # ---- samples -------------------------------------------------------------------------
+
+    def feed_foot(self, sample: ImuSample) -> None:
+        """One foot-IMU sample (FLU, specific force); bad or repeated ones are counted."""
+        a = sample.accel_m_s2
+        g = sample.gyro_rad_s
+        self._foot(sample, self._gait.update(sample), (float(g[0]), float(g[1]),
+                   float(g[2])), (float(a[0]), float(a[1]), float(a[2])))
+
+    def _foot(self, sample: ImuSample, in_stance: bool, gyro: tuple[float, float, float],
+              accel: tuple[float, float, float]) -> None:
+        self.counts["foot"] += 1
+        q = self._ori.update_tuple(sample, in_stance)
+        t = sample.t_s
+        if math.isnan(q[0]) or not (math.isfinite(t) and all(map(math.isfinite, accel))
+                                     and all(map(math.isfinite, gyro))):
+            self.counts["foot_dropped"] += 1
+            return
+        dt = t - self._t_foot if not math.isnan(self._t_foot) else 0.0
+        if dt < 0.0:
+            self.counts["foot_dropped"] += 1
+            return
+        self._t_foot = t
+        self._in_stance = in_stance
+        self._foot_yaw = quat_yaw(q)
+        self.foot_state = foot_step(self.foot_state, q, gyro, accel, dt, in_stance, self._fcfg)
+
+    def feed_head(self, sample: ImuSample) -> None:
+        """One head-IMU sample; uses ``sample.quaternion`` when the device provides one."""
+        self.counts["head"] += 1
+        t = sample.t_s
+        if sample.quaternion is not None:
+            qa = sample.quaternion
+            q: Quat = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
+        else:
+            q = self._head_ori.update_tuple(sample, False)
+        if not (math.isfinite(t) and all(map(math.isfinite, q))):
+            self.counts["head_dropped"] += 1
+            return
+        dt = t - self._t_head if not math.isnan(self._t_head) else 0.0
+        if dt < 0.0:
+            self.counts["head_dropped"] += 1
+            return
+        self._t_head = t
+        fs = self.foot_state
+        d_body = fs.body_yaw_rad - self._yaw_at_head
+        self.head_state, corr = head_step(self.head_state, q, dt, d_body, self._foot_yaw,
+                                          self._in_stance, self._hcfg)
+        if corr != 0.0:
+            self.foot_state = fs._replace(body_yaw_rad=fs.body_yaw_rad + corr)
+        self._yaw_at_head = self.foot_state.body_yaw_rad
+
+    # ---- frames --------------------------------------------------------------------------
+
+    def frame(self, t_s: float) -> LocomotionFrame:
+        """The state after every sample fed so far, stamped t_s; deltas since the last frame."""
+        fs, hs = self.foot_state, self.head_state
+        x0, y0, d0 = self._last
+        dx, dy = fs.x_m - x0, fs.y_m - y0
+        d = fs.body_yaw_rad
+        c, s = math.cos(d), math.sin(d)
+        self._last = (fs.x_m, fs.y_m, d)
+        self.counts["frames"] += 1
+        return LocomotionFrame(
+            t_s=float(t_s), delta_world_xy_m=(dx, dy), delta_body_xy_m=(c * dx + s * dy,
+                                                                        -s * dx + c * dy),
+            body_yaw_rad=d, body_yaw_delta_rad=d - d0, head_roll_rad=hs.roll_rad,
+            head_pitch_rad=hs.pitch_rad, head_yaw_rel_body_rad=hs.yaw_rel_rad,
+            in_stance=self._in_stance, step_direction=DIRECTIONS[fs.direction],
+            n_steps=fs.n_steps, position_xy_m=(fs.x_m, fs.y_m))
+
+
+def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: ArrayLike,
+                   config: LocomotionConfig | None = None) -> list[LocomotionFrame]:
+    """The batch helper: feed both series in time order, one frame per frame time.
+
+    At each frame time every sample with t <= frame time has been fed (foot before head
+    at equal times).  Frame times must be non-decreasing.
+    """
+    ft = np.asarray(frame_times_s, dtype=float)
+    if ft.ndim != 1 or not np.all(np.isfinite(ft)) or np.any(np.diff(ft) < 0):
+        raise InputError("frame times must be a finite, non-decreasing 1-D sequence")
+    loco = LocomotionInterface(config)
+    fsamples = _samples(foot)
+    hsamples = _samples(head) if head is not None else []
+    # a non-finite time sorts first; the streaming path then drops and counts it
+    tf = [t if math.isfinite(t) else -math.inf for t in foot.t_s.tolist()]
+    th = [] if head is None else [t if math.isfinite(t) else -math.inf
+                                  for t in head.t_s.tolist()]
+    i = j = 0
+    out: list[LocomotionFrame] = []
+    for t in ft.tolist():
+        while True:
+            nf = tf[i] if i < len(tf) else math.inf
+            nh = th[j] if j < len(th) else math.inf
+            if min(nf, nh) > t:
+                break
+            if nf <= nh:
+                loco.feed_foot(fsamples[i])
+                i += 1
+            else:
+                loco.feed_head(hsamples[j])
+                j += 1
+        out.append(loco.frame(t))
+    return out
+
+
+def _samples(series: ImuSeries) -> Sequence[ImuSample]:
+    return [series.sample(i) for i in range(len(series))]

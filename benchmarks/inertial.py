@@ -1,0 +1,283 @@
+"""Benchmark of inertial/ (issue 3 §6-7): orientation, dead reckoning, locomotion, speed.
+
+Prints tables and writes benchmarks/results/inertial.json (atomically).
+
+1. Orientation error (roll, pitch, yaw RMS, deg) of our adaptive complementary filter and of
+   ahrs Madgwick, Mahony and FQA on the same synthetic foot IMU (freewalk.sim walks with
+   truth, 3DM-GX3-25 noise and bias, no magnetic disturbance).  FQA alone (ours or ahrs) is
+   the static branch: it is exact at rest and wrong in swing, where the foot accelerates.
+   Each estimate is compared after removing one constant yaw offset (the peers' earth frames
+   differ: NED, NWU, ENU); roll and pitch are compared as they are.  Peers are fed the
+   convention their code expects: Madgwick/Mahony z-up specific force (checked on a static
+   case), FQA NED/FRD (its docstring), and their quaternions are converted back.
+2. Dead reckoning: error as % of distance on synthetic walks (footprints from the
+   simulator's step truth) and on every real recording in ../shared/data/imu/ (footprint
+   error vs the measured footprints; loop-closure error for the xio loop), per detector.
+3. Locomotion fidelity: benchmarks/locomotion_fidelity.py's run(quick) (helper I2).
+4. Time per sample: the streaming API (median us per sample, filter + gait detector) and the
+   batch pipeline on a 10-minute 200 Hz recording (a real walk tiled to 10 minutes).
+
+Usage: .venv/bin/python benchmarks/inertial.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from freewalk.geometry.quaternion import q_mul, q_to_euler  # noqa: E402
+from freewalk.inertial.complementary import (  # noqa: E402
+    ComplementaryConfig,
+    ComplementaryFilter,
+    complementary_batch,
+)
+from freewalk.inertial.fqa import fqa_batch  # noqa: E402
+from freewalk.inertial.gait import GaitPhaseDetector, detect_stance  # noqa: E402
+from freewalk.inertial.pipeline import (  # noqa: E402
+    FootTrackConfig,
+    footprint_error,
+    loop_closure_error,
+    track_foot,
+)
+from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from freewalk.logs.imu_sensorconnect import Q_ENU_NED, Q_FRD_FLU  # noqa: E402
+from freewalk.logs.sources import load_imu_log  # noqa: E402
+from freewalk.sensors.messages import ImuSeries  # noqa: E402
+
+DATA = REPO.parent / "shared" / "data" / "imu"
+OUT = REPO / "benchmarks" / "results" / "inertial.json"
+
+
+# ---------------------------------------------------------------- orientation
+def euler_errors_deg(q_est: np.ndarray, q_true: np.ndarray) -> dict[str, float]:
+    """RMS roll/pitch/yaw error (deg) after one constant yaw offset; NaN rows skipped."""
+    ok = np.all(np.isfinite(q_est), axis=1)
+    e, t = q_est[ok], q_true[ok]
+    dyaw = q_to_euler(t)[:, 2] - q_to_euler(e)[:, 2]
+    off = float(np.angle(np.mean(np.exp(1j * dyaw))))
+    qz = np.array([math.cos(off / 2), 0.0, 0.0, math.sin(off / 2)])
+    d = q_to_euler(q_mul(qz, e)) - q_to_euler(t)
+    d = np.degrees(np.angle(np.exp(1j * d)))
+    rms = np.sqrt(np.mean(d ** 2, axis=0))
+    return {"roll": float(rms[0]), "pitch": float(rms[1]), "yaw": float(rms[2]),
+            "samples": int(ok.sum()), "failed": int((~ok).sum())}
+
+
+def _ned_to_ours(q_ned_frd: np.ndarray) -> np.ndarray:
+    return np.asarray(q_mul(q_mul(Q_ENU_NED, q_ned_frd), Q_FRD_FLU), dtype=float)
+
+
+def peers(imu: ImuSeries) -> dict[str, np.ndarray]:
+    """ahrs Madgwick, Mahony (z-up input) and FQA (NED/FRD input), as q ENU <- FLU."""
+    from ahrs.filters import FQA, Madgwick, Mahony
+
+    fs = imu.rate_hz
+    out: dict[str, np.ndarray] = {}
+    mag_ut = imu.mag_t * 1e6 if imu.mag_t is not None else None
+    out["ahrs Madgwick"] = Madgwick(gyr=imu.gyro_rad_s, acc=imu.accel_m_s2, mag=mag_ut,
+                                    frequency=fs).Q
+    out["ahrs Mahony"] = Mahony(gyr=imu.gyro_rad_s, acc=imu.accel_m_s2, mag=mag_ut,
+                                frequency=fs).Q
+    frd = np.array([1.0, -1.0, -1.0])
+    fqa_ = FQA(mag_ref=np.array([22.0, 0.0, 42.0]))  # the simulator's field in NED (uT)
+    q = np.full((len(imu), 4), np.nan)
+    for i in range(len(imu)):
+        try:
+            m = None if mag_ut is None else mag_ut[i] * frd
+            q[i] = fqa_.estimate(imu.accel_m_s2[i] * frd, m)
+        except (ValueError, ZeroDivisionError, FloatingPointError):
+            pass  # ahrs FQA fails at exactly 180 deg yaw: counted as failed
+    ok = np.all(np.isfinite(q), axis=1)
+    q[ok] = _ned_to_ours(q[ok])
+    out["ahrs FQA"] = q
+    return out
+
+
+def orientation_bench(quick: bool) -> list[dict[str, Any]]:
+    from freewalk.sim.walks import simulate_walk
+
+    rows: list[dict[str, Any]] = []
+    scripts = ["straight", "turns90"] if quick else ["straight", "turns90", "random",
+                                                     "turn-in-place"]
+    for name in scripts:
+        w = simulate_walk(name, seed=0)
+        imu, q_true = w.foot, w.truth.foot_q
+        stance = detect_stance(imu)
+        ours = {"ours (mag)": complementary_batch(imu, stance, ComplementaryConfig()),
+                "ours (no mag)": complementary_batch(imu, stance,
+                                                     ComplementaryConfig(use_mag=False)),
+                "ours FQA alone": fqa_batch(imu.accel_m_s2, imu.mag_t)}
+        for method, q in {**ours, **peers(imu)}.items():
+            rows.append({"data": f"sim walk {name}", "method": method,
+                         **euler_errors_deg(q, q_true)})
+    return rows
+
+
+# ---------------------------------------------------------------- dead reckoning
+def synthetic_dr(quick: bool) -> list[dict[str, Any]]:
+    from freewalk.sim.walks import simulate_walk
+
+    rows: list[dict[str, Any]] = []
+    scripts = ["straight", "turns90"] if quick else ["straight", "turns90", "random",
+                                                     "mixed-steps"]
+    for name in scripts:
+        for seed in ([0] if quick else [0, 1, 2]):
+            w = simulate_walk(name, seed=seed)
+            fp = np.array([w.steps[0].start_xy_m] + [s.end_xy_m for s in w.steps])
+            fp = fp - fp[0]
+            for label, mag in (("mag", True), ("no mag", False)):
+                cfg = FootTrackConfig(filter=ComplementaryConfig(use_mag=mag))
+                tr = track_foot(w.foot, cfg)
+                e = footprint_error(tr, fp, np.arange(len(fp)))
+                rows.append({"data": f"sim {name} seed {seed}", "config": f"zupt, {label}",
+                             "distance_m": e["distance_truth_m"],
+                             "strides": f"{e['strides_detected']}/{e['strides_truth']}",
+                             "error_pct": e["mean_error_pct"],
+                             "end_error_pct": 100.0 * e["end_error_m"] / e["distance_truth_m"]})
+    return rows
+
+
+def real_dr(quick: bool) -> list[dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    files = sorted(DATA.glob("*/*.csv.gz"))
+    configs: list[tuple[str, FootTrackConfig]] = [("zupt, no mag", FootTrackConfig())]
+    if not quick:
+        base = FootTrackConfig()
+        configs += [("gait 1.0 rad/s, no mag", replace(base, detector="gait")),
+                    ("shoe, no mag", replace(base, detector="shoe")),
+                    ("zupt, mag", replace(base, filter=replace(base.filter, use_mag=True)))]
+    for f in files:
+        log = load_imu_log(f)
+        for label, cfg in configs:
+            if label.endswith(", mag") and log.imu.mag_t is None:
+                continue
+            tr = track_foot(log.imu, cfg)
+            row: dict[str, Any] = {"data": f.name, "config": label}
+            if "footprints_m" in log.meta:
+                e = footprint_error(tr, np.asarray(log.meta["footprints_m"]),
+                                    np.asarray(log.meta["footprint_strides"]))
+                row.update(metric="mean footprint error", distance_m=e["distance_truth_m"],
+                           strides=f"{e['strides_detected']}/{e['strides_truth']}",
+                           error_pct=e["mean_error_pct"])
+            else:
+                lp = loop_closure_error(tr)
+                row.update(metric="loop closure", distance_m=lp["path_length_m"],
+                           strides=f"{tr.zupt.n_strides}/?", error_pct=lp["error_pct"])
+            rows.append(row)
+    return rows
+
+
+# ---------------------------------------------------------------- speed
+def speed_bench(quick: bool) -> dict[str, Any]:
+    log = load_imu_log(DATA / "gait-driven" / "SensorConnectData_32.csv.gz")
+    imu = log.imu
+    samples = [imu.sample(i) for i in range(min(len(imu), 5000 if quick else 20000))]
+    filt = ComplementaryFilter(ComplementaryConfig())
+    det = GaitPhaseDetector()
+    per: list[int] = []
+    clock = time.perf_counter_ns
+    for s in samples:
+        t0 = clock()
+        filt.update_tuple(s, det.update(s))
+        per.append(clock() - t0)
+    stream_us = float(np.median(per)) / 1000.0
+    # batch: the walk tiled to 10 minutes at 200 Hz
+    n_target = 200 * (60 if quick else 600)
+    reps = math.ceil(n_target / len(imu))
+    dt = float(np.median(np.diff(imu.t_s)))
+    span = float(imu.t_s[-1] - imu.t_s[0]) + dt
+    t = np.concatenate([imu.t_s + k * span for k in range(reps)])[:n_target]
+    big = ImuSeries(t, np.tile(imu.accel_m_s2, (reps, 1))[:n_target],
+                    np.tile(imu.gyro_rad_s, (reps, 1))[:n_target],
+                    None if imu.mag_t is None else np.tile(imu.mag_t, (reps, 1))[:n_target])
+    times = []
+    for _ in range(1 if quick else 3):
+        t0 = time.perf_counter()
+        track_foot(big, FootTrackConfig())
+        times.append(time.perf_counter() - t0)
+    return {"streaming_median_us_per_sample": stream_us,
+            "streaming_p90_us_per_sample": float(np.percentile(per, 90)) / 1000.0,
+            "streaming_samples": len(per), "batch_samples": n_target,
+            "batch_duration_s_of_data": n_target / 200.0, "batch_s_best": min(times),
+            "batch_s_all": times}
+
+
+# ---------------------------------------------------------------- locomotion (I2)
+def locomotion(quick: bool) -> dict[str, Any]:
+    try:
+        import locomotion_fidelity  # type: ignore[import-not-found]
+    except ImportError as exc:
+        return {"available": False, "reason": f"benchmarks/locomotion_fidelity.py: {exc}"}
+    try:
+        return {"available": True, **locomotion_fidelity.run(quick)}
+    except Exception as exc:  # a peer's failure is reported, not fatal
+        return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
+
+
+# ---------------------------------------------------------------- report
+def table(title: str, rows: list[dict[str, Any]], cols: list[str]) -> str:
+    def fmt(v: Any) -> str:
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+    cells = [[fmt(r.get(c, "")) for c in cols] for r in rows]
+    width = [max(len(c), *(len(x[i]) for x in cells)) if cells else len(c)
+             for i, c in enumerate(cols)]
+    lines = [title, "  ".join(c.ljust(w) for c, w in zip(cols, width, strict=True))]
+    lines += ["  ".join(x.ljust(w) for x, w in zip(row, width, strict=True)) for row in cells]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="a fast smoke run")
+    quick = ap.parse_args().quick
+    load = os.getloadavg()[0]
+    res: dict[str, Any] = {
+        "benchmark": "inertial", "quick": quick,
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
+                    "load_avg_1min": load,
+                    "note": "shared machine: other processes were running" if load > 0.5
+                    else "machine mostly idle"},
+        "orientation": orientation_bench(quick),
+        "dead_reckoning_synthetic": synthetic_dr(quick),
+        "dead_reckoning_real": real_dr(quick),
+        "speed": speed_bench(quick),
+        "locomotion_fidelity": locomotion(quick),
+    }
+    print(table("Orientation RMS error (deg), synthetic foot IMU, no disturbance",
+                res["orientation"], ["data", "method", "roll", "pitch", "yaw", "failed"]))
+    print()
+    print(table("Dead reckoning, synthetic walks (mean footprint error, % of distance)",
+                res["dead_reckoning_synthetic"],
+                ["data", "config", "distance_m", "strides", "error_pct", "end_error_pct"]))
+    print()
+    print(table("Dead reckoning, real recordings (% of distance)", res["dead_reckoning_real"],
+                ["data", "config", "metric", "distance_m", "strides", "error_pct"]))
+    print()
+    sp = res["speed"]
+    print(f"Speed: streaming median {sp['streaming_median_us_per_sample']:.2f} us/sample "
+          f"(p90 {sp['streaming_p90_us_per_sample']:.2f}); batch "
+          f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s")
+    loco = res["locomotion_fidelity"]
+    print(f"Locomotion fidelity: {json.dumps(loco, default=str)[:2000]}")
+    print(f"Machine: {res['machine']}")
+    write_text_atomic(OUT, json.dumps(res, indent=2, default=float) + "\n")
+    print(f"wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()

@@ -10,7 +10,12 @@ Detector choices (``FootTrackConfig.detector``):
 
 * ``"zupt"`` (default): eq. 5.2's |omega_xy| < 1.0 rad/s plus a 40 ms minimum
   stance and the accelerometer gate | |a| - g | <= 2 m/s^2 (``ZUPT_GAIT``); chosen on
-  the real GX5 walks, where the bare rule fires mid-swing (see gait.py);
+  the real GX5 walks, where the bare rule fires mid-swing (see gait.py).  A second
+  pass then recovers short stances the gate refused (fast walking: impacts keep
+  | |a| - g | high): a bare-rule quiet spell of >= ``recover_min_s`` that lies where the
+  first pass's ZUPT speed is below ``recover_max_speed_m_s`` (mid-swing lulls move at
+  several m/s) becomes a stance too.  These values were chosen on the shared
+  recordings themselves (there is no held-out set): treat them as tuned;
 * ``"gait"``: the dissertation's rule as configured in ``gait`` (what locomotion uses);
 * ``"shoe"``: the SHOE GLRT detector (Skog 2010).
 """
@@ -18,14 +23,14 @@ Detector choices (``FootTrackConfig.detector``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from freewalk.errors import ConfigError
 from freewalk.inertial.complementary import ComplementaryConfig, complementary_batch
-from freewalk.inertial.gait import GaitConfig, detect_stance
+from freewalk.inertial.gait import GaitConfig, detect_stance, stance_intervals
 from freewalk.inertial.shoe import ShoeConfig, detect_zero_velocity
 from freewalk.inertial.strapdown import ZuptConfig, ZuptResult, zupt_navigate
 from freewalk.sensors.messages import ImuSeries
@@ -49,6 +54,8 @@ class FootTrackConfig:
     shoe: ShoeConfig = field(default_factory=ShoeConfig)
     filter: ComplementaryConfig = FOOT_FILTER
     zupt: ZuptConfig = field(default_factory=ZuptConfig)
+    recover_min_s: float = 0.02
+    recover_max_speed_m_s: float = 0.3  # 0 turns the second pass off
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,18 +101,45 @@ def heading_offset(z: ZuptResult, min_stride_m: float = 0.3) -> float:
     return float(np.angle(np.median(c.real) + 1j * np.median(c.imag)))
 
 
-def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> FootTrack:
-    """Detect stance, estimate orientation, dead-reckon (Fig. 19)."""
-    if len(imu) < 2:
-        raise ConfigError(f"need at least 2 IMU samples, got {len(imu)}")
-    stance = detect(imu, config)
+def _orient_and_navigate(imu: ImuSeries, stance: NDArray[np.bool_],
+                         config: FootTrackConfig) -> tuple[FloatArray, ZuptResult]:
     q = complementary_batch(imu, stance, config.filter)
     ok = np.all(np.isfinite(q), axis=1)
     if not np.any(ok):
         raise ConfigError("no usable accelerometer sample to initialise the orientation")
     q[~ok] = q[int(np.argmax(ok))]  # rows before the first fix hold the first orientation
-    z = zupt_navigate(imu, stance, q, config.zupt)
-    return FootTrack(stance, q, z, heading_offset(z), meta=dict(z.meta))
+    return q, zupt_navigate(imu, stance, q, config.zupt)
+
+
+def recover_stances(imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatArray,
+                    config: FootTrackConfig) -> tuple[NDArray[np.bool_], int]:
+    """Second pass: bare-rule quiet spells where the first-pass foot speed is low."""
+    out = stance.copy()
+    added = 0
+    bare = replace(config.gait, min_stance_s=0.0, accel_tol_m_s2=None)
+    for a, b in stance_intervals(detect_stance(imu, bare)):
+        if stance[a:b].any() or imu.t_s[b - 1] - imu.t_s[a] < config.recover_min_s:
+            continue
+        if float(speed_m_s[a:b].mean()) < config.recover_max_speed_m_s:
+            out[a:b] = True
+            added += 1
+    return out, added
+
+
+def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> FootTrack:
+    """Detect stance, estimate orientation, dead-reckon (Fig. 19)."""
+    if len(imu) < 2:
+        raise ConfigError(f"need at least 2 IMU samples, got {len(imu)}")
+    stance = detect(imu, config)
+    q, z = _orient_and_navigate(imu, stance, config)
+    added = 0
+    if config.detector == "zupt" and config.recover_max_speed_m_s > 0:
+        speed = np.linalg.norm(z.velocities_m_s, axis=1)
+        stance, added = recover_stances(imu, stance, speed, config)
+        if added:
+            q, z = _orient_and_navigate(imu, stance, config)
+    return FootTrack(stance, q, z, heading_offset(z),
+                     meta={**z.meta, "recovered_stances": added})
 
 
 def _align_rotation(est: FloatArray, ref: FloatArray) -> float:

@@ -10,9 +10,9 @@ scanner's rate (40 Hz for the UTM-30LX), returning a LaserLog whose
   ``length_m`` long when that fits, otherwise several equal laps.  The court's
   100 m loop is one lap of about 19 x 32 m.
 * ``kind="random"``: a wandering walk: the turn rate is an Ornstein-Uhlenbeck
-  process (time constant 2 s, 0.4 rad/s spread), and the walker turns towards the
-  middle of the room whenever the point 2 m ahead gets within ``margin_m`` of a
-  wall or obstacle.
+  process (time constant 2 s, 0.4 rad/s spread), and whenever the next 2 m ahead
+  come within ``margin_m`` of a wall or obstacle the walker turns (up to 2 rad/s,
+  on the spot when the way is shut) towards the nearest free heading.
 
 The scanner sways with the steps (``sway``): about 2 cm sideways and 1.5 deg of
 yaw at 0.9 Hz (one period per stride), a choice that keeps the path from being
@@ -70,7 +70,11 @@ def _rounded_rectangle(cx: float, cy: float, w: float, h: float, rc: float,
 
 def loop_path(plan: FloorPlan, length_m: float, margin_m: float,
               s: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The loop's points and headings at arc lengths s (see the module doc)."""
+    """The loop's points and headings at arc lengths s (see the module doc).
+
+    The loop is shrunk until it stays in the walkable area (clear of obstacles by
+    ``margin_m / 2``); ConfigError when no loop fits (use a random walk there).
+    """
     lo, hi = plan.walk_area.min(axis=0), plan.walk_area.max(axis=0)
     c = plan.center
     margin = min(margin_m, 0.3 * float(min(hi - lo)))
@@ -86,26 +90,64 @@ def loop_path(plan: FloorPlan, length_m: float, margin_m: float,
         mid = 0.5 * (lo_s + hi_s)
         lo_s, hi_s = (mid, hi_s) if perimeter(mid * wmax, mid * hmax) < length_m / laps \
             else (lo_s, mid)
-    w, h = lo_s * wmax, lo_s * hmax
-    return _rounded_rectangle(float(c[0]), float(c[1]), w, h, min(1.5, 0.25 * min(w, h)), s)
+    scale = lo_s
+    probe = np.linspace(0.0, length_m / laps, 400)
+    while scale > 0.05:
+        w, h = scale * wmax, scale * hmax
+        rc = min(1.5, 0.25 * min(w, h))
+        xy, _ = _rounded_rectangle(float(c[0]), float(c[1]), w, h, rc, probe)
+        clear = plan.distance_to_boundary(xy) >= 0.5 * margin
+        if plan.contains(xy).all() and clear.all():
+            return _rounded_rectangle(float(c[0]), float(c[1]), w, h, rc, s)
+        scale *= 0.9  # shorter laps, more of them
+    raise ConfigError(f"no loop fits in room {plan.name!r}; use a random walk there")
+
+
+def _free_heading(plan: FloorPlan, p: FloatArray, h: float, margin_m: float) -> float | None:
+    """The heading nearest h whose next 2 m stay clear of walls and obstacles."""
+    cands = h + np.deg2rad(np.arange(-180, 180, 15))
+    cands = cands[np.argsort(np.abs(wrap_angle(cands - h)))]
+    steps = np.array([0.5, 1.0, 1.5, 2.0])
+    for a in cands:
+        ahead = p + steps[:, None] * np.array([math.cos(a), math.sin(a)])
+        if plan.contains(ahead).all() and (plan.distance_to_boundary(ahead) >= margin_m).all():
+            return float(a)
+    return None
 
 
 def random_path(plan: FloorPlan, n: int, dt: float, speed: float, margin_m: float,
                 rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
     """A wandering walk of n steps (see the module doc)."""
     xy, th = np.zeros((n, 2)), np.zeros(n)
-    p, h, om = plan.center.astype(float).copy(), float(rng.uniform(-np.pi, np.pi)), 0.0
+    p = plan.center.astype(float).copy()
+    if (not bool(plan.contains(p[None])[0])
+            or float(plan.distance_to_boundary(p[None])[0]) < margin_m):
+        # the centroid is in furniture or a doorway: start at the most open spot
+        grid = np.stack(np.meshgrid(*(np.linspace(a, b, 25) for a, b in
+                                      zip(plan.walk_area.min(0), plan.walk_area.max(0),
+                                          strict=True))), -1).reshape(-1, 2)
+        ok = grid[plan.contains(grid)]
+        p = ok[np.argmax(plan.distance_to_boundary(ok))].astype(float)
+    h, om = float(rng.uniform(-np.pi, np.pi)), 0.0
+    margin = min(margin_m, 0.5 * float(plan.distance_to_boundary(p[None])[0]))
     for i in range(n):
-        ahead = p + 2.0 * np.array([math.cos(h), math.sin(h)])
-        blocked = (not bool(plan.contains(ahead[None])[0])
-                   or float(plan.distance_to_boundary(ahead[None])[0]) < margin_m)
-        if blocked:  # turn towards the middle of the room
-            to_c = plan.center - p
-            om = float(np.clip(wrap_angle(math.atan2(to_c[1], to_c[0]) - h) * 2.0, -1.5, 1.5))
+        ahead = p + np.array([[0.5], [1.0], [2.0]]) * np.array([math.cos(h), math.sin(h)])
+        blocked = (not plan.contains(ahead).all()
+                   or float(plan.distance_to_boundary(ahead).min()) < margin)
+        if blocked:  # turn towards the nearest free heading, at up to 2 rad/s
+            free = _free_heading(plan, p, h, margin)
+            target = free if free is not None else h + np.pi
+            om = float(np.clip(wrap_angle(target - h) / dt, -2.0, 2.0))
+            near = ahead[:1]
+            stop = (free is None or abs(wrap_angle(target - h)) > np.pi / 2
+                    or not bool(plan.contains(near)[0])
+                    or float(plan.distance_to_boundary(near)[0]) < 0.5 * margin)
         else:
             om += -om / 2.0 * dt + 0.4 * math.sqrt(2 * dt / 2.0) * float(rng.standard_normal())
+            stop = False
         h = float(wrap_angle(h + om * dt))
-        p = p + speed * dt * np.array([math.cos(h), math.sin(h)])
+        if not stop:  # turning on the spot when the way ahead is shut
+            p = p + speed * dt * np.array([math.cos(h), math.sin(h)])
         xy[i], th[i] = p, h
     return xy, th
 

@@ -44,10 +44,13 @@ class HokuyoEmulator(PtyDevice):
 
     def __init__(self, room: str = "hive", baudrate: int = 115200, link: str | Path | None = None,
                  faults: Faults | None = None, seed: int = 0, clock_start_ms: int = 0,
-                 walk_radius_m: float = 1.5, walk_speed_m_s: float = 1.0) -> None:
-        self.geometry = scip.ScanGeometry()
+                 walk_radius_m: float = 1.5, walk_speed_m_s: float = 1.0,
+                 rate_hz: float = 40.0) -> None:
+        self.geometry = scip.ScanGeometry(scan_rpm=round(rate_hz * 60.0))
+        self.pp = {**PP, "SCAN": str(self.geometry.scan_rpm)}
         self.plan = load_room(room)
-        self.laser = SimulatedLaser(self.plan, LaserConfig(), seed=seed)
+        self.laser = SimulatedLaser(self.plan, LaserConfig(scan_period_s=1.0 / rate_hz),
+                                    seed=seed)
         self.clock_start_ms = clock_start_ms
         self.walk_radius_m = walk_radius_m
         self.walk_speed_m_s = walk_speed_m_s
@@ -96,7 +99,7 @@ class HokuyoEmulator(PtyDevice):
         elif cmd == b"VV":
             self.send(echo + _status(b"00") + _param_lines(VV) + b"\n")
         elif cmd == b"PP":
-            self.send(echo + _status(b"00") + _param_lines(PP) + b"\n")
+            self.send(echo + _status(b"00") + _param_lines(self.pp) + b"\n")
         elif cmd == b"II":
             state = {"MODL": "UTM-30LX", "LASR": "ON" if self.laser_on else "OFF",
                      "SCSP": "Initial(2400[rpm])", "MESM": "Measuring by Normal Mode",

@@ -81,3 +81,14 @@ def test_summary_and_interval() -> None:
     assert s["resets_ci95"] == pytest.approx(12.706 * 1.0, rel=1e-3)  # t(0.975, 1) x s / sqrt 2
     assert ci95(np.array([1.0])) == 0.0
     assert math.isfinite(s["mean_virtual_distance_between_resets_m"])
+
+
+def test_furnished_rooms_keep_the_walker_out_of_the_furniture() -> None:
+    for name in ("square-10-furnished", "l-shaped-furnished"):
+        plan = load_room(name)
+        assert plan.obstacles
+        ctrl = make_controller("apf-messinger", "imperceptible", plan)
+        r = simulate_run(plan, ctrl, make_path("random", 80.0, seed=2))
+        assert r.metrics["forced_resets"] == 0
+        assert plan.contains(r.real_xy).all()
+        assert r.metrics["min_wall_distance_m"] > 0.3

@@ -29,7 +29,8 @@ import numpy as np
 from freewalk.errors import RoomError
 from freewalk.sim.floorplan import FloorPlan, check_polygon
 
-BUILTIN_ROOMS = ("ballroom", "court", "hive", "corridor", "office", "l-shaped")
+BUILTIN_ROOMS = ("ballroom", "court", "hive", "corridor", "office", "l-shaped",
+                 "square-10-furnished", "l-shaped-furnished")
 _SQUARE = re.compile(r"^square-(\d+(?:\.\d+)?)$")
 _RECT = re.compile(r"^rect-(\d+(?:\.\d+)?)x(\d+(?:\.\d+)?)$")
 

@@ -1,0 +1,121 @@
+"""The dissertation's redirected-walking experiments (Ch. VI-C, Figures 73, 75, 77, 78), simulated.
+
+``potential-field`` with the dissertation's gains, the simulated UTM-30LX (1081
+beams), a walker that turns while walking (the experiments had a person), in the
+ballroom (48 x 15 m) and the basketball court, on the two instructions of the
+dissertation: "walk in a straight line" and "walk randomly".  The real path is
+drawn in blue and the virtual path in red over the room, as in the figures, and
+the script states how far the virtual path went (its extent from the start and
+how far beyond the walls it reached) and whether the real path needed a reset.
+
+The court: the walkable area of the built-in ``court`` is the 22 x 35 m court
+inside a 28 x 41 m hall; the laser sees the hall's walls and bleachers, not the
+painted lines, so the court is run twice: ``court`` (leaving the court lines
+counts as a forced reset) and ``court-hall`` (the hall floor up to the
+bleachers and walls is walkable, as the laser sees it).
+
+    .venv/bin/python benchmarks/dissertation_experiments.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from freewalk.redirect.registry import make_controller  # noqa: E402
+from freewalk.sim.floorplan import FloorPlan  # noqa: E402
+from freewalk.sim.paths import make_path  # noqa: E402
+from freewalk.sim.rdw import SimConfig, simulate_run  # noqa: E402
+from freewalk.sim.rooms import load_room  # noqa: E402
+from freewalk.sim.walkers import make_walker  # noqa: E402
+from freewalk.viz.paths import plot_paths  # noqa: E402
+
+OUT = ROOT / "benchmarks" / "results"
+
+
+def rooms() -> dict[str, tuple[FloorPlan, np.ndarray]]:
+    """Room and start pose [x, y, theta]: near one end, on the centre line, facing along it."""
+    court = load_room("court")
+    hall = FloorPlan(name="court-hall", walls=court.walls, obstacles=court.obstacles,
+                     description="the court's hall, walkable up to the walls and bleachers")
+    return {
+        "ballroom": (load_room("ballroom"), np.array([5.0, 7.5, 0.0])),
+        "court": (court, np.array([14.0, 8.0, math.pi / 2])),
+        "court-hall": (hall, np.array([14.0, 8.0, math.pi / 2])),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="shorter paths, 181 beams, one seed")
+    ap.add_argument("--seeds", type=int, default=5, help="random walks per room")
+    args = ap.parse_args()
+    beams = 181 if args.quick else 1081
+    seeds = 1 if args.quick else args.seeds
+    scale = 0.3 if args.quick else 1.0
+    t0 = time.time()
+    rows: list[dict[str, Any]] = []
+    for room, (plan, start) in rooms().items():
+        for kind in ("walk-straight", "walk-randomly"):
+            for limits in ("dissertation", "imperceptible"):
+                for seed in range(seeds if kind == "walk-randomly" else 1):
+                    vp = make_path(kind, make_path(kind).length_m * scale, seed=seed)
+                    for buffer in (0.5, 0.0):
+                        ctrl = make_controller("potential-field", limits, plan,
+                                               reset_buffer_m=buffer)
+                        r = simulate_run(plan, ctrl, vp, walker=make_walker("human"),
+                                         start=start, config=SimConfig(laser_beams=beams),
+                                         seed=seed)
+                        m = r.metrics
+                        fig = None
+                        if seed == 0 and buffer == 0.5:
+                            fig = OUT / f"dissertation_{room}_{kind}_{limits}.png"
+                            plot_paths(r.real_xy, r.virtual_xy, plan, fig, resets_xy=r.resets_xy,
+                                       title=(f"potential-field, {limits} limits, {room}, {kind}:"
+                                              f" real blue, virtual red\nvirtual path "
+                                              f"{m['virtual_distance_m']:.0f} m, reaches "
+                                              f"{m['virtual_max_beyond_walls_m']:.0f} m beyond"
+                                              f" the walls; resets {m['resets']}"))
+                        rows.append({
+                            "room": room, "path": kind, "limits": limits, "seed": seed,
+                            "reset_buffer_m": buffer, "laser_beams": beams,
+                            "start": [float(start[0]), float(start[1]),
+                                      math.degrees(float(start[2]))],
+                            "figure": None if fig is None else str(fig.relative_to(ROOT)),
+                            **{k: m[k] for k in (
+                                "virtual_distance_m", "real_distance_m", "resets",
+                                "forced_resets", "min_wall_distance_m", "mean_wall_distance_m",
+                                "virtual_extent_m", "virtual_max_beyond_walls_m",
+                                "real_left_room", "injected_rotation_deg",
+                                "peak_injected_rate_deg_s", "completed")},
+                        })
+    result = {"benchmark": "dissertation_experiments", "controller": "potential-field",
+              "walker": "human (turns while walking, 1 m/s)", "elapsed_s": time.time() - t0,
+              "machine_note": "shared with other processes during the run; loadavg "
+                              f"{os.getloadavg()}", "runs": rows}
+    name = "dissertation_experiments_quick.json" if args.quick else "dissertation_experiments.json"
+    write_text_atomic(OUT / name, json.dumps(result, indent=1))
+    print(f"{'room':10s} {'path':14s} {'limits':13s} seed buf  virt_m  extent_m beyond_m "
+          "resets forced min_wall_m")
+    for r in rows:
+        print(f"{r['room']:10s} {r['path']:14s} {r['limits']:13s} {r['seed']:4d} "
+              f"{r['reset_buffer_m']:.1f} {r['virtual_distance_m']:7.1f} "
+              f"{r['virtual_extent_m']:9.1f} {r['virtual_max_beyond_walls_m']:8.1f} "
+              f"{r['resets']:6d} {r['forced_resets']:6d} {r['min_wall_distance_m']:10.2f}")
+    print(f"elapsed {result['elapsed_s']:.0f} s; wrote {OUT / name}")
+
+
+if __name__ == "__main__":
+    main()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from freewalk.errors import ProtocolError
-from freewalk.geometry.quaternion import q_rotate
+from freewalk.geometry.quaternion import q_from_matrix, q_rotate, q_to_matrix
 from freewalk.sensors import microstrain_protocol as mp
 from freewalk.sensors.serial_link import LinkStats
 
@@ -87,3 +87,26 @@ def test_stream_resynchronises_and_counts_each_fault() -> None:
     ticks = [mp.parse_packet(p).timer_ticks - 1000 for p in got]
     assert ticks == [0, 1, 3, 5, 6]
     assert (stats.checksum_errors, stats.truncated, stats.garbage_bytes) == (1, 1, 6)
+
+
+@pytest.mark.parametrize("cmd", [0xCB, 0xCC])
+def test_batch_decoding_equals_the_per_packet_path(cmd: int) -> None:
+    rng = np.random.default_rng(4)
+    packets = []
+    for i in range(20):
+        q = rng.normal(size=4)
+        M = q_to_matrix(q / np.linalg.norm(q)).T
+        packets.append(mp.pack_packet(mp.RawPacket(cmd, rng.normal(size=3), rng.normal(size=3),
+                                                   rng.normal(size=3), 7 * i,
+                                                   M if cmd == 0xCC else None)))
+    rows = np.frombuffer(b"".join(packets), dtype=np.uint8).reshape(20, -1)
+    b = mp.decode_batch(rows)
+    for i, p in enumerate(packets):
+        s = mp.to_sample(mp.parse_packet(p), 0.0)
+        np.testing.assert_allclose(b.accel_m_s2[i], s.accel_m_s2, rtol=1e-12)
+        np.testing.assert_allclose(b.gyro_rad_s[i], s.gyro_rad_s, rtol=1e-12)
+        np.testing.assert_allclose(b.mag_t[i], s.mag_t, rtol=1e-12)  # type: ignore[arg-type]
+        assert b.timer_ticks[i] == 7 * i
+        if cmd == 0xCC:
+            assert b.R_enu_flu is not None and s.quaternion is not None
+            np.testing.assert_allclose(q_from_matrix(b.R_enu_flu[i]), s.quaternion, atol=1e-9)

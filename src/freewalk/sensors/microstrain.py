@@ -24,6 +24,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 from freewalk.errors import ConfigError, DeviceError, ProtocolError
+from freewalk.geometry.quaternion import q_from_matrix
 from freewalk.log import get_logger
 from freewalk.sensors import microstrain_protocol as mp
 from freewalk.sensors.messages import ImuSample
@@ -164,16 +165,18 @@ class MicrostrainDriver:
         data = self.link.read(timeout_s)
         if not data:
             return []
-        now = time.time()
-        out = []
-        for packet in self._stream.feed(data):
-            raw = mp.parse_packet(packet)
-            ticks_s = self._unwrap(raw.timer_ticks) / mp.TICKS_PER_S
-            if self._offset_s is None:
-                self._offset_s = now - ticks_s
-            out.append(mp.to_sample(raw, self._offset_s + ticks_s, self.config.frame_id))
-        self.stats.packets += len(out)
-        return out
+        rows = self._stream.feed_rows(data)
+        if not len(rows):
+            return []
+        b = mp.decode_batch(rows)
+        if self._offset_s is None:
+            self._offset_s = time.time() - self._unwrap(int(b.timer_ticks[0])) / mp.TICKS_PER_S
+        t = [self._offset_s + self._unwrap(int(x)) / mp.TICKS_PER_S for x in b.timer_ticks]
+        q = [None] * len(b) if b.R_enu_flu is None else [q_from_matrix(R) for R in b.R_enu_flu]
+        fid = self.config.frame_id
+        self.stats.packets += len(b)
+        return [ImuSample(t[i], b.accel_m_s2[i], b.gyro_rad_s[i], b.mag_t[i], q[i], fid)
+                for i in range(len(b))]
 
     def reconnect(self) -> None:
         self.link.close()

@@ -195,12 +195,47 @@ class TimerUnwrapper:
         return ticks + self.wraps * TIMER_WRAP
 
 
+@dataclass(frozen=True, eq=False)
+class PacketBatch:
+    """Many data packets decoded at once (columns), already in FLU and SI units."""
+
+    accel_m_s2: NDArray[np.float64]  # (k, 3)
+    gyro_rad_s: NDArray[np.float64]  # (k, 3)
+    mag_t: NDArray[np.float64]  # (k, 3)
+    timer_ticks: NDArray[np.int64]  # (k,)
+    R_enu_flu: NDArray[np.float64] | None = None  # (k, 3, 3), 0xCC only
+
+    def __len__(self) -> int:
+        return int(self.timer_ticks.shape[0])
+
+
+_FLU = np.array([1.0, -1.0, -1.0])  # FRD -> FLU on body vectors: (x, -y, -z)
+_P = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+def decode_batch(rows: NDArray[np.uint8]) -> PacketBatch:
+    """(k, size) valid packets -> PacketBatch (vectorised form of parse_packet + to_sample)."""
+    k, size = rows.shape
+    n_floats = (size - 7) // 4
+    f = np.frombuffer(np.ascontiguousarray(rows[:, 1:1 + 4 * n_floats]).tobytes(),
+                      dtype=">f4").astype(np.float64).reshape(k, n_floats)
+    ticks = np.frombuffer(np.ascontiguousarray(rows[:, size - 6:size - 2]).tobytes(),
+                          dtype=">u4").astype(np.int64)
+    R = None
+    if n_floats == 18:  # R_enu_flu = P M^T diag(1, -1, -1)
+        M = f[:, 9:18].reshape(k, 3, 3)
+        R = np.einsum("ij,nkj->nik", _P, M) * _FLU
+    return PacketBatch(accel_m_s2=f[:, 0:3] * (G * _FLU), gyro_rad_s=f[:, 3:6] * _FLU,
+                       mag_t=f[:, 6:9] * (GAUSS_T * _FLU), timer_ticks=ticks, R_enu_flu=R)
+
+
 class PacketStream:
     """Bytes in, valid data packets out; resynchronises after garbage, counts what it drops.
 
     In sync (the last packet ended here), a failed checksum is a corrupt packet when the next
     valid packet starts right after it, else a truncated one (the stream jumps to the next valid
-    packet); out of sync, skipped bytes are garbage.
+    packet); out of sync, skipped bytes are garbage.  Runs of aligned packets are checked in
+    one numpy step (the 1 kHz stream costs little CPU this way).
     """
 
     def __init__(self, data_cmd: int, stats: object) -> None:
@@ -209,37 +244,62 @@ class PacketStream:
         self.stats = stats  # a LinkStats (packets, checksum_errors, truncated, garbage_bytes)
         self._buf = bytearray()
         self._in_sync = True
+        self._weights = np.ones(self.size - 2, dtype=np.int64)
 
     def feed(self, data: bytes) -> list[bytes]:
+        return [bytes(r) for r in self.feed_rows(data)]
+
+    def feed_rows(self, data: bytes) -> NDArray[np.uint8]:
+        """The valid packets completed by data, as a (k, size) uint8 array."""
         buf = self._buf
         buf += data
-        out: list[bytes] = []
-        pos, n, size, cmd = 0, len(buf), self.size, self.cmd
-        while n - pos >= size:
-            if buf[pos] == cmd:
-                packet = bytes(buf[pos:pos + size])
-                if valid(packet):
-                    out.append(packet)
-                    pos += size
-                    self._in_sync = True
-                    continue
-                if self._in_sync:
-                    if n - pos < 2 * size:
-                        break  # decide corrupt vs truncated once the next packet is here
-                    nxt = self._next_valid(pos + 1, pos + 2 * size)
-                    if nxt is None or nxt == pos + size:
-                        self.stats.checksum_errors += 1  # type: ignore[attr-defined]
-                        self._in_sync = nxt is not None
-                        pos += size
-                    else:  # a valid packet starts inside or after a short one
-                        self.stats.truncated += 1  # type: ignore[attr-defined]
-                        pos = nxt
-                    continue
-            self.stats.garbage_bytes += 1  # type: ignore[attr-defined]
-            self._in_sync = False
-            pos += 1
+        chunks: list[NDArray[np.uint8]] = []
+        pos, size = 0, self.size
+        while len(buf) - pos >= size:
+            m = self._aligned_run(pos)
+            if m:
+                chunks.append(np.frombuffer(bytes(buf[pos:pos + m * size]),
+                                            dtype=np.uint8).reshape(m, size))
+                pos += m * size
+                self._in_sync = True
+                continue
+            nxt = self._skip_bad(pos)
+            if nxt is None:
+                break
+            pos = nxt
         del buf[:pos]
-        return out
+        if not chunks:
+            return np.zeros((0, size), dtype=np.uint8)
+        return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+
+    def _aligned_run(self, pos: int) -> int:
+        """How many valid packets follow one another from pos."""
+        size = self.size
+        k = (len(self._buf) - pos) // size
+        rows = np.frombuffer(bytes(self._buf[pos:pos + k * size]), dtype=np.uint8).reshape(k,
+                                                                                          size)
+        sums = (rows[:, :-2].astype(np.int64) @ self._weights) & 0xFFFF
+        ok = (rows[:, 0] == self.cmd) & (sums == rows[:, -2].astype(np.int64) * 256
+                                         + rows[:, -1])
+        bad = np.flatnonzero(~ok)
+        return int(k if bad.size == 0 else bad[0])
+
+    def _skip_bad(self, pos: int) -> int | None:
+        """Step over a bad packet or garbage at pos; None = wait for more bytes."""
+        buf, size, n = self._buf, self.size, len(self._buf)
+        if buf[pos] == self.cmd and self._in_sync:
+            if n - pos < 2 * size:
+                return None  # decide corrupt vs truncated once the next packet is here
+            nxt = self._next_valid(pos + 1, pos + 2 * size)
+            if nxt is None or nxt == pos + size:
+                self.stats.checksum_errors += 1  # type: ignore[attr-defined]
+                self._in_sync = nxt is not None
+                return pos + size
+            self.stats.truncated += 1  # type: ignore[attr-defined]
+            return nxt
+        self.stats.garbage_bytes += 1  # type: ignore[attr-defined]
+        self._in_sync = False
+        return pos + 1
 
     def _next_valid(self, lo: int, hi: int) -> int | None:
         """The first offset in [lo, hi) where a complete valid packet starts."""

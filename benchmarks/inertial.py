@@ -273,7 +273,17 @@ def main() -> None:
           f"(p90 {sp['streaming_p90_us_per_sample']:.2f}); batch "
           f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s")
     loco = res["locomotion_fidelity"]
-    print(f"Locomotion fidelity: {json.dumps(loco, default=str)[:2000]}")
+    if loco.get("available") and isinstance(loco.get("summary"), dict):
+        keys = ["distance_error_pct_mean_abs", "distance_error_pct_worst",
+                "turn90_yaw_error_deg_max", "signed_share", "head_yaw_rms_deg_mean"]
+        lrows = [{"variant": k, **{c: v.get(c, "") for c in keys}}
+                 for k, v in loco["summary"].items() if isinstance(v, dict)]
+        print(table("Locomotion fidelity (benchmarks/locomotion_fidelity.py, helper I2)",
+                    lrows, ["variant", *keys]))
+        print(f"  locomotion streaming cost: {loco.get('streaming_cost')}; "
+              f"10-min session: {loco.get('session')}")
+    else:
+        print(f"Locomotion fidelity: not available ({loco.get('reason')})")
     print(f"Machine: {res['machine']}")
     write_text_atomic(OUT, json.dumps(res, indent=2, default=float) + "\n")
     print(f"wrote {OUT}")

@@ -189,3 +189,43 @@ def test_config_is_validated() -> None:
     from freewalk.locomotion.foot import FootConfig
     with pytest.raises(ConfigError):
         LocomotionInterface(LocomotionConfig(foot=FootConfig(yaw_clamp="nope")))
+
+
+def _stream(foot: ImuSeries, head: ImuSeries | None, t: np.ndarray) -> list[LocomotionFrame]:
+    """Feed in arrival order (NaN times first), as run_locomotion does."""
+    loco = LocomotionInterface()
+    tf = [x if math.isfinite(x) else -math.inf for x in foot.t_s]
+    th = [] if head is None else [x if math.isfinite(x) else -math.inf for x in head.t_s]
+    i = j = 0
+    out = []
+    for tk in t:
+        while True:
+            a = tf[i] if i < len(tf) else math.inf
+            b = th[j] if j < len(th) else math.inf
+            if min(a, b) > tk:
+                break
+            if a <= b:
+                loco.feed_foot(foot.sample(i))
+                i += 1
+            else:
+                assert head is not None
+                loco.feed_head(head.sample(j))
+                j += 1
+        out.append(loco.frame(tk))
+    return out
+
+
+def test_streaming_equals_batch_on_corrupt_input() -> None:
+    w = simulate_walk("turns90", seed=15)
+    t_s = w.foot.t_s.copy()
+    acc = w.foot.accel_m_s2.copy()
+    t_s[500] = np.nan                     # a NaN time
+    t_s[900] = t_s[899]                   # a repeat
+    t_s[1300] = t_s[1200]                 # back in time
+    acc[1700] = np.nan                    # a NaN reading
+    acc[2100:2110] = 1e3                  # saturated junk
+    foot = ImuSeries(t_s, acc, w.foot.gyro_rad_s, w.foot.mag_t, None, "foot_imu")
+    head = ImuSeries(w.head.t_s, w.head.accel_m_s2, w.head.gyro_rad_s, w.head.mag_t, None,
+                     "head_imu")                 # no device orientation: the head filter
+    t = np.arange(0.0, 15.0, 1.0 / 60.0)
+    assert _stream(foot, head, t) == run_locomotion(foot, head, t)

@@ -18,15 +18,18 @@ The step functions are pure over small NamedTuple states; this class only holds 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from freewalk.errors import InputError
-from freewalk.inertial.complementary import ComplementaryConfig, ComplementaryFilter
-from freewalk.inertial.gait import GaitConfig, GaitPhaseDetector
+from freewalk.inertial.complementary import (
+    ComplementaryConfig,
+    ComplementaryFilter,
+    complementary_batch,
+)
+from freewalk.inertial.gait import GaitConfig, GaitPhaseDetector, detect_stance
 from freewalk.locomotion.foot import DIRECTIONS, FootConfig, FootState, foot_step, quat_yaw
 from freewalk.locomotion.head import HeadConfig, HeadState, head_step
 from freewalk.sensors.messages import ImuSample, ImuSeries
@@ -105,16 +108,18 @@ class LocomotionInterface:
         """One foot-IMU sample (FLU, specific force); bad or repeated ones are counted."""
         a = sample.accel_m_s2
         g = sample.gyro_rad_s
-        self._foot(sample, self._gait.update(sample), (float(g[0]), float(g[1]),
-                   float(g[2])), (float(a[0]), float(a[1]), float(a[2])))
-
-    def _foot(self, sample: ImuSample, in_stance: bool, gyro: tuple[float, float, float],
-              accel: tuple[float, float, float]) -> None:
-        self.counts["foot"] += 1
+        in_stance = self._gait.update(sample)
         q = self._ori.update_tuple(sample, in_stance)
-        t = sample.t_s
-        if math.isnan(q[0]) or not (math.isfinite(t) and all(map(math.isfinite, accel))
-                                     and all(map(math.isfinite, gyro))):
+        self.foot_core(sample.t_s, in_stance, q, (float(g[0]), float(g[1]), float(g[2])),
+                       (float(a[0]), float(a[1]), float(a[2])))
+
+    def foot_core(self, t: float, in_stance: bool, q: Quat, gyro: tuple[float, float, float],
+                  accel: tuple[float, float, float]) -> None:
+        """The foot mechanism on a sample whose phase and orientation are known."""
+        self.counts["foot"] += 1
+        # one finiteness test for all: a NaN or an infinity anywhere makes the sum non-finite
+        if math.isnan(q[0]) or not math.isfinite(t + accel[0] + accel[1] + accel[2] + gyro[0]
+                                                 + gyro[1] + gyro[2]):
             self.counts["foot_dropped"] += 1
             return
         dt = t - self._t_foot if not math.isnan(self._t_foot) else 0.0
@@ -128,14 +133,17 @@ class LocomotionInterface:
 
     def feed_head(self, sample: ImuSample) -> None:
         """One head-IMU sample; uses ``sample.quaternion`` when the device provides one."""
-        self.counts["head"] += 1
-        t = sample.t_s
         if sample.quaternion is not None:
             qa = sample.quaternion
             q: Quat = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
         else:
             q = self._head_ori.update_tuple(sample, False)
-        if not (math.isfinite(t) and all(map(math.isfinite, q))):
+        self.head_core(sample.t_s, q)
+
+    def head_core(self, t: float, q: Quat) -> None:
+        """The head mechanism on a sample whose orientation is known."""
+        self.counts["head"] += 1
+        if not math.isfinite(t + q[0] + q[1] + q[2] + q[3]):
             self.counts["head_dropped"] += 1
             return
         dt = t - self._t_head if not math.isnan(self._t_head) else 0.0
@@ -173,38 +181,49 @@ class LocomotionInterface:
 
 def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: ArrayLike,
                    config: LocomotionConfig | None = None) -> list[LocomotionFrame]:
-    """The batch helper: feed both series in time order, one frame per frame time.
+    """The batch helper: both series in time order, one frame per frame time.
 
     At each frame time every sample with t <= frame time has been fed (foot before head
-    at equal times).  Frame times must be non-decreasing.
+    at equal times), exactly as the streaming interface would see them; the gait phase and
+    the orientation filters run vectorised / in one pass first (the same rules, sample for
+    sample), then the mechanisms.  Frame times must be finite and non-decreasing.
     """
     ft = np.asarray(frame_times_s, dtype=float)
     if ft.ndim != 1 or not np.all(np.isfinite(ft)) or np.any(np.diff(ft) < 0):
         raise InputError("frame times must be a finite, non-decreasing 1-D sequence")
     loco = LocomotionInterface(config)
-    fsamples = _samples(foot)
-    hsamples = _samples(head) if head is not None else []
-    # a non-finite time sorts first; the streaming path then drops and counts it
+    cfg = loco.config
+    # the gait detector never steps back in time (a NaN time holds the last one)
+    t_clean = np.fmax.accumulate(np.where(np.isfinite(foot.t_s), foot.t_s, np.nan))
+    t_clean = np.where(np.isnan(t_clean), -np.inf, t_clean)
+    stance = detect_stance(ImuSeries(t_clean, foot.accel_m_s2, foot.gyro_rad_s), cfg.gait)
+    q_foot = complementary_batch(foot, stance, cfg.orientation).tolist()
+    acc, gyr, st = foot.accel_m_s2.tolist(), foot.gyro_rad_s.tolist(), stance.tolist()
+    q_head: list[list[float]] = []
+    if head is not None and len(head):
+        q_head = (head.quaternion.tolist() if head.quaternion is not None else
+                  complementary_batch(head, np.zeros(len(head), dtype=bool),
+                                      cfg.head_filter).tolist())
+    # a non-finite time sorts first; the mechanisms then drop and count it
     tf = [t if math.isfinite(t) else -math.inf for t in foot.t_s.tolist()]
     th = [] if head is None else [t if math.isfinite(t) else -math.inf
                                   for t in head.t_s.tolist()]
+    raw_tf, raw_th = foot.t_s.tolist(), [] if head is None else head.t_s.tolist()
     i = j = 0
+    nf, nh = len(tf), len(th)
     out: list[LocomotionFrame] = []
     for t in ft.tolist():
         while True:
-            nf = tf[i] if i < len(tf) else math.inf
-            nh = th[j] if j < len(th) else math.inf
-            if min(nf, nh) > t:
+            a = tf[i] if i < nf else math.inf
+            b = th[j] if j < nh else math.inf
+            if (a if a < b else b) > t:
                 break
-            if nf <= nh:
-                loco.feed_foot(fsamples[i])
+            if a <= b:
+                loco.foot_core(raw_tf[i], st[i], tuple(q_foot[i]), tuple(gyr[i]),
+                               tuple(acc[i]))
                 i += 1
             else:
-                loco.feed_head(hsamples[j])
+                loco.head_core(raw_th[j], tuple(q_head[j]))  # type: ignore[arg-type]
                 j += 1
         out.append(loco.frame(t))
     return out
-
-
-def _samples(series: ImuSeries) -> Sequence[ImuSample]:
-    return [series.sample(i) for i in range(len(series))]

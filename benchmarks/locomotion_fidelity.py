@@ -1,0 +1,302 @@
+"""Locomotion fidelity: the foot/head interface (Ch. V) on synthetic walks against the truth.
+
+For every named walk script and seed, the simulated walker's foot IMU (3DM-GX3-25 model,
+200 Hz) and head IMU (InertiaCube2+ model, 100 Hz) go through ``run_locomotion`` at 60
+display frames per second.  Measured, per interface variant on the same walks:
+
+* virtual distance (summed per-frame moves) against the true distance (the instrumented
+  foot's footprint-to-footprint moves, and the body's path length);
+* body yaw error after each 90-degree turn (the virtual yaw change across the turn
+  segment against the true one);
+* the share of correctly signed forward / backward / left / right steps (in-place steps
+  of a turn on the spot carry no direction and are not counted);
+* head yaw relative to the body: RMS error against the truth;
+* time per IMU sample of the streaming API (median, per feed call), and the batch time
+  and synthesis time of a 10-minute session (200 Hz foot + 100 Hz head).
+
+Variants: ``freewalk`` (defaults), ``literal`` (the dissertation read literally: the
+current foot yaw in eq. 5.5 and the 600 deg/s clamp dropping the excess), ``no-drift-rm``
+(without the opposite-sign removal), and ``foot-only`` / ``literal-foot`` (the same without
+the head IMU, so without the head/body discrepancy correction of eq. 5.16-5.20).
+
+    .venv/bin/python benchmarks/locomotion_fidelity.py           # 5 seeds per script
+    .venv/bin/python benchmarks/locomotion_fidelity.py --quick   # 1 seed, short timing
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from freewalk.geometry.quaternion import q_to_euler  # noqa: E402
+from freewalk.locomotion.foot import FootConfig  # noqa: E402
+from freewalk.locomotion.interface import (  # noqa: E402
+    LocomotionConfig,
+    LocomotionFrame,
+    LocomotionInterface,
+    run_locomotion,
+)
+from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from freewalk.sim.gait import WalkingPerson  # noqa: E402
+from freewalk.sim.walks import SCRIPT_NAMES, SyntheticWalk, simulate_walk  # noqa: E402
+
+OUT = ROOT / "benchmarks" / "results" / "locomotion_fidelity.json"
+FRAME_HZ = 60.0
+LITERAL = LocomotionConfig(foot=FootConfig(swing_yaw="current", yaw_clamp="drop"))
+VARIANTS: dict[str, tuple[LocomotionConfig, bool]] = {   # config, feed the head IMU
+    "freewalk": (LocomotionConfig(), True),
+    "literal": (LITERAL, True),
+    "no-drift-rm": (LocomotionConfig(foot=FootConfig(constrain_signs=False)), True),
+    "foot-only": (LocomotionConfig(), False),
+    "literal-foot": (LITERAL, False),
+}
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def evaluate(w: SyntheticWalk, frames: list[LocomotionFrame]) -> dict[str, Any]:
+    """Fidelity figures of one walk."""
+    t = np.array([f.t_s for f in frames])
+    virt = float(sum(math.hypot(*f.delta_world_xy_m) for f in frames))
+    foot_true = w.footprint_length_m()
+    body_true = w.body_path_length_m()
+    # step signs: the final direction the interface gave each swing
+    by_step: dict[int, str] = {}
+    for f in frames:
+        if f.n_steps:
+            by_step[f.n_steps] = f.step_direction
+    got = [by_step[k] for k in sorted(by_step)]
+    signed = [(s.direction, g) for s, g in zip(w.steps, got, strict=False)
+              if s.direction != "in_place"]
+    # yaw change across each turn (consecutive turn segments merged), from 0.5 s before
+    # it to the end of the standing segment after it (or 1.5 s into the walk after it) ...
+    yaw_v = np.unwrap([f.body_yaw_rad for f in frames])
+    yaw_t = np.unwrap(w.truth.body_pose[:, 2])
+    turn_err, turn_true = [], []
+    st = w.truth.in_stance
+    starts = w.truth.t_foot_s[1:][st[1:] & ~st[:-1]]
+    ends = w.truth.t_foot_s[1:][~st[1:] & st[:-1]]
+    for t0, t1 in _turns(w.truth.segments):
+        # ... at the middle of the first stance that begins after t1 (a foot in the air
+        # has not reported its new yaw yet), or t1 if the foot is already standing there
+        k = int(np.searchsorted(starts, t1))
+        standing = st[min(int(np.searchsorted(w.truth.t_foot_s, t1)), len(st) - 1)]
+        if not standing and k < len(starts):
+            e = ends[ends > starts[k]]
+            t1 = 0.5 * (starts[k] + (e[0] if e.size else w.truth.t_foot_s[-1]))
+        a, b = np.searchsorted(t, [t0 - 0.5, min(t1, t[-1])])
+        b = min(b, len(t) - 1)
+        ta, tb = np.searchsorted(w.truth.t_foot_s, [t[a], t[b]])
+        tb = min(tb, len(yaw_t) - 1)
+        turn_true.append(math.degrees(yaw_t[tb] - yaw_t[ta]))
+        turn_err.append(math.degrees(abs((yaw_v[b] - yaw_v[a]) - (yaw_t[tb] - yaw_t[ta]))))
+    # head yaw: relative to the (continuous) true body, relative to the true foot (the
+    # dissertation's stand-in for the body), and the world yaw the user sees (D + Y)
+    skip = int(FRAME_HZ)
+    hy = np.array([f.head_yaw_rel_body_rad for f in frames])
+    truth_hy = np.interp(t, w.truth.t_head_s, w.truth.head_yaw_rel_body_rad)
+    herr = np.degrees([_wrap(v) for v in (hy - truth_hy)[skip:]])
+    head_yaw = np.unwrap(q_to_euler(w.truth.head_q)[:, 2])
+    foot_yaw = np.unwrap(q_to_euler(w.truth.foot_q)[:, 2])
+    h_t = np.interp(t, w.truth.t_head_s, head_yaw)
+    f_t = np.interp(t, w.truth.t_foot_s, foot_yaw)
+    ferr = np.degrees([_wrap(v) for v in (hy - (h_t - f_t))[skip:]])
+    world_v = np.unwrap([f.body_yaw_rad + f.head_yaw_rel_body_rad for f in frames])
+    werr = np.degrees([_wrap(v) for v in ((world_v - world_v[0]) - (h_t - h_t[0]))[skip:]])
+    return {
+        "script": w.script.name, "seed": w.seed,
+        "true_footprint_distance_m": foot_true, "true_body_distance_m": body_true,
+        "virtual_distance_m": virt,
+        "distance_error_pct_footprints": 100.0 * (virt / foot_true - 1.0) if foot_true else 0.0,
+        "distance_error_pct_body": 100.0 * (virt / body_true - 1.0) if body_true else 0.0,
+        "steps_true": len(w.steps), "steps_detected": len(got),
+        "signed_steps": len(signed), "signed_correct": sum(a == b for a, b in signed),
+        "turn_yaw_errors_deg": turn_err, "turn_true_deg": turn_true,
+        "head_yaw_rms_deg": _rms(herr), "head_yaw_vs_foot_rms_deg": _rms(ferr),
+        "head_world_yaw_rms_deg": _rms(werr),
+    }
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if np.size(x) else 0.0
+
+
+def _turns(segments: tuple[tuple[float, float, str], ...]) -> list[tuple[float, float]]:
+    """(start, evaluation time) of each run of consecutive "turn" segments: the end of a
+    standing segment that follows (the foot has settled), else 1.5 s after the turn."""
+    out: list[tuple[float, float]] = []
+    prev_turn = False
+    for k, (t0, t1, label) in enumerate(segments):
+        if label == "turn":
+            nxt = segments[k + 1] if k + 1 < len(segments) else None
+            t_eval = nxt[1] - 1e-6 if nxt is not None and nxt[2] == "stand" else t1 + 1.5
+            out[-1:] = [(out[-1][0], t_eval)] if prev_turn else [*out[-1:], (t0, t_eval)]
+        prev_turn = label == "turn"
+    return out
+
+
+def streaming_cost_us(w: SyntheticWalk) -> dict[str, float]:
+    """Median and 95th percentile cost of one feed call, per sensor (µs)."""
+    loco = LocomotionInterface()
+    foot = [w.foot.sample(i) for i in range(len(w.foot))]
+    head = [w.head.sample(i) for i in range(len(w.head))]
+    tf: list[float] = []
+    th: list[float] = []
+    clock = time.perf_counter_ns
+    j = 0
+    for s in foot:
+        while j < len(head) and head[j].t_s <= s.t_s:
+            c0 = clock()
+            loco.feed_head(head[j])
+            th.append((clock() - c0) / 1e3)
+            j += 1
+        c0 = clock()
+        loco.feed_foot(s)
+        tf.append((clock() - c0) / 1e3)
+    both = tf + th
+    return {"foot_median_us": statistics.median(tf), "head_median_us": statistics.median(th),
+            "all_median_us": statistics.median(both),
+            "all_p95_us": float(np.percentile(both, 95))}
+
+
+def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
+    """Closed-loop synthesis of a session with changing commands, then the batch pass."""
+    rng = np.random.default_rng(seed)
+    person = WalkingPerson(seed, 200.0, 100.0)
+    n = int(minutes * 60 * FRAME_HZ)
+    foot, head = [], []
+    c0 = time.perf_counter()
+    speed = turn = look = 0.0
+    for k in range(n):
+        if k % int(3 * FRAME_HZ) == 0:   # a new command every 3 s
+            speed = float(rng.choice([0.0, 0.8, 1.2, 1.4]))
+            turn = float(rng.uniform(-0.6, 0.6)) if rng.uniform() < 0.5 else 0.0
+            look = float(rng.uniform(-0.5, 0.5))
+        st = person.advance(1.0 / FRAME_HZ, speed, turn, look)
+        foot.extend(st.foot)
+        head.extend(st.head)
+    synth_s = time.perf_counter() - c0
+    from freewalk.sensors.messages import ImuSeries
+
+    fs, hs = ImuSeries.from_samples(foot), ImuSeries.from_samples(head)
+    c0 = time.perf_counter()
+    run_locomotion(fs, hs, np.arange(0.0, fs.t_s[-1], 1.0 / FRAME_HZ))
+    batch_s = time.perf_counter() - c0
+    return {"minutes": minutes, "foot_samples": len(foot), "head_samples": len(head),
+            "synthesis_s": synth_s, "batch_locomotion_s": batch_s}
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Every script x seed x variant; returns the results (also for benchmarks/inertial.py)."""
+    seeds = [1] if quick else [1, 2, 3, 4, 5]
+    rows: dict[str, list[dict[str, Any]]] = {v: [] for v in VARIANTS}
+    walks = [simulate_walk(name, seed=s) for name in SCRIPT_NAMES for s in seeds]
+    for w in walks:
+        t = np.arange(0.0, w.foot.t_s[-1] + 1e-9, 1.0 / FRAME_HZ)
+        for v, (cfg, use_head) in VARIANTS.items():
+            head = w.head if use_head else None
+            rows[v].append(evaluate(w, run_locomotion(w.foot, head, t, cfg)))
+    summary = {v: {**summarize(r), "head_fed": VARIANTS[v][1]} for v, r in rows.items()}
+    cost = streaming_cost_us(walks[0])
+    timing = session_timing(1.0 if quick else 10.0)
+    load = os.getloadavg()
+    return {
+        "benchmark": "locomotion_fidelity", "quick": quick, "seeds": seeds,
+        "scripts": list(SCRIPT_NAMES), "frame_rate_hz": FRAME_HZ,
+        "summary": summary, "walks": rows, "streaming_cost": cost, "session": timing,
+        "targets": {"distance_error_pct_abs_max": 3.0, "signed_steps_share": 1.0,
+                    "turn_yaw_error_deg_max": 3.0, "streaming_median_us_max": 20.0,
+                    "batch_10min_s_max": 2.0},
+        "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                    "cpus": os.cpu_count(), "loadavg_1_5_15": list(load),
+                    "note": "shared machine: other helpers' processes ran at the same time"},
+    }
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    d = [r["distance_error_pct_footprints"] for r in rows]
+    db = [r["distance_error_pct_body"] for r in rows]
+    turns = [e for r in rows for e in r["turn_yaw_errors_deg"]]
+    t90 = [e for r in rows for e, tt in zip(r["turn_yaw_errors_deg"], r["turn_true_deg"],
+                                            strict=True) if abs(abs(tt) - 90.0) < 10.0]
+    n_signed = sum(r["signed_steps"] for r in rows)
+    ok = sum(r["signed_correct"] for r in rows)
+    head = [r["head_yaw_rms_deg"] for r in rows]
+    return {
+        "walks": len(rows),
+        "distance_error_pct_mean_abs": float(np.mean(np.abs(d))),
+        "distance_error_pct_worst": float(max(d, key=abs)),
+        "distance_error_pct_body_worst": float(max(db, key=abs)),
+        "turns": len(turns),
+        "turn_yaw_error_deg_mean": float(np.mean(turns)) if turns else 0.0,
+        "turn_yaw_error_deg_max": float(np.max(turns)) if turns else 0.0,
+        "turns_90": len(t90),
+        "turn90_yaw_error_deg_max": float(np.max(t90)) if t90 else 0.0,
+        "signed_steps": n_signed, "signed_correct": ok,
+        "signed_share": ok / n_signed if n_signed else 1.0,
+        "steps_detected_minus_true": sum(r["steps_detected"] - r["steps_true"] for r in rows),
+        "head_yaw_rms_deg_mean": float(np.mean(head)),
+        "head_yaw_rms_deg_max": float(np.max(head)),
+        "head_yaw_vs_foot_rms_deg_mean": float(np.mean([r["head_yaw_vs_foot_rms_deg"]
+                                                        for r in rows])),
+        "head_world_yaw_rms_deg_mean": float(np.mean([r["head_world_yaw_rms_deg"]
+                                                      for r in rows])),
+    }
+
+
+def print_table(res: dict[str, Any]) -> None:
+    print(f"locomotion fidelity ({'quick' if res['quick'] else 'full'}; seeds {res['seeds']}; "
+          f"{len(res['scripts'])} scripts, {res['frame_rate_hz']:.0f} Hz frames)")
+    hdr = (f"{'variant':<12} {'walks':>5} {'dist err % |mean| worst':>24} {'vs body worst':>13} "
+           f"{'90-deg turn err max':>19} {'all turns mean|max':>19} {'signed steps':>13} "
+           f"{'head yaw RMS rel body|rel foot|world':>37}")
+    print(hdr)
+    print("-" * len(hdr))
+    for v, s in res["summary"].items():
+        print(f"{v:<12} {s['walks']:>5} "
+              f"{s['distance_error_pct_mean_abs']:>12.2f} {s['distance_error_pct_worst']:>+11.2f} "
+              f"{s['distance_error_pct_body_worst']:>+13.2f} "
+              f"{s['turn90_yaw_error_deg_max']:>12.2f} ({s['turns_90']:>3}) "
+              f"{s['turn_yaw_error_deg_mean']:>9.2f} |{s['turn_yaw_error_deg_max']:>7.2f} "
+              f"{s['signed_correct']:>6}/{s['signed_steps']:<6} "
+              + (f"{s['head_yaw_rms_deg_mean']:>15.2f} |"
+                 f"{s['head_yaw_vs_foot_rms_deg_mean']:>7.2f} |"
+                 f"{s['head_world_yaw_rms_deg_mean']:>6.2f}" if s["head_fed"] else
+                 f"{'(no head IMU)':>31}"))
+    c = res["streaming_cost"]
+    ss = res["session"]
+    print(f"streaming cost per sample: foot {c['foot_median_us']:.1f} us, head "
+          f"{c['head_median_us']:.1f} us (median), all p95 {c['all_p95_us']:.1f} us")
+    print(f"{ss['minutes']:.0f}-minute session: synthesis {ss['synthesis_s']:.2f} s, batch "
+          f"locomotion {ss['batch_locomotion_s']:.2f} s ({ss['foot_samples']} foot + "
+          f"{ss['head_samples']} head samples)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="one seed, a 1-minute session")
+    args = ap.parse_args()
+    res = run(quick=args.quick)
+    print_table(res)
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(OUT, json.dumps(res, indent=1) + "\n")
+    print(f"wrote {OUT.relative_to(ROOT)}")
+
+
+if __name__ == "__main__":
+    main()

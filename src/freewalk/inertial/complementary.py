@@ -15,9 +15,11 @@ with q_FQA' = -q_FQA when q_FQA . q_w < 0 (the q / -q hemisphere check: both are
 the same rotation, and the linear blend must not cross the double cover).  The
 gain adapts to the gait phase: high in stance (the foot is still, so the
 accelerometer sees only gravity), low in swing.  The dissertation gives no values
-for k; the defaults below are our choice (time constants 0.1 s in stance, 20 s in
-swing), made parameters.  Without a magnetometer FQA's yaw is taken from q_w, so
-yaw is pure gyro integration.
+for k; the defaults below are our choice, made parameters: a time constant of 0.1 s
+in stance and k = 0 in swing (the lowest gain: gyro only, because in swing the
+accelerometer measures the foot's motion; on the synthetic walks even k = 0.05/s
+raised the tilt error from 0.07 to 0.3 deg RMS).  Without a magnetometer FQA's yaw
+is taken from q_w, so yaw is pure gyro integration.
 
 All in our frames: q maps the FLU sensor into ENU; accel is the specific force
 (+g up at rest).  ``complementary_step`` is the pure step function,
@@ -44,7 +46,7 @@ class ComplementaryConfig:
     """Gains and limits of the adaptive complementary filter.
 
     gain_stance_per_s / gain_swing_per_s: k of Fig. 18 (1/s) in stance and swing
-    ("higher in stance, lower in swing", Ch. II-B; values are ours).
+    ("higher in stance, lower in swing", Ch. II-B; values are ours, 0 = gyro only).
     use_mag: let the magnetometer set yaw (else yaw = gyro only).
     mag_ref: the reference field in ENU (only its horizontal direction matters;
     default magnetic north = +y, i.e. no declination).
@@ -52,7 +54,7 @@ class ComplementaryConfig:
     """
 
     gain_stance_per_s: float = 10.0
-    gain_swing_per_s: float = 0.05
+    gain_swing_per_s: float = 0.0
     use_mag: bool = True
     mag_ref: tuple[float, float, float] = MAG_NORTH_ENU
     max_dt_s: float = 0.5

@@ -7,8 +7,9 @@ Method: each emulator runs in its own process (``freewalk emulate``), so only th
 work is measured here: this process has no threads, and its CPU time (time.process_time:
 user + system) over a wall-clock window is the driver's share of a core.  The driver loop is
 the one ``freewalk record`` uses: wait for input with select, read what is there, decode; with
-a minimum wake-up period (0 ms = wake on every byte that arrives; 5 ms = record's setting, which
-lets bytes gather into fewer, larger reads).  "Keeps up" = the received rate is >= 98% of the
+a minimum wake-up period (0 ms = wake on every byte that arrives; 5 ms = the default of the
+drivers' ``scans()`` / ``samples()`` and of ``record``, which lets bytes gather into fewer,
+larger reads).  "Keeps up" = the received rate is >= 98% of the
 emulator's rate with nothing dropped.  Side by side on the same stream: the SCIP decoder as
 vectorised numpy (ours) vs a per-character pure-Python loop (as simple drivers do), per scan.
 Finally the whole ``record`` pipeline (both devices + MCAP writing) is measured the same way.

@@ -46,6 +46,7 @@ class MicrostrainConfig:
     reconnect: bool = True
     reconnect_timeout_s: float = 5.0
     frame_id: str = "foot_imu"
+    min_period_s: float = 0.005  # blocking reads wake at most every 5 ms (CPU: see benchmark)
 
     @property
     def decimation(self) -> int:
@@ -195,7 +196,12 @@ class MicrostrainDriver:
     def samples(self, duration_s: float | None = None) -> Iterator[ImuSample]:
         """Samples until duration_s (or forever); reconnects after an unplug when configured."""
         end = None if duration_s is None else time.monotonic() + duration_s
+        last = 0.0
         while end is None or time.monotonic() < end:
+            now = time.monotonic()
+            if now - last < self.config.min_period_s:  # let bytes gather: fewer, larger reads
+                time.sleep(self.config.min_period_s - (now - last))
+            last = time.monotonic()
             try:
                 yield from self.poll(0.05)
             except DeviceError:

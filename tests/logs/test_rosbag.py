@@ -119,7 +119,9 @@ def test_ros1_round_trip(tmp_path: Path) -> None:
 def test_real_demo_bag_with_malformed_index(shared_data: Path) -> None:
     log = load_laser_log(shared_data / "rosbag" / "scan_tools-demo.bag")
     assert log.meta["reader"] == "linear-scan"  # rosbags' indexed reader rejects it
-    assert len(log.scans) > 200
+    assert log.meta["bad_index_records"] == 2 and log.meta["truncated"] is False
+    assert "rosbag reindex" in str(log.meta["index_error"])
+    assert len(log.scans) == 360  # every scan in both chunks
     s = log.scans[0]
     assert s.n_beams == 681
     assert 230 < np.rad2deg(s.angle_max_rad - s.angle_min_rad) < 245

@@ -109,7 +109,8 @@ def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
         msgs = list(_iter_anyreader(p))
         return iter(msgs), {"reader": "rosbags"}
     except Exception as first:  # rosbags raises many types here (even AssertionError)
-        reason = f"{type(first).__name__}: {first}".strip(": ")
+        reason = (f"{type(first).__name__}: {first}" if str(first)
+                  else f"{type(first).__name__} in rosbags' indexed reader")
     try:
         bag = _raw_scan(p)
     except FormatError:
@@ -120,11 +121,15 @@ def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
     if not bag.messages:
         raise FormatError(f"unreadable bag ({reason}) and a linear scan found no messages; "
                           + REPAIR_HINT, path=path)
+    if bag.bad_index_records:
+        reason = (f"its index is malformed: {bag.bad_index_records} index records with a wrong "
+                  f"length; {REPAIR_HINT}")
     log.warning("%s: rosbags rejected the bag (%s); read %d messages by a linear scan%s",
                 path, reason, len(bag.messages),
                 " (the file ends inside a record: data after it is lost)" if bag.truncated else "")
     return _iter_scanned(bag), {"reader": "linear-scan", "index_error": reason,
-                                "truncated": bag.truncated}
+                                "truncated": bag.truncated,
+                                "bad_index_records": bag.bad_index_records}
 
 
 # --------------------------------------------------------------------------- public reading

@@ -5,8 +5,11 @@ Two cases come up in practice:
 - a ROS 2 MCAP recording whose process was killed: the file ends after the last flushed chunk,
   with no summary or footer (freewalk's BagWriter closes a chunk every flush so the data up to
   the last flush is complete records);
-- a ROS 1 bag whose index is malformed (``../shared/data/rosbag/scan_tools-demo.bag``): the
-  chunks and connection records are intact, the index records at the end are not.
+- a ROS 1 bag whose index is malformed (``../shared/data/rosbag/scan_tools-demo.bag``): its
+  chunks and connection records are intact, but its index-data records (op 0x04, version 1)
+  give a data length of 20 bytes per entry where the format has 12 (u64 time + u32 offset),
+  so a reader that trusts the length lands in the middle of the next chunk.  The scan takes
+  the length from the entry count instead, and counts such records.
 
 Both formats are a flat sequence of length-prefixed records, so a linear scan recovers every
 complete record and stops at the first incomplete one.  The scan yields raw (serialized)
@@ -34,6 +37,7 @@ class RawBag:
     messages: list[tuple[int, int, bytes]] = field(default_factory=list)
     truncated: bool = False  # the file ended inside a record
     serialization: str = "cdr"  # "cdr" (ROS 2) or "ros1"
+    bad_index_records: int = 0  # ROS 1 index records whose length disagrees with their count
 
 
 # ---------------------------------------------------------------------------------- MCAP
@@ -121,11 +125,16 @@ def _ros1_records(buf: bytes, pos: int, bag: RawBag) -> bool:
             return False
         hdr = _ros1_fields(buf[pos + 4:pos + 4 + hlen])
         (dlen,) = struct.unpack_from("<I", buf, pos + 4 + hlen)
+        op = hdr.get("op", b"\x00")[:1]
+        if op == b"\x04" and hdr.get("ver") == b"\x01\x00\x00\x00" and "count" in hdr:
+            expected = 12 * struct.unpack("<I", hdr["count"])[0]  # (time u64, offset u32) each
+            if dlen != expected:  # the malformed index of scan_tools-demo.bag (20 per entry)
+                bag.bad_index_records += 1
+                dlen = expected
         data_start = pos + 8 + hlen
         if data_start + dlen > len(buf):
             return False
         data = buf[data_start:data_start + dlen]
-        op = hdr.get("op", b"\x00")[:1]
         if op == b"\x05":  # chunk
             _ros1_chunk(hdr, data, bag)
         elif op == b"\x07":  # connection: data is a header with topic, type, md5sum, ...

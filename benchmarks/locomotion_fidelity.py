@@ -89,16 +89,15 @@ def evaluate(w: SyntheticWalk, frames: list[LocomotionFrame]) -> dict[str, Any]:
     yaw_t = np.unwrap(w.truth.body_pose[:, 2])
     turn_err, turn_true = [], []
     st = w.truth.in_stance
-    starts = w.truth.t_foot_s[1:][st[1:] & ~st[:-1]]
-    ends = w.truth.t_foot_s[1:][~st[1:] & st[:-1]]
+    tt = w.truth.t_foot_s
+    edges = np.flatnonzero(np.diff(np.r_[0, st.astype(np.int8), 0]))
+    runs = tt[np.minimum(edges, len(tt) - 1)].reshape(-1, 2)     # [start, end) of stances
     for t0, t1 in _turns(w.truth.segments):
-        # ... at the middle of the first stance that begins after t1 (a foot in the air
-        # has not reported its new yaw yet), or t1 if the foot is already standing there
-        k = int(np.searchsorted(starts, t1))
-        standing = st[min(int(np.searchsorted(w.truth.t_foot_s, t1)), len(st) - 1)]
-        if not standing and k < len(starts):
-            e = ends[ends > starts[k]]
-            t1 = 0.5 * (starts[k] + (e[0] if e.size else w.truth.t_foot_s[-1]))
+        # ... evaluated in the middle of the stance that contains or follows t1: a foot in
+        # the air has not reported its new yaw yet
+        later = runs[runs[:, 1] > t1]
+        if later.size:
+            t1 = max(t1, 0.5 * (later[0, 0] + later[0, 1]))
         a, b = np.searchsorted(t, [t0 - 0.5, min(t1, t[-1])])
         b = min(b, len(t) - 1)
         ta, tb = np.searchsorted(w.truth.t_foot_s, [t[a], t[b]])
@@ -180,6 +179,7 @@ def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
     person = WalkingPerson(seed, 200.0, 100.0)
     n = int(minutes * 60 * FRAME_HZ)
     foot, head = [], []
+    p0 = time.process_time()
     c0 = time.perf_counter()
     speed = turn = look = 0.0
     for k in range(n):
@@ -191,14 +191,21 @@ def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
         foot.extend(st.foot)
         head.extend(st.head)
     synth_s = time.perf_counter() - c0
+    synth_cpu = time.process_time() - p0
     from freewalk.sensors.messages import ImuSeries
 
     fs, hs = ImuSeries.from_samples(foot), ImuSeries.from_samples(head)
-    c0 = time.perf_counter()
-    run_locomotion(fs, hs, np.arange(0.0, fs.t_s[-1], 1.0 / FRAME_HZ))
-    batch_s = time.perf_counter() - c0
+    frames_t = np.arange(0.0, fs.t_s[-1], 1.0 / FRAME_HZ)
+    p0, c0 = time.process_time(), time.perf_counter()
+    run_locomotion(fs, hs, frames_t)
+    batch_s, batch_cpu = time.perf_counter() - c0, time.process_time() - p0
+    p0, c0 = time.process_time(), time.perf_counter()
+    run_locomotion(fs, None, frames_t)
+    foot_s, foot_cpu = time.perf_counter() - c0, time.process_time() - p0
     return {"minutes": minutes, "foot_samples": len(foot), "head_samples": len(head),
-            "synthesis_s": synth_s, "batch_locomotion_s": batch_s}
+            "synthesis_s": synth_s, "synthesis_cpu_s": synth_cpu,
+            "batch_locomotion_s": batch_s, "batch_locomotion_cpu_s": batch_cpu,
+            "batch_foot_only_s": foot_s, "batch_foot_only_cpu_s": foot_cpu}
 
 
 def run(quick: bool = False) -> dict[str, Any]:
@@ -282,9 +289,11 @@ def print_table(res: dict[str, Any]) -> None:
     ss = res["session"]
     print(f"streaming cost per sample: foot {c['foot_median_us']:.1f} us, head "
           f"{c['head_median_us']:.1f} us (median), all p95 {c['all_p95_us']:.1f} us")
-    print(f"{ss['minutes']:.0f}-minute session: synthesis {ss['synthesis_s']:.2f} s, batch "
-          f"locomotion {ss['batch_locomotion_s']:.2f} s ({ss['foot_samples']} foot + "
-          f"{ss['head_samples']} head samples)")
+    print(f"{ss['minutes']:.0f}-minute session ({ss['foot_samples']} foot + "
+          f"{ss['head_samples']} head samples), wall / CPU seconds: synthesis "
+          f"{ss['synthesis_s']:.2f} / {ss['synthesis_cpu_s']:.2f}, batch locomotion "
+          f"{ss['batch_locomotion_s']:.2f} / {ss['batch_locomotion_cpu_s']:.2f}, foot only "
+          f"{ss['batch_foot_only_s']:.2f} / {ss['batch_foot_only_cpu_s']:.2f}")
 
 
 def main() -> None:

@@ -14,7 +14,9 @@ Horn, "Closed-form solution of absolute orientation using unit quaternions",
 JOSA A 4(4), 1987 (the dissertation's ref. [53]).  The planar points are embedded
 with z = 0, so q is a rotation about z and the result is the SE(2) pose
 T_target_source = [x, y, yaw].  Optional per-pair weights generalise the sums.
-The solution is exact (to round-off) for noise-free corresponding pairs.
+The solution is exact (to round-off) for noise-free corresponding pairs.  For planar
+points ``horn_align`` evaluates the eigenvector of N's (w, z) block in closed form,
+yaw = atan2(S_xy - S_yx, S_xx + S_yy); the tests check it against the 4x4 eigenproblem.
 """
 
 from __future__ import annotations
@@ -89,10 +91,28 @@ def horn_align(source_xy: ArrayLike, target_xy: ArrayLike,
     if a.ndim != 2 or a.shape != b.shape or a.shape[1] != 2:
         raise MatchError(f"Horn alignment needs two (N, 2) arrays of equal shape, "
                          f"got {a.shape} and {b.shape}")
-    zeros = np.zeros((len(a), 1))
-    q, d = horn_quaternion(np.hstack([a, zeros]), np.hstack([b, zeros]), weights,
-                           about_z_only=True)
-    # a rotation about z: q = [cos(yaw/2), 0, 0, sin(yaw/2)]
-    yaw = 2.0 * np.arctan2(q[3], q[0])
-    yaw = float(np.arctan2(np.sin(yaw), np.cos(yaw)))
+    if len(a) < 2:
+        raise MatchError(f"Horn alignment needs >= 2 pairs, got {len(a)}")
+    if weights is not None:
+        zeros = np.zeros((len(a), 1))
+        q, d = horn_quaternion(np.hstack([a, zeros]), np.hstack([b, zeros]), weights,
+                               about_z_only=True)
+        yaw = float(np.arctan2(np.sin(2.0 * np.arctan2(q[3], q[0])),
+                               np.cos(2.0 * np.arctan2(q[3], q[0]))))
+        return np.array([d[0], d[1], yaw])
+    # centroids (eq. 3.3) and the planar sums of M (eq. 3.5-3.6)
+    a_bar = a.mean(axis=0)
+    b_bar = b.mean(axis=0)
+    a_c = a - a_bar
+    b_c = b - b_bar
+    sxx = float(a_c[:, 0] @ b_c[:, 0])
+    syy = float(a_c[:, 1] @ b_c[:, 1])
+    sxy = float(a_c[:, 0] @ b_c[:, 1])
+    syx = float(a_c[:, 1] @ b_c[:, 0])
+    # with z = 0, N (eq. 3.7) restricted to (w, z) is [[Sxx+Syy, Sxy-Syx], [Sxy-Syx, -(Sxx+Syy)]];
+    # its top eigenvector (eq. 3.8) is q = [cos(yaw/2), 0, 0, sin(yaw/2)] with
+    yaw = float(np.arctan2(sxy - syx, sxx + syy))
+    # d = b_bar - R(yaw) a_bar (eq. 3.9)
+    c, s = np.cos(yaw), np.sin(yaw)
+    d = b_bar - np.array([c * a_bar[0] - s * a_bar[1], s * a_bar[0] + c * a_bar[1]])
     return np.array([d[0], d[1], yaw])

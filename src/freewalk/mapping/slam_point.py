@@ -1,0 +1,233 @@
+"""The real-time point-based map-building and localisation cycle (dissertation Ch. III.E).
+
+The first scan is the original old scan (the map; its sensor frame is ``map``).
+For every new scan the cycle
+
+    predicts the pose from the last motion (a constant-velocity prior; ours)
+    matches the old map with the new scan by ICP               (III.B-C, E)
+        with the local-minimum escape                          (III.H)
+        and, when the fit is still poor, a coarse search for the initial guess
+        over +-1 m, +-35 deg around the prediction              (ours, ``search``)
+    chains the sensor pose                                     (eq. 3.10-3.11)
+    merges the new scan into the map by the three rules        (III.D)
+
+A scan with too few valid points, or whose best match stays poor, is flagged: the
+pose keeps the motion prior, the scan is merged there (``merge_flagged``; never a
+scan with too few points), and the cycle goes on.  The
+map is kept in the ``map`` frame (the dissertation keeps it in the current sensor
+frame; the two differ by the chained pose only).  Map points farther than the
+crop radius from the predicted sensor position take no part in the match.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from freewalk.errors import ConfigError
+from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
+from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.mapping.chain import chain_pose
+from freewalk.mapping.escape import EscapeConfig, icp_with_escape
+from freewalk.mapping.icp import IcpConfig, MatchResult, icp_point_to_point
+from freewalk.mapping.merge import MergeConfig, merge_point_maps
+from freewalk.mapping.quality import FitQuality, FreeSpace, ReverseCheck, fit_quality
+from freewalk.mapping.search import CoarseSearchConfig, coarse_search
+from freewalk.sensors.messages import LaserScan
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PointSlamConfig:
+    """The cycle's parts and its own choices (all ours unless a section is named).
+
+    coarse_search: "auto" (when the fit from the prediction is poor, or the matched step
+        is larger than search_above_m / search_above_rad), "always", "never".
+    poor_fit_m: the fit score (``quality.FitQuality.score_m``) above which the search runs.
+    fail_fit_m: above this the scan is flagged and not merged.
+    crop_radius_m: map points farther than this from the predicted position are ignored.
+    constant_velocity: predict with the last motion (else: no motion).
+    merge_flagged: merge a flagged scan (with enough points) at the prior pose, so that
+        the map keeps up when the carrier walks into space no match could cover.
+    """
+
+    icp: IcpConfig = field(default_factory=IcpConfig)
+    escape: EscapeConfig = field(default_factory=EscapeConfig)
+    search: CoarseSearchConfig = field(default_factory=CoarseSearchConfig)
+    merge: MergeConfig = field(default_factory=MergeConfig)
+    coarse_search: str = "auto"
+    poor_fit_m: float = 0.06
+    fail_fit_m: float = 0.15
+    crop_radius_m: float = 40.0
+    constant_velocity: bool = True
+    min_points: int = 20
+    reverse_points: int = 180
+    search_above_m: float = 0.3
+    merge_flagged: bool = True
+    search_above_rad: float = np.deg2rad(10.0)
+
+    def __post_init__(self) -> None:
+        if self.coarse_search not in ("auto", "always", "never"):
+            raise ConfigError(f"coarse_search must be auto, always or never, "
+                              f"not {self.coarse_search!r}")
+
+
+@dataclass(frozen=True)
+class SlamStep:
+    """One cycle's outcome: the pose T_map_laser, and why a scan was flagged."""
+
+    t_s: float
+    T_map_laser: FloatArray
+    ok: bool
+    reason: str = ""
+    match: MatchResult | None = None
+    fit: FitQuality | None = None
+    searched: bool = False
+    restarts: int = 0
+    n_map_points: int = 0
+
+
+@dataclass
+class PointSlam:
+    """The point-based SLAM cycle: ``update(scan)`` per scan."""
+
+    config: PointSlamConfig = field(default_factory=PointSlamConfig)
+    map_xy: FloatArray = field(default_factory=lambda: np.zeros((0, 2)))
+    T_map_laser: FloatArray = field(default_factory=lambda: np.zeros(3))
+    velocity: FloatArray = field(default_factory=lambda: np.zeros(3))
+    n_scans: int = 0
+    _last_free: FreeSpace | None = None
+
+    def update(self, scan: LaserScan) -> SlamStep:
+        """Match, chain and merge one scan; flag it (and keep the prior) when it fails."""
+        cfg = self.config
+        pts = scan.points_xy()
+        view = (scan.angle_min_rad, scan.angle_max_rad)
+        self.n_scans += 1
+        # the first scan is the original old scan
+        if self.n_scans == 1 or len(self.map_xy) == 0:
+            if len(pts) < cfg.min_points:
+                self.n_scans = 0
+                return self._flag(scan, self.T_map_laser, f"only {len(pts)} valid points")
+            self.map_xy = se2_apply(self.T_map_laser, pts)
+            self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad,
+                                        scan.ranges_m)
+            return SlamStep(scan.t_s, self.T_map_laser.copy(), True,
+                            n_map_points=len(self.map_xy))
+        # predict the pose with the last motion
+        prior = se2_compose(self.T_map_laser, self.velocity) if cfg.constant_velocity \
+            else self.T_map_laser.copy()
+        if len(pts) < cfg.min_points:
+            return self._keep_prior(scan, prior, f"only {len(pts)} valid points")
+        # match the old map (source) with the new scan (target), from the prediction
+        src = self._crop(prior)
+        tree = cKDTree(pts)
+        free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m)
+        T_still = se2_inverse(self.T_map_laser)  # T_laser_map if the sensor did not move
+        rev = self._reverse(pts)
+        best, q, restarts = icp_with_escape(src, pts, se2_inverse(prior), cfg.icp, cfg.escape,
+                                            tree, view, free, rev)
+        searched = False
+        poor = cfg.coarse_search == "auto" and (not best.ok or q.score_m > cfg.poor_fit_m)
+        # a poor fit: try from standing still, then search around it (no prior)
+        if poor and cfg.constant_velocity and np.any(self.velocity != 0):
+            res, rq, n = icp_with_escape(src, pts, T_still, cfg.icp, cfg.escape, tree, view,
+                                         free, rev)
+            restarts += n
+            if res.ok and (not best.ok or rq.score_m < q.score_m):
+                best, q = res, rq
+            poor = not best.ok or q.score_m > cfg.poor_fit_m
+        # a large step is outside ICP's reliable basin: search as well (ours)
+        steps = np.array([se2_relative(self.T_map_laser, se2_inverse(best.T_target_source)),
+                          self.velocity])
+        large = cfg.coarse_search == "auto" and bool(
+            np.any(np.hypot(steps[:, 0], steps[:, 1]) > cfg.search_above_m)
+            or np.any(np.abs(steps[:, 2]) > cfg.search_above_rad))
+        if cfg.coarse_search == "always" or poor or large:
+            searched = True
+            best, q = self._search(src, pts, tree, view, free, rev, T_still, best, q)
+        if not best.ok:
+            return self._keep_prior(scan, prior, best.reason, best, q, searched)
+        if q.score_m > cfg.fail_fit_m:
+            return self._keep_prior(scan, prior, f"poor fit: bounded mean residual "
+                                    f"{q.score_m:.3f} m", best, q, searched)
+        # chain the pose (eq. 3.10) and merge by the three rules (III.D)
+        T_new = chain_pose(np.zeros(3), best.T_target_source)  # inverse of T_laser_map
+        self.velocity = se2_relative(self.T_map_laser, T_new)
+        self.T_map_laser = T_new
+        self.map_xy = merge_point_maps(self.map_xy, se2_apply(T_new, pts), T_new, view,
+                                       cfg.merge)
+        self._last_free = free
+        return SlamStep(scan.t_s, T_new.copy(), True, "", best, q, searched, restarts,
+                        len(self.map_xy))
+
+    def _reverse(self, pts: FloatArray) -> ReverseCheck | None:
+        """The check of the new scan against the free space of the last merged scan."""
+        if self._last_free is None:
+            return None
+        step = max(1, len(pts) // self.config.reverse_points)
+        return ReverseCheck(self._last_free, self.T_map_laser.copy(), pts[::step])
+
+    def _crop(self, prior: FloatArray) -> FloatArray:
+        d = np.linalg.norm(self.map_xy - prior[:2], axis=1)
+        return self.map_xy[d <= self.config.crop_radius_m]
+
+    def _search(self, src: FloatArray, pts: FloatArray, tree: cKDTree,
+                view: tuple[float, float], free: FreeSpace, rev: ReverseCheck | None,
+                T_center: FloatArray,
+                best: MatchResult, q: FitQuality) -> tuple[MatchResult, FitQuality]:
+        """Refine each of the coarse search's best guesses by ICP; keep the best fit."""
+        cap = self.config.escape.quality_cap_m
+        for T_guess, _score in coarse_search(src, pts, T_center, self.config.search, free,
+                                             view):
+            res = icp_point_to_point(src, pts, T_guess, self.config.icp, tree, view)
+            if not res.ok:
+                continue
+            rq = fit_quality(src, tree, res.T_target_source, view, cap, free_space=free,
+                             reverse=rev)
+            if not best.ok or rq.score_m < q.score_m:
+                best, q = res, rq
+        return best, q
+
+    def _keep_prior(self, scan: LaserScan, prior: FloatArray, reason: str,
+                    match: MatchResult | None = None, fit: FitQuality | None = None,
+                    searched: bool = False) -> SlamStep:
+        self.T_map_laser = prior
+        pts = scan.points_xy()
+        if self.config.merge_flagged and len(pts) >= self.config.min_points:
+            # merge the unmatched scan at the prior, so the map follows into new space
+            view = (scan.angle_min_rad, scan.angle_max_rad)
+            self.map_xy = merge_point_maps(self.map_xy, se2_apply(prior, pts), prior, view,
+                                           self.config.merge)
+            self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad,
+                                        scan.ranges_m)
+        return SlamStep(scan.t_s, prior.copy(), False, reason, match, fit, searched,
+                        n_map_points=len(self.map_xy))
+
+    def _flag(self, scan: LaserScan, pose: FloatArray, reason: str) -> SlamStep:
+        return SlamStep(scan.t_s, pose.copy(), False, reason, n_map_points=len(self.map_xy))
+
+
+def run_point_slam(scans: Sequence[LaserScan], config: PointSlamConfig | None = None,
+                   on_progress: Callable[[int, int], None] | None = None,
+                   ) -> tuple[Trajectory2D, FloatArray, list[SlamStep]]:
+    """Run the cycle over scans: (trajectory T_map_laser, point map, per-scan steps).
+
+    The flags are the returned steps' ``ok`` and ``reason``.
+    """
+    slam = PointSlam(config if config is not None else PointSlamConfig())
+    steps: list[SlamStep] = []
+    for i, scan in enumerate(scans):
+        steps.append(slam.update(scan))
+        if on_progress is not None:
+            on_progress(i + 1, len(scans))
+    traj = Trajectory2D(t_s=np.array([s.t_s for s in steps], dtype=float),
+                        poses=np.array([s.T_map_laser for s in steps], dtype=float).reshape(-1, 3),
+                        frame="map", child_frame="laser",
+                        meta={"mode": "point", "flagged": int(sum(not s.ok for s in steps))})
+    return traj, slam.map_xy.copy(), steps

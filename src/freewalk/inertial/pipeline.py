@@ -14,8 +14,13 @@ Detector choices (``FootTrackConfig.detector``):
   pass then recovers short stances the gate refused (fast walking: impacts keep
   | |a| - g | high): a bare-rule quiet spell of >= ``recover_min_s`` that lies where the
   first pass's ZUPT speed is below ``recover_max_speed_m_s`` (mid-swing lulls move at
-  several m/s) becomes a stance too.  These values were chosen on the shared
-  recordings themselves (there is no held-out set): treat them as tuned;
+  several m/s) becomes a stance too.  A third pass splits swings longer than
+  ``split_swing_s`` (running: impacts of 11 g, stances of 40-100 ms, several strides
+  merged): inside such a swing the bare-rule quiet spell (>= ``split_min_s``, not within
+  ``split_edge_s`` of its ends) with the lowest ZUPT speed becomes a stance when that
+  speed is below ``split_speed_ratio`` x the swing's median speed; repeated until no
+  swing changes.  All these values were chosen on the shared recordings themselves
+  (there is no held-out set): treat them as tuned;
 * ``"gait"``: the dissertation's rule as configured in ``gait`` (what locomotion uses);
 * ``"shoe"``: the SHOE GLRT detector (Skog 2010).
 """
@@ -56,6 +61,11 @@ class FootTrackConfig:
     zupt: ZuptConfig = field(default_factory=ZuptConfig)
     recover_min_s: float = 0.02
     recover_max_speed_m_s: float = 0.3  # 0 turns the second pass off
+    split_swing_s: float = 0.8  # 0 turns the third pass off
+    split_speed_ratio: float = 0.5
+    split_min_s: float = 0.01
+    split_edge_s: float = 0.15
+    split_max_rounds: int = 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,12 +126,49 @@ def recover_stances(imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatA
     """Second pass: bare-rule quiet spells where the first-pass foot speed is low."""
     out = stance.copy()
     added = 0
-    bare = replace(config.gait, min_stance_s=0.0, accel_tol_m_s2=None)
-    for a, b in stance_intervals(detect_stance(imu, bare)):
+    for a, b in _quiet_spells(imu, config):
         if stance[a:b].any() or imu.t_s[b - 1] - imu.t_s[a] < config.recover_min_s:
             continue
         if float(speed_m_s[a:b].mean()) < config.recover_max_speed_m_s:
             out[a:b] = True
+            added += 1
+    return out, added
+
+
+def _quiet_spells(imu: ImuSeries, config: FootTrackConfig) -> NDArray[np.int64]:
+    """Bare-rule (eq. 5.2, no guards) quiet spells as [first, last + 1) pairs."""
+    bare = replace(config.gait, min_stance_s=0.0, accel_tol_m_s2=None)
+    return stance_intervals(detect_stance(imu, bare))
+
+
+def split_long_swings(imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatArray,
+                      config: FootTrackConfig) -> tuple[NDArray[np.bool_], int]:
+    """Third pass, one round: one new stance in each swing longer than split_swing_s."""
+    t = imu.t_s
+    iv = stance_intervals(stance)
+    if len(iv) < 2:
+        return stance, 0
+    sw0, sw1 = iv[:-1, 1], iv[1:, 0]  # swings between consecutive stances
+    long_sw = np.flatnonzero(t[sw1] - t[sw0] > config.split_swing_s)
+    if not len(long_sw):
+        return stance, 0
+    cand = _quiet_spells(imu, config)
+    ok = t[cand[:, 1] - 1] - t[cand[:, 0]] >= config.split_min_s
+    cand = cand[ok]
+    csum = np.r_[0.0, np.cumsum(speed_m_s)]
+    mean_speed = (csum[cand[:, 1]] - csum[cand[:, 0]]) / np.maximum(cand[:, 1] - cand[:, 0], 1)
+    out = stance.copy()
+    added = 0
+    for j in long_sw:
+        a, b = int(sw0[j]), int(sw1[j])
+        inside = ((cand[:, 0] >= a) & (cand[:, 1] <= b)
+                  & (t[cand[:, 0]] - t[a] >= config.split_edge_s)
+                  & (t[b] - t[cand[:, 1] - 1] >= config.split_edge_s))
+        if not inside.any():
+            continue
+        k = np.flatnonzero(inside)[int(np.argmin(mean_speed[inside]))]
+        if mean_speed[k] < config.split_speed_ratio * float(np.median(speed_m_s[a:b])):
+            out[cand[k, 0]:cand[k, 1]] = True
             added += 1
     return out, added
 
@@ -138,8 +185,17 @@ def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> F
         stance, added = recover_stances(imu, stance, speed, config)
         if added:
             q, z = _orient_and_navigate(imu, stance, config)
+    split = 0
+    if config.detector == "zupt" and config.split_swing_s > 0:
+        for _ in range(config.split_max_rounds):
+            speed = np.linalg.norm(z.velocities_m_s, axis=1)
+            stance, n_new = split_long_swings(imu, stance, speed, config)
+            if not n_new:
+                break
+            split += n_new
+            q, z = _orient_and_navigate(imu, stance, config)
     return FootTrack(stance, q, z, heading_offset(z),
-                     meta={**z.meta, "recovered_stances": added})
+                     meta={**z.meta, "recovered_stances": added, "split_swings": split})
 
 
 def _align_rotation(est: FloatArray, ref: FloatArray) -> float:

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import shutil
+import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +38,9 @@ def test_record_laser_and_foot_imu_for_two_seconds(tmp_path: Path) -> None:
     assert foot.mag_t is not None
     assert np.median(np.diff(foot.t_s)) == pytest.approx(1e-3, abs=5e-5)
     meta = [x for t, _, x in iter_bag(out) if t == "/freewalk/devices"]
-    assert isinstance(meta[0], dict) and len(meta[0]["devices"]) == 2
+    assert isinstance(meta[0], dict)
+    devices = meta[0]["devices"]
+    assert isinstance(devices, list) and len(devices) == 2
 
 
 def test_unplug_closes_the_bag_with_everything_received(tmp_path: Path) -> None:
@@ -99,3 +103,21 @@ def test_emulate_prints_the_pty_and_serves(tmp_path: Path) -> None:
         proc.terminate()
         proc.wait(timeout=10)
     assert proc.returncode == 0
+
+
+def test_ctrl_c_closes_the_bag_cleanly(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with MicrostrainEmulator() as ms:
+        proc = subprocess.Popen([sys.executable, "-c", "from freewalk.cli import main; main()",
+                                 "record", "--foot-imu", ms.path, "--out", str(out)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 20
+        while not (out / "run.mcap").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        stdout, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 0, stdout
+    assert "stop requested" in " ".join(stdout.split())
+    log = read_bag_imu(out)
+    assert log.meta["reader"] == "rosbags" and len(log.imu) > 300  # closed: indexed MCAP

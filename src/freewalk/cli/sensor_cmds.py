@@ -37,15 +37,17 @@ def record_cmd(
     def on_term(signum: int, frame: FrameType | None) -> None:
         stop.set()
 
-    old = signal.signal(signal.SIGTERM, on_term) if _main_thread() else None
+    # Ctrl-C and SIGTERM end the loop between messages, so no write is cut in half
+    handlers = ({sig: signal.signal(sig, on_term) for sig in (signal.SIGINT, signal.SIGTERM)}
+                if _main_thread() else {})
     cfg = RecordConfig(out=out, laser=laser, foot_imu=foot_imu, head_imu=head_imu,
                        duration_s=duration, foot_rate_hz=foot_rate)
     try:
         with progress("recording") as update:
             result = record(cfg, stop=stop, progress=update)
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
     rows: dict[str, object] = {"bag": str(result.out), "seconds": result.duration_s,
                                "stopped by": result.stopped_by}
     rows.update({f"messages {k}": v for k, v in sorted(result.counts.items())})

@@ -161,7 +161,7 @@ def _loop(sources: list[_Source], bag: BagWriter, c: RecordConfig, stop: threadi
                 last_flush = now
                 if progress is not None:
                     progress(int(now - t0), int(c.duration_s or 0))
-        return "stop requested"
+        return "stop requested (Ctrl-C or SIGTERM)"
     except KeyboardInterrupt:
         return "interrupt"
     except DeviceError as exc:

@@ -42,6 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from freewalk.geometry.quaternion import q_to_euler  # noqa: E402
+from freewalk.inertial.complementary import ComplementaryConfig  # noqa: E402
 from freewalk.locomotion.foot import FootConfig  # noqa: E402
 from freewalk.locomotion.interface import (  # noqa: E402
     LocomotionConfig,
@@ -51,6 +52,7 @@ from freewalk.locomotion.interface import (  # noqa: E402
 )
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.sim.gait import WalkingPerson  # noqa: E402
+from freewalk.sim.imu import MagneticDisturbance  # noqa: E402
 from freewalk.sim.walks import SCRIPT_NAMES, SyntheticWalk, simulate_walk  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "locomotion_fidelity.json"
@@ -208,6 +210,27 @@ def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
             "batch_foot_only_s": foot_s, "batch_foot_only_cpu_s": foot_cpu}
 
 
+def disturbance_study(seeds: list[int]) -> list[dict[str, Any]]:
+    """turns90 with and without a local magnetic disturbance (a 30 uT steel-like source
+    beside the first straight), the foot filter with and without the magnetometer."""
+    dist = (MagneticDisturbance((3.0, 0.6), 1.0, (30e-6, 0.0, 0.0)),)
+    out = []
+    for disturbed in (False, True):
+        walks = [simulate_walk("turns90", seed=s, disturbances=dist if disturbed else ())
+                 for s in seeds]
+        for use_mag in (True, False):
+            cfg = LocomotionConfig(orientation=ComplementaryConfig(use_mag=use_mag))
+            rows = [evaluate(w, run_locomotion(w.foot, w.head, np.arange(
+                0.0, w.foot.t_s[-1] + 1e-9, 1.0 / FRAME_HZ), cfg)) for w in walks]
+            s_ = summarize(rows)
+            out.append({"disturbance": disturbed, "magnetometer": use_mag,
+                        "turn90_yaw_error_deg_max": s_["turn90_yaw_error_deg_max"],
+                        "turn_yaw_error_deg_mean": s_["turn_yaw_error_deg_mean"],
+                        "distance_error_pct_worst": s_["distance_error_pct_worst"],
+                        "head_world_yaw_rms_deg_mean": s_["head_world_yaw_rms_deg_mean"]})
+    return out
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Every script x seed x variant; returns the results (also for benchmarks/inertial.py)."""
     seeds = [1] if quick else [1, 2, 3, 4, 5]
@@ -220,12 +243,14 @@ def run(quick: bool = False) -> dict[str, Any]:
             rows[v].append(evaluate(w, run_locomotion(w.foot, head, t, cfg)))
     summary = {v: {**summarize(r), "head_fed": VARIANTS[v][1]} for v, r in rows.items()}
     cost = streaming_cost_us(walks[0])
+    magnetic = disturbance_study(seeds)
     timing = session_timing(1.0 if quick else 10.0)
     load = os.getloadavg()
     return {
         "benchmark": "locomotion_fidelity", "quick": quick, "seeds": seeds,
         "scripts": list(SCRIPT_NAMES), "frame_rate_hz": FRAME_HZ,
         "summary": summary, "walks": rows, "streaming_cost": cost, "session": timing,
+        "magnetic_disturbance": magnetic,
         "targets": {"distance_error_pct_abs_max": 3.0, "signed_steps_share": 1.0,
                     "turn_yaw_error_deg_max": 3.0, "streaming_median_us_max": 20.0,
                     "batch_10min_s_max": 2.0},
@@ -285,6 +310,13 @@ def print_table(res: dict[str, Any]) -> None:
                  f"{s['head_yaw_vs_foot_rms_deg_mean']:>7.2f} |"
                  f"{s['head_world_yaw_rms_deg_mean']:>6.2f}" if s["head_fed"] else
                  f"{'(no head IMU)':>31}"))
+    print("turns90, magnetic disturbance (30 uT beside the first straight):")
+    for m in res["magnetic_disturbance"]:
+        print(f"  disturbance {'yes' if m['disturbance'] else 'no ':<4} magnetometer "
+              f"{'on ' if m['magnetometer'] else 'off'}: 90-deg turn err max "
+              f"{m['turn90_yaw_error_deg_max']:.2f} deg, dist err worst "
+              f"{m['distance_error_pct_worst']:+.2f} %, head world yaw RMS "
+              f"{m['head_world_yaw_rms_deg_mean']:.2f} deg")
     c = res["streaming_cost"]
     ss = res["session"]
     print(f"streaming cost per sample: foot {c['foot_median_us']:.1f} us, head "

@@ -12,7 +12,8 @@ the usual continuous-to-discrete rule), a turn-on bias drawn once per seed, and 
 bias drift modelled as a first-order Gauss-Markov process whose steady deviation is the
 datasheet's bias (in)stability.  Readings are clipped at the sensor's range.  Devices that
 output their own orientation (the InertiaCube2+) also report ``quaternion`` = truth times
-a slowly varying error of the datasheet's accuracy.
+a slowly varying error of the datasheet's accuracy (a magnetic disturbance reaches the raw
+magnetometer only, not this orientation output - a simplification).
 
 Datasheet values: neither datasheet is in shared/reference, so every number below is
 from recollection of the public MicroStrain 3DM-GX3-25 and InterSense InertiaCube2+

@@ -177,3 +177,38 @@ def test_sigkilled_recording_is_readable_to_the_last_flush(tmp_path: Path) -> No
     assert n >= written - 300  # all but the last flush interval (0.1 s) survived
     # every recovered sample is intact and in order
     np.testing.assert_array_equal(log.imu.accel_m_s2[:, 0], np.arange(n, dtype=float))
+
+
+def test_ros2_sqlite3_bag_is_read(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from freewalk.logs import rosbag_codec as codec
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    scans, imus = _scans(4), _imus(6)
+    with Writer(tmp_path / "sq", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        c_scan = w.add_connection("/base_scan", codec.SCAN_TYPE, typestore=ts)
+        c_imu = w.add_connection("/imu/data", codec.IMU_TYPE, typestore=ts)
+        for s in scans:
+            w.write(c_scan, codec.stamp_ns(s.t_s),
+                    ts.serialize_cdr(codec.scan_to_msg(ts, s), codec.SCAN_TYPE))
+        for m in imus:
+            imu, _ = codec.imu_to_msgs(ts, m)
+            w.write(c_imu, codec.stamp_ns(m.t_s), ts.serialize_cdr(imu, codec.IMU_TYPE))
+    assert load_laser_log(tmp_path / "sq").scans == scans
+    got = list(load_imu_log(tmp_path / "sq", topic="/imu/data").imu)
+    assert [g.t_s for g in got] == [m.t_s for m in imus] and got[0].mag_t is None
+    np.testing.assert_array_equal(got[3].accel_m_s2, imus[3].accel_m_s2)
+
+
+def test_truncated_ros1_bag_gives_what_is_complete(tmp_path: Path) -> None:
+    bag = write_ros1_bag(tmp_path / "a.bag", [("/scan", s) for s in _scans(40)])
+    cut = tmp_path / "cut.bag"
+    cut.write_bytes(bag.read_bytes()[: int(bag.stat().st_size * 0.7)])
+    log = read_bag_scans(cut)
+    assert log.meta["reader"] == "linear-scan"
+    assert log.meta["truncated"] is True
+    # all 40 scans sit in one uncompressed chunk: the complete records before the cut survive
+    assert 20 <= len(log.scans) < 40
+    assert log.scans == _scans(40)[: len(log.scans)]

@@ -132,7 +132,9 @@ def _ros1_records(buf: bytes, pos: int, bag: RawBag) -> bool:
                 bag.bad_index_records += 1
                 dlen = expected
         data_start = pos + 8 + hlen
-        if data_start + dlen > len(buf):
+        if data_start + dlen > len(buf):  # the file ends here; an uncompressed chunk's
+            if op == b"\x05" and hdr.get("compression", b"none") == b"none":  # records survive
+                _ros1_records(buf[data_start:], 0, bag)
             return False
         data = buf[data_start:data_start + dlen]
         if op == b"\x05":  # chunk

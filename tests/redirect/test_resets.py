@@ -76,3 +76,24 @@ def test_forced_reset_faces_away_from_the_wall() -> None:
 def test_unknown_reset_kind() -> None:
     with pytest.raises(ConfigError, match="unknown reset"):
         ResetConfig(kind="teleport")
+
+
+def test_corner_rule_faces_out_of_the_corner() -> None:
+    # Near the top-left corner of square-10, heading up (78 deg) into the top wall: a plain
+    # 180 deg turn would face 258 deg, into the left wall 0.52 m away -> face away from both.
+    req = check("2:1", [0.52, 9.6], 78.0)
+    assert req is not None and req.reason == "corner"
+    assert math.degrees(math.radians(78.0) + req.turn_rad) == pytest.approx(-45.0, abs=1.0)
+    # Away from corners the 2:1 turn is the plain half turn.
+    req = check("2:1", [5.0, 9.6], 80.0)
+    assert req is not None and req.reason != "corner"
+    assert abs(req.turn_rad) == pytest.approx(math.pi)
+
+
+def test_corner_rule_from_a_scan() -> None:
+    from tests.redirect.helpers import scan_from
+
+    # A wall 0.45 m ahead and one 0.6 m on the left: face back-right, away from both.
+    req = Resetter().check_scan(scan_from([0.0, 90.0], [0.45, 0.6]))
+    assert req is not None and req.reason == "corner"
+    assert math.degrees(req.turn_rad) == pytest.approx(-135.0)

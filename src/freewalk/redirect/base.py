@@ -102,6 +102,21 @@ class RoomBoundary:
                 best, bx, by = d, qx, qy
         return math.sqrt(best), np.array([bx, by])
 
+    def near(self, xy: FloatArray, radius_m: float) -> list[tuple[float, float]]:
+        """(distance, direction from the user rad) of each edge's nearest point within radius_m."""
+        x, y = float(xy[0]), float(xy[1])
+        out = []
+        for x1, y1, x2, y2 in self._segs:  # type: ignore[attr-defined]
+            ex, ey = x2 - x1, y2 - y1
+            ee = ex * ex + ey * ey
+            s = ((x - x1) * ex + (y - y1) * ey) / ee if ee > 0.0 else 0.0
+            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+            dx, dy = x1 + s * ex - x, y1 + s * ey - y
+            d = math.hypot(dx, dy)
+            if d <= radius_m and d > 1e-9:
+                out.append((d, math.atan2(dy, dx)))
+        return out
+
 
 def _in_ring(x: float, y: float, ring: list[list[float]]) -> bool:
     """Even-odd point-in-polygon test."""

@@ -9,12 +9,16 @@ nearest return within the buffer in the front half-plane).
 The turn the user makes (``ResetRequest.turn_rad``, real, + = CCW):
 
 - ``2:1`` (Williams et al. 2007; OpenRDW ``TwoOneTurnResetter``): 180 degrees,
-  toward the side the wall normal lies on;
+  toward the side the wall normal lies on -- except in a corner (below);
 - ``reset-to-center`` (R2C; R2MPE ``TurnCenterResetter``): face the room centre,
   or the wall normal when the centre lies into the wall (Thomas & Rosenberg's
   MR2C fallback, without the +-70 degree variant);
 - ``reset-to-gradient`` (R2G, Thomas & Rosenberg 2019): face the controller's
   gradient (the APF force), or the wall normal when it points into the wall.
+
+Corner rule (ours, the same for every controller): if the new heading would face
+another wall within 1 m, the user turns to face away from all walls within 1 m
+instead; without it a 2:1 turn in a corner bounces between the two walls.
 
 While the user turns, ``ResetExecution`` rotates the world so the virtual heading
 turns a full 360 degrees with the real turn: the world rotation per frame is
@@ -48,6 +52,7 @@ class ResetConfig:
     kind: str = "2:1"
     buffer_m: float = 0.5
     min_turn_deg: float = 30.0  # choice: never turn less (keeps the world rotation ratio sane)
+    corner_radius_m: float = 1.0  # corner rule: walls this close count when choosing the turn
 
     def __post_init__(self) -> None:
         if self.kind not in RESET_KINDS:
@@ -73,7 +78,8 @@ class Resetter:
             return None  # walking away from (or along) the wall
         away = to_wall + math.pi if dist > 1e-9 else heading_rad + math.pi
         center = math.atan2(float(room.center_xy[1] - xy[1]), float(room.center_xy[0] - xy[0]))
-        return self._request(heading_rad, away, center, gradient_rad)
+        walls = [d for _, d in room.near(xy, self.config.corner_radius_m)]
+        return self._request(heading_rad, away, center, gradient_rad, walls)
 
     def check_scan(self, scan: LaserScan, gradient_rad: float | None = None) -> ResetRequest | None:
         """The same trigger from a scan (body frame): the nearest front return within the buffer."""
@@ -84,24 +90,38 @@ class Resetter:
             return None
         i = int(np.argmin(np.where(front, r, np.inf)))
         away = float(a[i]) + math.pi  # relative to the heading
-        return self._request(0.0, away, None, gradient_rad)
+        close = np.isfinite(r) & (r <= self.config.corner_radius_m)
+        return self._request(0.0, away, None, gradient_rad, [float(x) for x in a[close]])
 
     def _request(self, heading: float, away: float, center: float | None,
-                 gradient: float | None) -> ResetRequest:
+                 gradient: float | None, walls: list[float]) -> ResetRequest:
+        """The turn for this strategy; ``walls`` = directions of the walls within the corner
+        radius.  Corner rule (our choice, for every controller alike): when the chosen
+        heading would face one of those walls, face away from all of them instead -- a
+        plain 2:1 turn in a corner otherwise bounces between the two walls."""
         kind = self.config.kind
         target = away
         if kind == "reset-to-center" and center is not None and math.cos(center - away) > 0.0:
             target = center
         elif kind == "reset-to-gradient" and gradient is not None and math.cos(gradient - away) > 0:
             target = gradient
-        if kind == "2:1" or (kind == "reset-to-center" and center is None):
+        two_one = kind == "2:1" or (kind == "reset-to-center" and center is None)
+        new_heading = heading + math.pi if two_one else target
+        if any(math.cos(w - new_heading) > 0.0 for w in walls):
+            away_all = math.atan2(-sum(math.sin(w) for w in walls),
+                                  -sum(math.cos(w) for w in walls))
+            return self._turn(kind if not two_one else "2:1", heading, away_all, "corner")
+        if two_one:
             turn = math.pi * (sign(_wrap(away - heading)) or 1.0)
             return ResetRequest(kind="2:1", turn_rad=turn)
+        return self._turn(kind, heading, target, "wall ahead")
+
+    def _turn(self, kind: str, heading: float, target: float, reason: str) -> ResetRequest:
         turn = _wrap(target - heading)
         floor = math.radians(self.config.min_turn_deg)
         if abs(turn) < floor:
             turn = floor * (sign(turn) or 1.0)
-        return ResetRequest(kind=kind, turn_rad=turn)
+        return ResetRequest(kind=kind, turn_rad=turn, reason=reason)
 
 
 class ResetExecution:

@@ -123,3 +123,14 @@ def test_unplug_mid_stream_then_reconnect(tmp_path: Path) -> None:
         after = _collect(d, 100, max_s=6.0)
         assert d.stats.reconnects == 1
     assert len(after) == 100 and after[0].t_s > before[-1].t_s
+
+
+def test_the_simulated_walker_feeds_the_stream() -> None:
+    with MicrostrainEmulator(walker="sim", seed=3) as em, \
+            MicrostrainDriver(MicrostrainConfig(port=em.path, rate_hz=200.0)) as d:
+        samples = _collect(d, 300)
+        assert d.stats.checksum_errors == d.stats.truncated == d.stats.garbage_bytes == 0
+    acc = np.array([s.accel_m_s2 for s in samples])
+    assert np.median(np.diff([s.t_s for s in samples])) == pytest.approx(0.005, abs=2e-4)
+    assert 8.0 < np.mean(np.linalg.norm(acc, axis=1)) < 20.0  # gravity plus the foot's swing
+    assert np.ptp(np.array([s.gyro_rad_s for s in samples])[:, 1]) > 1.0  # the foot swings

@@ -101,6 +101,9 @@ def emulate_cmd(
                                                    help="Per-packet rate.")] = 0.0,
     truncations: Annotated[float, typer.Option("--truncations", help="Per-packet rate.")] = 0.0,
     garbage: Annotated[float, typer.Option("--garbage", help="Per-packet rate.")] = 0.0,
+    walker: Annotated[str, typer.Option(
+        "--walker", help="MicroStrain motion: simple (our stance/swing walk) or sim "
+        "(freewalk.sim.gait's walking person).")] = "simple",
 ) -> None:
     """Serve an emulated Hokuyo or MicroStrain on a pseudo-terminal until Ctrl-C."""
     from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
@@ -115,7 +118,8 @@ def emulate_cmd(
     elif device == "microstrain":
         from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
 
-        em = MicrostrainEmulator(baudrate=baud, link=link, faults=faults, seed=seed)
+        em = MicrostrainEmulator(baudrate=baud, link=link, faults=faults, seed=seed,
+                                 walker=walker)
         if rate:
             em.decimation = max(1, round(1000.0 / rate))
     else:

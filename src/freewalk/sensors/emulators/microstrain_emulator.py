@@ -12,6 +12,11 @@ stride length along x(tau) = L (tau - sin(2 pi tau) / (2 pi)) and pitches by
 theta(tau) = -A sin(2 pi tau) (toe off, then heel strike).  Truth is built in ENU/FLU and
 converted to the device's NED/FRD once; the accelerometer reports specific force
 R^T (a + g e_z), the magnetometer a fixed earth field (0, 20, -44) uT (ENU) in the body.
+
+``walker="sim"`` feeds the 0xCB stream from the project's closed-loop walker instead
+(:class:`freewalk.sim.gait.WalkingPerson`, walking 1.2 m/s on a 10 m circle, with its
+3DM-GX3-25 noise and bias model); the 0xCC stream (which needs the device's orientation
+matrix) always comes from the walk above.
 """
 
 from __future__ import annotations
@@ -20,9 +25,11 @@ import math
 import struct
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from freewalk.errors import ConfigError
 from freewalk.geometry.frames import R_enu_flu_from_ned_frd, frd_to_flu
 from freewalk.sensors import microstrain_protocol as mp
 from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
@@ -74,8 +81,13 @@ class MicrostrainEmulator(PtyDevice):
 
     def __init__(self, baudrate: int = 115200, link: str | Path | None = None,
                  faults: Faults | None = None, seed: int = 0, timer_start_ticks: int = 0,
-                 noise: bool = True) -> None:
+                 noise: bool = True, walker: str = "simple") -> None:
+        if walker not in ("simple", "sim"):
+            raise ConfigError(f"unknown walker '{walker}': choose simple or sim")
         self.walk = FootWalk()
+        self.walker = walker
+        self.seed = seed
+        self._person: Any = None
         self.timer_start_ticks = timer_start_ticks
         self._np_rng = np.random.default_rng(seed)
         self.noise = noise
@@ -164,7 +176,11 @@ class MicrostrainEmulator(PtyDevice):
         k = self._sent + np.arange(1, due + 1)
         t_dev = (self._stream_t0 - self._t0) + k / self.rate_hz
         self._sent += due
-        for packet in self._packets(t_dev, self.stream_cmd):
+        if self.walker == "sim" and self.stream_cmd == mp.ACCEL_RATE_MAG:
+            packets = self._sim_packets(due)
+        else:
+            packets = self._packets(t_dev, self.stream_cmd)
+        for packet in packets:
             fault = self.next_fault()
             if fault == "checksum":
                 packet = packet[:10] + bytes([packet[10] ^ 0x40]) + packet[11:]
@@ -174,3 +190,16 @@ class MicrostrainEmulator(PtyDevice):
                 packet = self.garbage(7) + packet
             self.send(packet)
             self.packets_sent += 1
+
+    def _sim_packets(self, n: int) -> list[bytes]:
+        """n more 0xCB packets from freewalk.sim.gait.WalkingPerson (FLU/SI -> FRD/g/gauss)."""
+        from freewalk.sim.gait import WalkingPerson
+
+        if self._person is None or self._person.foot_rate_hz != self.rate_hz:
+            self._person = WalkingPerson(seed=self.seed, foot_rate_hz=self.rate_hz)
+            self._person_t0 = self._stream_t0 - self._t0
+        step = self._person.advance(n / self.rate_hz, speed_m_s=1.2, turn_rate_rad_s=0.12)
+        return [mp.pack_packet(mp.RawPacket(
+            mp.ACCEL_RATE_MAG, frd_to_flu(s.accel_m_s2) / mp.G, frd_to_flu(s.gyro_rad_s),
+            frd_to_flu(s.mag_t if s.mag_t is not None else np.zeros(3)) / mp.GAUSS_T,
+            self.ticks(self._person_t0 + s.t_s))) for s in step.foot]

@@ -132,5 +132,7 @@ def test_the_simulated_walker_feeds_the_stream() -> None:
         assert d.stats.checksum_errors == d.stats.truncated == d.stats.garbage_bytes == 0
     acc = np.array([s.accel_m_s2 for s in samples])
     assert np.median(np.diff([s.t_s for s in samples])) == pytest.approx(0.005, abs=2e-4)
-    assert 8.0 < np.mean(np.linalg.norm(acc, axis=1)) < 20.0  # gravity plus the foot's swing
+    norm = np.linalg.norm(acc, axis=1)
+    assert norm[0] == pytest.approx(9.81, abs=0.3)  # standing still at first: +g
+    assert norm.max() > 15.0  # then the foot swings
     assert np.ptp(np.array([s.gyro_rad_s for s in samples])[:, 1]) > 1.0  # the foot swings

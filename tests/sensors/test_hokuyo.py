@@ -19,7 +19,7 @@ from freewalk.sensors.messages import LaserScan
 @pytest.fixture
 def emulator() -> Iterator[HokuyoEmulator]:
     with HokuyoEmulator(room="hive", seed=1) as em:
-        yield em  # type: ignore[misc]
+        yield em
 
 
 def _collect(d: HokuyoDriver, n: int, max_s: float = 3.0) -> list[LaserScan]:

@@ -20,7 +20,7 @@ from freewalk.sensors.microstrain import MicrostrainConfig, MicrostrainDriver
 @pytest.fixture
 def emulator() -> Iterator[MicrostrainEmulator]:
     with MicrostrainEmulator(seed=2) as em:
-        yield em  # type: ignore[misc]
+        yield em
 
 
 def _collect(d: MicrostrainDriver, n: int, max_s: float = 3.0) -> list[ImuSample]:

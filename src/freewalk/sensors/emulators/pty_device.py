@@ -24,6 +24,7 @@ import time
 import tty
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Self
 
 MAX_PENDING = 1 << 20  # bytes buffered for a driver that does not read; older output is dropped
 
@@ -196,7 +197,7 @@ class PtyDevice:
         while not self._stop.is_set():
             self.step(self.tick_s)
 
-    def start(self) -> PtyDevice:
+    def start(self) -> Self:
         """Serve in a daemon thread (tests)."""
         self._thread = threading.Thread(target=self.serve_forever, daemon=True,
                                         name=type(self).__name__)
@@ -209,7 +210,7 @@ class PtyDevice:
             self._thread.join(timeout=2.0)
         self.unplug()
 
-    def __enter__(self) -> PtyDevice:
+    def __enter__(self) -> Self:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:

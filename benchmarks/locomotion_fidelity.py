@@ -231,6 +231,54 @@ def disturbance_study(seeds: list[int]) -> list[dict[str, Any]]:
     return out
 
 
+SHARED = ROOT.parent / "shared" / "data" / "imu"
+
+
+def real_recordings() -> list[dict[str, Any]]:
+    """The foot mechanism (dissertation defaults, no magnetometer) on the real foot-IMU
+    walks: virtual distance against the measured footprints (gait-driven GX5 walks, strapped
+    with x to the heel: mounting 180 deg) and loop closure (the xio loop, ends at its start).
+    Only swings count as steps; the walks are all forward."""
+    if not SHARED.is_dir():
+        return []
+    from freewalk.logs.imu_sensorconnect import read_sensorconnect
+    from freewalk.logs.imu_xio import read_xio
+
+    files: list[tuple[str, Any, float]] = [
+        (f"SensorConnectData_{n}", lambda n=n: read_sensorconnect(
+            SHARED / "gait-driven" / f"SensorConnectData_{n}.csv.gz"), 180.0)
+        for n in ("31", "32", "34", "35")]
+    files.append(("xio short_walk", lambda: read_xio(
+        SHARED / "xio-gait-tracking" / "short_walk.csv.gz"), 0.0))
+    out = []
+    for name, load, mount in files:
+        log = load()
+        imu = log.imu
+        cfg = LocomotionConfig(orientation=ComplementaryConfig(use_mag=False),
+                               foot_mount_yaw_deg=mount)
+        frames = run_locomotion(imu, None, np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / FRAME_HZ),
+                                cfg)
+        virt = float(sum(math.hypot(*f.delta_world_xy_m) for f in frames))
+        by_step: dict[int, str] = {}
+        for f in frames:
+            if f.n_steps:
+                by_step[f.n_steps] = f.step_direction
+        row: dict[str, Any] = {"recording": name, "mount_yaw_deg": mount, "samples": len(imu),
+                               "virtual_distance_m": virt, "swings": frames[-1].n_steps,
+                               "forward_swings": sum(v == "forward" for v in by_step.values())}
+        fp = log.meta.get("footprints_m")
+        if fp is not None:
+            fp = np.asarray(fp, dtype=float)
+            true = float(np.sum(np.linalg.norm(np.diff(fp, axis=0), axis=1)))
+            row.update(true_distance_m=true, strides_true=log.meta.get("n_strides_truth"),
+                       distance_error_pct=100.0 * (virt / true - 1.0))
+        else:
+            end = np.hypot(*frames[-1].position_xy_m)
+            row.update(loop_closure_m=float(end), loop_closure_pct=100.0 * end / virt)
+        out.append(row)
+    return out
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Every script x seed x variant; returns the results (also for benchmarks/inertial.py)."""
     seeds = [1] if quick else [1, 2, 3, 4, 5]
@@ -244,13 +292,14 @@ def run(quick: bool = False) -> dict[str, Any]:
     summary = {v: {**summarize(r), "head_fed": VARIANTS[v][1]} for v, r in rows.items()}
     cost = streaming_cost_us(walks[0])
     magnetic = disturbance_study(seeds)
+    real = real_recordings()
     timing = session_timing(1.0 if quick else 10.0)
     load = os.getloadavg()
     return {
         "benchmark": "locomotion_fidelity", "quick": quick, "seeds": seeds,
         "scripts": list(SCRIPT_NAMES), "frame_rate_hz": FRAME_HZ,
         "summary": summary, "walks": rows, "streaming_cost": cost, "session": timing,
-        "magnetic_disturbance": magnetic,
+        "magnetic_disturbance": magnetic, "real_recordings": real,
         "targets": {"distance_error_pct_abs_max": 3.0, "signed_steps_share": 1.0,
                     "turn_yaw_error_deg_max": 3.0, "streaming_median_us_max": 20.0,
                     "batch_10min_s_max": 2.0},
@@ -317,6 +366,15 @@ def print_table(res: dict[str, Any]) -> None:
               f"{m['turn90_yaw_error_deg_max']:.2f} deg, dist err worst "
               f"{m['distance_error_pct_worst']:+.2f} %, head world yaw RMS "
               f"{m['head_world_yaw_rms_deg_mean']:.2f} deg")
+    print("real recordings (dissertation defaults, gyro-only yaw):")
+    for r in res["real_recordings"]:
+        if "true_distance_m" in r:
+            extra = (f"true {r['true_distance_m']:.1f} m, error {r['distance_error_pct']:+.1f} %, "
+                     f"strides true {r['strides_true']}")
+        else:
+            extra = f"loop closure {r['loop_closure_m']:.2f} m ({r['loop_closure_pct']:.1f} %)"
+        print(f"  {r['recording']:<20} virtual {r['virtual_distance_m']:6.1f} m, {extra}, "
+              f"swings {r['swings']} ({r['forward_swings']} forward)")
     c = res["streaming_cost"]
     ss = res["session"]
     print(f"streaming cost per sample: foot {c['foot_median_us']:.1f} us, head "

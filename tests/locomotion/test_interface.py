@@ -229,3 +229,24 @@ def test_streaming_equals_batch_on_corrupt_input() -> None:
                      "head_imu")                 # no device orientation: the head filter
     t = np.arange(0.0, 15.0, 1.0 / 60.0)
     assert _stream(foot, head, t) == run_locomotion(foot, head, t)
+
+
+def test_foot_mounting_yaw() -> None:
+    """A sensor strapped with x to the heel: steps read backward unless the mount is given."""
+    w = simulate_walk("straight", seed=16)
+    rev = np.diag([-1.0, -1.0, 1.0])                   # 180 deg about z
+    foot = ImuSeries(w.foot.t_s, w.foot.accel_m_s2 @ rev, w.foot.gyro_rad_s @ rev,
+                     w.foot.mag_t @ rev if w.foot.mag_t is not None else None, None, "foot_imu")
+    t = np.arange(0.0, w.foot.t_s[-1], 1 / 60)
+    plain = run_locomotion(foot, None, t)
+    fixed = run_locomotion(foot, None, t, LocomotionConfig(foot_mount_yaw_deg=180.0))
+    assert set(_step_directions(plain)) == {"backward"}
+    assert set(_step_directions(fixed)) == {"forward"}
+    assert _distance(fixed) == pytest.approx(w.footprint_length_m(), rel=0.03)
+    loco = LocomotionInterface(LocomotionConfig(foot_mount_yaw_deg=180.0))
+    i = 0
+    for k, tk in enumerate(t[:600]):
+        while foot.t_s[i] <= tk:
+            loco.feed_foot(foot.sample(i))
+            i += 1
+        assert loco.frame(tk) == fixed[k]

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from freewalk.errors import InputError
 from freewalk.inertial.complementary import (
@@ -43,6 +43,10 @@ class LocomotionConfig:
 
     head_filter: used only for head samples that carry no orientation of their own
     (a constant gain: the head has no stance; our choice).
+    foot_mount_yaw_deg: how the foot IMU is strapped on - the yaw of the foot's forward
+    direction in the sensor frame (180 = the sensor's x points to the heel); the foot
+    samples are rotated by it about z before anything else, since the step signs need x
+    along the foot.
     """
 
     foot: FootConfig = field(default_factory=FootConfig)
@@ -52,6 +56,7 @@ class LocomotionConfig:
     head_filter: ComplementaryConfig = field(
         default_factory=lambda: ComplementaryConfig(gain_stance_per_s=0.5,
                                                     gain_swing_per_s=0.5))
+    foot_mount_yaw_deg: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,9 @@ class LocomotionInterface:
         self._gait = GaitPhaseDetector(self.config.gait)
         self._ori = ComplementaryFilter(self.config.orientation)
         self._head_ori = ComplementaryFilter(self.config.head_filter)
+        m = math.radians(self.config.foot_mount_yaw_deg)
+        self._mount: tuple[float, float] | None = (
+            None if self.config.foot_mount_yaw_deg == 0.0 else (math.cos(m), math.sin(m)))
         self.foot_state = FootState()
         self.head_state = HeadState()
         self._in_stance = True
@@ -106,6 +114,8 @@ class LocomotionInterface:
 
     def feed_foot(self, sample: ImuSample) -> None:
         """One foot-IMU sample (FLU, specific force); bad or repeated ones are counted."""
+        if self._mount is not None:
+            sample = _remount(sample, self._mount)
         a = sample.accel_m_s2
         g = sample.gyro_rad_s
         in_stance = self._gait.update(sample)
@@ -193,6 +203,8 @@ def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: Array
         raise InputError("frame times must be a finite, non-decreasing 1-D sequence")
     loco = LocomotionInterface(config)
     cfg = loco.config
+    if loco._mount is not None:
+        foot = _remount_series(foot, loco._mount)
     # the gait detector never steps back in time (a NaN time holds the last one)
     t_clean = np.fmax.accumulate(np.where(np.isfinite(foot.t_s), foot.t_s, np.nan))
     t_clean = np.where(np.isnan(t_clean), -np.inf, t_clean)
@@ -227,3 +239,25 @@ def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: Array
                 j += 1
         out.append(loco.frame(t))
     return out
+
+
+def _rot_z(v: NDArray[np.float64], cs: tuple[float, float]) -> NDArray[np.float64]:
+    """Rotate vectors (..., 3) about z by the angle with (cos, sin) = cs."""
+    c, s = cs
+    out = np.array(v, dtype=float)
+    out[..., 0] = c * v[..., 0] - s * v[..., 1]
+    out[..., 1] = s * v[..., 0] + c * v[..., 1]
+    return out
+
+
+def _remount(sample: ImuSample, cs: tuple[float, float]) -> ImuSample:
+    """The sample in the foot's frame (sensor vectors rotated by the mounting yaw)."""
+    return ImuSample(sample.t_s, _rot_z(sample.accel_m_s2, cs), _rot_z(sample.gyro_rad_s, cs),
+                     None if sample.mag_t is None else _rot_z(sample.mag_t, cs), None,
+                     sample.frame_id)
+
+
+def _remount_series(imu: ImuSeries, cs: tuple[float, float]) -> ImuSeries:
+    return ImuSeries(imu.t_s, _rot_z(imu.accel_m_s2, cs), _rot_z(imu.gyro_rad_s, cs),
+                     None if imu.mag_t is None else _rot_z(imu.mag_t, cs), None, imu.frame_id,
+                     imu.meta)

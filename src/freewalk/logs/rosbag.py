@@ -306,7 +306,8 @@ class BagWriter:
         storage = self._w.storage
         if storage is None:
             return
-        storage.close_chunk() if storage.chunk.bio.tell() else None
+        if storage.chunk.bio.tell():  # a chunk (with its message index) is complete on disk
+            storage.close_chunk()
         storage.bio.flush()
         os.fsync(storage.bio.fileno())
         self._write_metadata()

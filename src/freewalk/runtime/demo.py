@@ -1,0 +1,196 @@
+"""``freewalk demo``: a complete simulated session with no hardware (issue 5 §2).
+
+1. Map the room from a short walk: a simulated person carries the UTM-30LX once
+   round a loop (``freewalk.sim.carrier.simulate_walk``) and the separated map
+   building (Ch. IV-B, ``freewalk.mapping.mapbuild``) makes the line map.  The map's
+   own frame is the first scan's; it is registered to the room frame by the walk's
+   known starting pose (the dissertation also starts from a known origin).
+2. The session: a simulated person wearing the foot IMU, the head IMU and the laser
+   walks a random virtual path in closed loop (runtime/simsource.py) while the
+   whole chain -- locomotion, redirection, resets, localisation in the map -- runs on
+   the synthesized signals only.  Outputs go to the run folder (runtime/outputs.py)
+   and, when asked, to a pose stream.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from freewalk import __version__
+from freewalk.errors import ConfigError, InputError
+from freewalk.logs.atomic import write_text_atomic
+from freewalk.logs.mapfile import write_map
+from freewalk.mapping.linemap import LineMap
+from freewalk.mapping.localize import Localizer
+from freewalk.mapping.mapbuild import build_map_separated
+from freewalk.redirect.base import RoomBoundary
+from freewalk.redirect.registry import make_controller
+from freewalk.runtime.faults import Fault, FaultInjectingSource
+from freewalk.runtime.localization import AmortisedLocalizer, LocalizationSchedule
+from freewalk.runtime.outputs import SessionRun, write_outputs
+from freewalk.runtime.pose import VirtualPose
+from freewalk.runtime.recorder import BagRecorder
+from freewalk.runtime.session import Session, SessionConfig, SessionSink
+from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
+from freewalk.sim.carrier import simulate_walk
+from freewalk.sim.floorplan import FloorPlan
+from freewalk.sim.rooms import load_room, room_to_json
+
+ProgressFn = Callable[[int, int], None]
+SESSION_SCHEMA = "freewalk.session/1"
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """The demo's settings; the defaults are what ``make demo`` runs.
+
+    room ``court`` (the dissertation's second experiment hall); mapping_length_m: the
+    loop walked to map it; mapping_every: use every n-th scan of that walk (10 Hz);
+    reset_buffer_m: a reset starts this close to a wall ahead (the toolkits' 0.5 m
+    plus the walker's stopping distance -- a choice, so that the person keeps 0.3 m).
+    """
+
+    room: str = "court"
+    controller: str = "potential-field"
+    limits: str = "dissertation"
+    minutes: float = 10.0
+    seed: int = 0
+    reset: str = "2:1"
+    reset_buffer_m: float = 1.0
+    mapping_length_m: float = 60.0
+    mapping_every: int = 4
+    display_rate_hz: float = 60.0
+    localize_every_n_scans: int = 8
+    latency_frames: int = 6
+    tf_every: int = 3
+    walker: str = "human"
+    faults: tuple[Fault, ...] = ()
+    record: bool = True
+    realtime: bool = False
+    start_pose: tuple[float, float, float] | None = None  # default: walk-area centre, +x
+
+    def __post_init__(self) -> None:
+        if not self.minutes > 0:
+            raise ConfigError(f"--minutes must be > 0, got {self.minutes}")
+        if self.mapping_every < 1 or self.mapping_length_m <= 0:
+            raise ConfigError("the mapping walk needs a positive length and mapping_every >= 1")
+
+
+def build_room_map(plan: FloorPlan, length_m: float, every: int, seed: int,
+                   on_progress: ProgressFn | None = None) -> LineMap:
+    """The line map of the room from a simulated mapping walk, in the room frame."""
+    walk = simulate_walk(plan, kind="loop", length_m=length_m, seed=seed + 1000)
+    scans = walk.scans[::every]
+    line_map, _ = build_map_separated(scans, on_progress=on_progress)
+    assert walk.ground_truth is not None
+    # Register the map (first scan's frame) to the room by the walk's known start pose.
+    registered = line_map.transformed(walk.ground_truth.poses[0])
+    prov = {**registered.provenance, "mapping_walk": f"loop {length_m:g} m, every {every} scans",
+            "registered_by": "the mapping walk's known start pose"}
+    return LineMap(segments=registered.segments, points=registered.points,
+                   frame="map", units="m", provenance=prov)
+
+
+def session_meta(cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, float]
+                 ) -> dict[str, Any]:
+    """What a replay needs to rebuild the same session (stored in the bag and the folder)."""
+    return {"schema": SESSION_SCHEMA, "freewalk_version": __version__, "room": plan.name,
+            "room_plan": json.loads(room_to_json(plan)), "controller": cfg.controller,
+            "limits": cfg.limits, "reset": cfg.reset, "reset_buffer_m": cfg.reset_buffer_m,
+            "seed": cfg.seed, "minutes": cfg.minutes, "display_rate_hz": cfg.display_rate_hz,
+            "start_pose": list(start), "localize_every_n_scans": cfg.localize_every_n_scans,
+            "latency_frames": cfg.latency_frames, "walker": cfg.walker,
+            "faults": [f.to_text() for f in cfg.faults], "map": "map.json"}
+
+
+def build_session(meta: dict[str, Any], plan: FloorPlan | None, line_map: LineMap,
+                  sinks: list[SessionSink]) -> Session:
+    """The session a meta record describes (the demo and the replay build it alike)."""
+    room = None if plan is None else RoomBoundary.from_plan(plan)
+    controller = make_controller(str(meta["controller"]), str(meta["limits"]),
+                                 room=plan, reset=str(meta["reset"]),
+                                 reset_buffer_m=float(meta["reset_buffer_m"]))
+    schedule = LocalizationSchedule(every_n_scans=int(meta["localize_every_n_scans"]),
+                                    latency_frames=int(meta["latency_frames"]))
+    start = tuple(float(v) for v in meta["start_pose"])
+    localizer = AmortisedLocalizer(Localizer(line_map, T_init=start), schedule)
+    config = SessionConfig(display_rate_hz=float(meta["display_rate_hz"]),
+                           start_pose=(start[0], start[1], start[2]))
+    return Session(controller, config=config, localizer=localizer, room=room, sinks=sinks)
+
+
+class _Pacer:
+    """Holds the loop to the wall clock (``--realtime``, for a live VR client)."""
+
+    def __init__(self) -> None:
+        self._t0 = time.monotonic()
+
+    def __call__(self, pose: VirtualPose) -> None:
+        ahead = pose.t_s - (time.monotonic() - self._t0)
+        if ahead > 0:
+            time.sleep(ahead)
+
+
+def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink] | None = None,
+             on_progress: ProgressFn | None = None) -> dict[str, Any]:
+    """Map the room, run the closed-loop session, write the run folder; returns the summary."""
+    out = Path(out_dir)
+    if (out / "session").exists():
+        raise InputError("holds a session already; give a new --out folder", path=out)
+    plan = load_room(cfg.room)
+    start = cfg.start_pose or (float(plan.center[0]), float(plan.center[1]), 0.0)
+    if not plan.contains(start[:2])[0]:
+        raise ConfigError(f"start pose ({start[0]:g}, {start[1]:g}) is outside room {plan.name}")
+    n_frames = int(cfg.minutes * 60.0 * cfg.display_rate_hz) + 1
+    n_map = len(range(0, round(cfg.mapping_length_m / 1.3 / 0.025) + 1, cfg.mapping_every))
+    total = n_map + n_frames
+
+    def map_progress(done: int, _total: int) -> None:
+        if on_progress is not None:
+            on_progress(done, total)
+
+    line_map = build_room_map(plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed,
+                              map_progress)
+    out.mkdir(parents=True, exist_ok=True)
+    write_map(out / "map.json", line_map)
+    write_text_atomic(out / "room.json", room_to_json(plan) + "\n")
+    meta = session_meta(cfg, plan, start)
+    write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
+    duration_s = cfg.minutes * 60.0
+    source = ClosedLoopSource(plan, start, duration_s, seed=cfg.seed,
+                              config=ClosedLoopConfig(walker=cfg.walker))
+    wrapped = FaultInjectingSource(source, cfg.faults, seed=cfg.seed) if cfg.faults else source
+    sinks: list[SessionSink] = list(extra_sinks or [])
+    if cfg.record:
+        sinks.insert(0, BagRecorder(out / "session", meta, cfg.tf_every,
+                                    truth=lambda: source.person.T_map_base))
+    session = build_session(meta, plan, line_map, sinks)
+    pacer = _Pacer() if cfg.realtime else None
+
+    def on_frame(pose: VirtualPose) -> None:
+        if pacer is not None:
+            pacer(pose)
+        if on_progress is not None and pose.frame % 60 == 0:
+            on_progress(n_map + pose.frame, total)
+
+    t0 = time.perf_counter()
+    try:
+        poses = session.run(wrapped, duration_s, on_frame=on_frame)
+    finally:
+        session.close()
+    elapsed = time.perf_counter() - t0
+    truth_t, truth_poses = source.truth()
+    extra: dict[str, Any] = {"config": {k: v for k, v in asdict(cfg).items() if k != "faults"},
+                             "faults_injected": dict(getattr(wrapped, "injected", {}))}
+    for sink in sinks:
+        stats = getattr(sink, "stats", None)
+        if callable(stats):
+            extra["stream"] = stats()
+    run = SessionRun(poses, session, elapsed, truth_t, truth_poses, extra)
+    return write_outputs(out, run, plan, line_map, meta)
+

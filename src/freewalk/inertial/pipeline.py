@@ -43,8 +43,8 @@ from freewalk.sensors.messages import ImuSeries
 FloatArray = NDArray[np.float64]
 DETECTORS = ("zupt", "gait", "shoe")
 ZUPT_GAIT = GaitConfig(threshold_rad_s=1.0, min_stance_s=0.04, accel_tol_m_s2=2.0)
-# Indoors the magnetometer made the footprint error worse on every GX5 walk (2.9-5.5%
-# against 0.4-0.8% with gyro-only yaw, benchmarks/inertial.py), so the foot track
+# Indoors the magnetometer made the footprint error worse on every GX5 walk (2.7-5.3%
+# against 0.4-1.9% with gyro-only yaw, benchmarks/inertial.py), so the foot track
 # does not use it by default; the filter's own default (the dissertation's FQA) does.
 FOOT_FILTER = ComplementaryConfig(use_mag=False)
 

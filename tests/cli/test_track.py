@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -51,3 +52,21 @@ def test_missing_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]
         main(["track", str(tmp_path / "none.csv")])
     assert info.value.code == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_track_reads_a_ros2_bag(tmp_path: Path) -> None:
+    """A simulated walk written to an MCAP bag by BagWriter, tracked through --format rosbag."""
+    pytest.importorskip("rosbags")
+    from freewalk.logs.rosbag import BagWriter
+    from freewalk.sim.walks import simulate_walk
+
+    walk = simulate_walk("straight", seed=3)
+    bag = tmp_path / "walk"
+    with BagWriter(bag) as w:
+        for s in walk.foot:
+            w.write_imu("/foot/imu", s)
+    res = CliRunner().invoke(app, ["track", str(bag), "--format", "rosbag",
+                                   "--imu-topic", "/foot/imu"])
+    assert res.exit_code == 0, res.output
+    found = re.search(r"\bstrides\W+(\d+)", res.output)
+    assert found is not None and int(found.group(1)) == len(walk.steps)

@@ -113,6 +113,15 @@ def test_bad_samples_are_counted_not_fatal() -> None:
     assert q_angle_between(q, [1.0, 0, 0, 0]) < 1e-9
 
 
+def test_unusable_first_sample_is_counted() -> None:
+    filt = ComplementaryFilter(ComplementaryConfig(use_mag=False))
+    z = np.zeros(3)
+    assert np.isnan(filt.update(ImuSample(0.0, np.zeros(3), z), True)).all()
+    q = filt.update(ImuSample(0.01, np.array([0.0, 0.0, G]), z), True)
+    assert q_angle_between(q, [1.0, 0, 0, 0]) < 1e-9
+    assert filt.counts["bad"] == 1
+
+
 def test_stance_shape_must_match() -> None:
     imu, _ = rotating_series(10)
     with pytest.raises(ValueError, match="shape"):

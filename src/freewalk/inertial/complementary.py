@@ -105,7 +105,9 @@ def _core(q: Quat | None, dt: float, a: Vec3, w: Vec3, m: Vec3 | None, in_stance
         m = None
     if q is None or dt > cfg.max_dt_s:
         q0 = fqa_tuple(a, m, q, cfg.mag_ref) if _finite(a) else None
-        return (q0 if q0 is not None else q), (1 if q is not None else 0)
+        if q0 is None:
+            return q, 3  # an unusable first (or post-gap) sample: counted, state kept
+        return q0, (1 if q is not None else 0)
     if not dt > 0.0:
         return q, 2
     if not (_finite(a) and _finite(w)):

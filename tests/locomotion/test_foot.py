@@ -123,3 +123,27 @@ def test_no_stance_yet_means_no_motion_and_gaps_integrate_nothing() -> None:
 def test_bad_config(bad: FootConfig) -> None:
     with pytest.raises(ConfigError):
         bad.validated()
+
+
+def test_drift_learning_removes_a_constant_swing_bias() -> None:
+    """Off by default; on, a constant accel bias is learned from the end-of-swing velocity."""
+    bias = -0.5
+    swing = [(a + bias, b, c) for a, b, c in _pulse(2.0, 0.0)]
+
+    def walk(cfg: FootConfig, n: int = 12) -> list[float]:
+        s = _stance(FootState(), 0.0, 1, cfg)
+        moves = []
+        for _ in range(n):
+            x0 = s.x_m
+            s = _swing(s, 0.0, swing, (0.0, 3.0, 0.0), cfg)
+            s = _stance(s, 0.0, 5, cfg)
+            moves.append(s.x_m - x0)
+        return moves
+
+    true = 2.0 * (20 * DT) ** 2
+    plain = walk(FootConfig(constrain_signs=False))
+    learned = walk(FootConfig(constrain_signs=False, drift_learning_rate=0.5))
+    assert plain[-1] == pytest.approx(plain[0]) and abs(plain[-1] - true) > 0.3 * true
+    assert abs(learned[-1] - true) < 0.05 * true
+    with pytest.raises(ConfigError):
+        FootConfig(drift_learning_rate=2.0).validated()

@@ -62,7 +62,9 @@ class FootConfig:
     user's frame as the last stance set it; our default) or "current" (literal);
     sign_min_rate_rad_s: the step direction is read at the first swing sample whose
     |omega_xy| reaches this (normally the very first one, which the 1 rad/s gait threshold
-    put in swing)."""
+    put in swing); drift_learning_rate: 0 = off (the dissertation); > 0 learns a constant
+    swing acceleration bias (user frame) from the velocity left at the end of past swings,
+    which should be zero, and subtracts it in later swings (an extension of ours; causal)."""
 
     yaw_rate_limit_deg_s: float = 600.0
     yaw_clamp: str = "carry"
@@ -71,6 +73,7 @@ class FootConfig:
     max_dt_s: float = 0.2
     swing_yaw: str = "start"
     sign_min_rate_rad_s: float = 0.5
+    drift_learning_rate: float = 0.0
 
     def validated(self) -> FootConfig:
         if self.yaw_clamp not in ("carry", "drop"):
@@ -80,6 +83,8 @@ class FootConfig:
         if self.swing_yaw not in ("start", "current"):
             raise ConfigError(f"foot.swing_yaw must be 'start' or 'current', got "
                               f"{self.swing_yaw!r}")
+        if not 0.0 <= self.drift_learning_rate <= 1.0:
+            raise ConfigError("foot.drift_learning_rate must be in [0, 1]")
         if not self.max_dt_s > 0:
             raise ConfigError("foot.max_dt_s must be > 0")
         return self
@@ -103,6 +108,9 @@ class FootState(NamedTuple):
     y_m: float = 0.0
     n_steps: int = 0
     swing_yaw_rad: float = 0.0
+    drift_x: float = 0.0              # learned swing drift (m/s^2, user frame), optional
+    drift_y: float = 0.0
+    t_swing_s: float = 0.0
 
 
 def _wrap(a: float) -> float:
@@ -144,8 +152,14 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
         lim = cfg.yaw_rate_limit_deg_s * DEG * max(dt, 0.0)
         dc = lim if da > lim else (-lim if da < -lim else da)
         ref = s.yaw_ref_rad + dc if cfg.yaw_clamp == "carry" else alpha
+        bx, by = s.drift_x, s.drift_y
+        if s.in_swing and cfg.drift_learning_rate > 0.0 and s.t_swing_s > 0.0:
+            # optional: a swing must end at rest, so v_end / T estimates the drift left
+            k = cfg.drift_learning_rate / s.t_swing_s
+            bx, by = bx + k * s.vx, by + k * s.vy
         return FootState(s.body_yaw_rad + dc, _wrap(ref), False, 0.0, 0.0, 0.0, 0.0,
-                         s.sign_x, s.sign_y, s.direction, s.x_m, s.y_m, s.n_steps, alpha)
+                         s.sign_x, s.sign_y, s.direction, s.x_m, s.y_m, s.n_steps, alpha,
+                         bx, by, 0.0)
     if math.isnan(s.yaw_ref_rad):
         return s            # no stance seen yet: a walk starts standing
     # eq. 5.1: horizontal rows of R(q) a_b (gravity is vertical)
@@ -163,7 +177,8 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
     if not s.in_swing:
         # swing start: velocity from rest; the direction is not known yet
         s = FootState(s.body_yaw_rad, s.yaw_ref_rad, True, 0.0, 0.0, s.ax_prev, s.ay_prev,
-                      0, 0, 0, s.x_m, s.y_m, s.n_steps + 1, s.swing_yaw_rad)
+                      0, 0, 0, s.x_m, s.y_m, s.n_steps + 1, s.swing_yaw_rad, s.drift_x,
+                      s.drift_y, 0.0)
     if s.direction == 0 and math.hypot(gyro[0], gyro[1]) >= cfg.sign_min_rate_rad_s:
         # the first clearly rotating swing sample: signs from the gyro (Fig. 60)
         sx, sy, direction = swing_signs(gyro[0], gyro[1], cfg.minor_axis_ratio)
@@ -171,8 +186,8 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
     if not 0.0 < dt <= cfg.max_dt_s:
         return s._replace(ax_prev=au, ay_prev=al)
     # eq. 5.7-5.8: trapezoidal velocity; eq. 5.9-5.10: translation
-    vx = s.vx + 0.5 * (s.ax_prev + au) * dt
-    vy = s.vy + 0.5 * (s.ay_prev + al) * dt
+    vx = s.vx + (0.5 * (s.ax_prev + au) - s.drift_x) * dt
+    vy = s.vy + (0.5 * (s.ay_prev + al) - s.drift_y) * dt
     dx, dy = vx * dt, vy * dt
     # drop opposite-signed increments (Ch. V-B.4)
     if cfg.constrain_signs:
@@ -184,4 +199,4 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
     cd, sd = math.cos(s.body_yaw_rad), math.sin(s.body_yaw_rad)
     return FootState(s.body_yaw_rad, s.yaw_ref_rad, True, vx, vy, au, al, s.sign_x, s.sign_y,
                      s.direction, s.x_m + cd * dx - sd * dy, s.y_m + sd * dx + cd * dy,
-                     s.n_steps, s.swing_yaw_rad)
+                     s.n_steps, s.swing_yaw_rad, s.drift_x, s.drift_y, s.t_swing_s + dt)

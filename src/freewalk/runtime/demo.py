@@ -24,7 +24,7 @@ from typing import Any
 from freewalk import __version__
 from freewalk.errors import ConfigError, InputError
 from freewalk.logs.atomic import write_text_atomic
-from freewalk.logs.mapfile import write_map
+from freewalk.logs.mapfile import read_map, write_map
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.localize import Localizer
 from freewalk.mapping.mapbuild import build_map_separated
@@ -71,7 +71,6 @@ class DemoConfig:
     walker: str = "human"
     faults: tuple[Fault, ...] = ()
     record: bool = True
-    realtime: bool = False
     start_pose: tuple[float, float, float] | None = None  # default: walk-area centre, +x
 
     def __post_init__(self) -> None:
@@ -104,7 +103,7 @@ def session_meta(cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, fl
             "limits": cfg.limits, "reset": cfg.reset, "reset_buffer_m": cfg.reset_buffer_m,
             "seed": cfg.seed, "minutes": cfg.minutes, "display_rate_hz": cfg.display_rate_hz,
             "start_pose": list(start), "localize_every_n_scans": cfg.localize_every_n_scans,
-            "latency_frames": cfg.latency_frames, "walker": cfg.walker,
+            "latency_frames": cfg.latency_frames, "walker": cfg.walker, "tf_every": cfg.tf_every,
             "faults": [f.to_text() for f in cfg.faults], "map": "map.json"}
 
 
@@ -122,18 +121,6 @@ def build_session(meta: dict[str, Any], plan: FloorPlan | None, line_map: LineMa
     config = SessionConfig(display_rate_hz=float(meta["display_rate_hz"]),
                            start_pose=(start[0], start[1], start[2]))
     return Session(controller, config=config, localizer=localizer, room=room, sinks=sinks)
-
-
-class _Pacer:
-    """Holds the loop to the wall clock (``--realtime``, for a live VR client)."""
-
-    def __init__(self) -> None:
-        self._t0 = time.monotonic()
-
-    def __call__(self, pose: VirtualPose) -> None:
-        ahead = pose.t_s - (time.monotonic() - self._t0)
-        if ahead > 0:
-            time.sleep(ahead)
 
 
 def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink] | None = None,
@@ -158,6 +145,7 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
                               map_progress)
     out.mkdir(parents=True, exist_ok=True)
     write_map(out / "map.json", line_map)
+    line_map = read_map(out / "map.json")  # what a replay will read, to the last bit
     write_text_atomic(out / "room.json", room_to_json(plan) + "\n")
     meta = session_meta(cfg, plan, start)
     write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
@@ -170,11 +158,8 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
         sinks.insert(0, BagRecorder(out / "session", meta, cfg.tf_every,
                                     truth=lambda: source.person.T_map_base))
     session = build_session(meta, plan, line_map, sinks)
-    pacer = _Pacer() if cfg.realtime else None
 
     def on_frame(pose: VirtualPose) -> None:
-        if pacer is not None:
-            pacer(pose)
         if on_progress is not None and pose.frame % 60 == 0:
             on_progress(n_map + pose.frame, total)
 

@@ -8,6 +8,7 @@ The run folder (``freewalk demo`` writes it, ``freewalk replay`` reads it)::
     RUN/trajectory_virtual.tum   base_link in virtual_world, every frame
     RUN/trajectory_real.tum      base_link in map as the system estimates it, every frame
     RUN/trajectory_truth.tum     base_link in map, the simulator's truth (simulation only)
+    RUN/virtual_poses.jsonl      VirtualPose JSON (pose.py schema) every tf_every frames
     RUN/paths.png                real path blue, virtual path red, over the line map (Fig. 75)
     RUN/summary.json             the figures below
 
@@ -113,10 +114,15 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
     out["frame_ms_p50"] = _percentile_ms(s.frame_s, 50)
     out["frame_ms_p99"] = _percentile_ms(s.frame_s, 99)
     out["frame_ms_max"] = _percentile_ms(s.frame_s, 100)
+    out["frame_cpu_ms_p50"] = _percentile_ms(s.frame_cpu_s, 50)
+    out["frame_cpu_ms_p99"] = _percentile_ms(s.frame_cpu_s, 99)
     out["faults"] = {k: (round(v, 3) if k.endswith("_s") else int(v))
                      for k, v in s.faults.items()}
     if truth is not None:
-        err = np.hypot(*(real.positions_xy - truth.positions_xy[:len(real)]).T)
+        # The truth at the estimate's times (a replay has it at the TF rate only).
+        tx = np.interp(real.t_s, truth.t_s, truth.poses[:, 0])
+        ty = np.interp(real.t_s, truth.t_s, truth.poses[:, 1])
+        err = np.hypot(real.poses[:, 0] - tx, real.poses[:, 1] - ty)
         out["real_estimate_rmse_m"] = float(np.sqrt(np.mean(err ** 2)))
         out["real_estimate_max_error_m"] = float(err.max())
     if plan is not None:
@@ -143,6 +149,9 @@ def write_outputs(out_dir: Path, run: SessionRun, plan: FloorPlan | None, line_m
     write_tum_2d(out_dir / "trajectory_real.tum", real)
     if truth is not None:
         write_tum_2d(out_dir / "trajectory_truth.tum", truth)
+    every = max(1, int(meta.get("tf_every", 3)))
+    lines = [p.to_json() for p in run.poses[::every]]
+    write_text_atomic(out_dir / "virtual_poses.jsonl", "\n".join(lines) + "\n")
     summary = summarize(run, plan, meta)
     plot_paths(real.positions_xy, virtual.positions_xy, line_map.segments,
                out_dir / "paths.png",

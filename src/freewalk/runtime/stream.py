@@ -42,6 +42,7 @@ import collections
 import json
 import math
 import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -242,6 +243,9 @@ class PoseStream:
     def n_websocket_clients(self) -> int:
         return 0 if self._ws is None else self._ws.n_clients
 
+    def on_events(self, events: object) -> None:
+        """Sensor events are not streamed."""
+
     def on_frame(self, pose: VirtualPose) -> None:
         if self._osc is not None:
             self._osc.push(pose)
@@ -285,3 +289,30 @@ def to_unreal(pose: VirtualPose) -> dict[str, Any]:
             "rotator_deg": {"pitch": -math.degrees(pitch), "yaw": -math.degrees(yaw),
                             "roll": math.degrees(roll)},
             "body_yaw_deg": -math.degrees(pose.yaw_rad)}
+
+
+class RealtimePacer:
+    """A session sink that holds the loop to the wall clock (for a live VR client).
+
+    Frame k is released no earlier than k / rate after the first frame; a loop that
+    falls behind is not held at all.
+    """
+
+    def __init__(self) -> None:
+        self._t0: float | None = None
+        self._pose_t0 = 0.0
+
+    def on_events(self, events: object) -> None:
+        """Not used."""
+
+    def on_frame(self, pose: VirtualPose) -> None:
+        now = time.monotonic()
+        if self._t0 is None:
+            self._t0, self._pose_t0 = now, pose.t_s
+            return
+        ahead = (pose.t_s - self._pose_t0) - (now - self._t0)
+        if ahead > 0:
+            time.sleep(ahead)
+
+    def close(self) -> None:
+        """Nothing to close."""

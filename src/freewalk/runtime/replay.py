@@ -1,0 +1,130 @@
+"""``freewalk replay RUN``: rerun a recorded session from its bag through the same loop.
+
+The bag's sensor topics (/scan, /imu/foot, /imu/head) are the inputs; its
+/freewalk/session record and the run folder's map.json rebuild the very session
+the demo ran (controller, limits, resets, start pose, localisation schedule).
+Because the simulator wrote bag-canonical messages and the loop is deterministic,
+the replay reproduces the recorded trajectories bit for bit; the truth TF
+(map -> base_link_truth), when present, gives the summary's wall distances.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from freewalk.errors import FormatError, InputError
+from freewalk.logs.atomic import write_text_atomic
+from freewalk.logs.mapfile import read_map
+from freewalk.logs.rosbag import iter_bag
+from freewalk.logs.rosbag_codec import TfSample
+from freewalk.runtime.demo import build_session
+from freewalk.runtime.outputs import SessionRun, write_outputs
+from freewalk.runtime.pose import VirtualPose
+from freewalk.runtime.recorder import SESSION_TOPIC, STREAM_OF_TOPIC
+from freewalk.runtime.session import SensorEvent, SessionSink
+from freewalk.sensors.messages import ImuSample, LaserScan
+from freewalk.sim.floorplan import FloorPlan
+from freewalk.sim.rooms import room_from_json
+
+ProgressFn = Callable[[int, int], None]
+COMPARED = ("trajectory_virtual.tum", "trajectory_real.tum")
+
+
+class RecordingSource:
+    """A SensorSource over recorded events (time-ordered); ignores the poses it is shown."""
+
+    def __init__(self, events: Sequence[SensorEvent]) -> None:
+        self.events = sorted(events, key=lambda e: e[1].t_s)
+        self._i = 0
+
+    @property
+    def finished(self) -> bool:
+        return self._i >= len(self.events)
+
+    def observe(self, pose: VirtualPose) -> None:
+        """A recording does not react."""
+
+    def poll(self, t_s: float) -> Sequence[SensorEvent]:
+        j = self._i
+        while j < len(self.events) and self.events[j][1].t_s <= t_s:
+            j += 1
+        out = self.events[self._i:j]
+        self._i = j
+        return out
+
+
+def read_session_bag(bag: Path) -> tuple[dict[str, Any], list[SensorEvent],
+                                         tuple[np.ndarray, np.ndarray]]:
+    """(session meta, sensor events, (truth t_s, truth poses)) of a session bag."""
+    if not bag.exists():
+        raise InputError("no session bag here (expected the folder RUN/session)", path=bag)
+    meta: dict[str, Any] | None = None
+    events: list[SensorEvent] = []
+    truth_t: list[float] = []
+    truth: list[list[float]] = []
+    for topic, _t, item in iter_bag(bag):
+        stream = STREAM_OF_TOPIC.get(topic)
+        if stream is not None and isinstance(item, LaserScan | ImuSample):
+            events.append((stream, item))
+        elif topic == SESSION_TOPIC and isinstance(item, dict):
+            meta = item
+        elif isinstance(item, TfSample) and item.child == "base_link_truth":
+            w, _, _, z = (float(v) for v in item.quaternion)
+            truth_t.append(item.t_s)
+            truth.append([float(item.translation_m[0]), float(item.translation_m[1]),
+                          float(2.0 * np.arctan2(z, w))])
+    if meta is None:
+        raise FormatError(f"no {SESSION_TOPIC} record: not a freewalk session bag", path=bag)
+    return meta, events, (np.array(truth_t), np.array(truth).reshape(-1, 3))
+
+
+def replay(run_dir: str | Path, out_dir: str | Path | None = None,
+           sinks: list[SessionSink] | None = None,
+           on_progress: ProgressFn | None = None) -> dict[str, Any]:
+    """Rerun RUN/session through the session loop; write RUN/replay (or out_dir).
+
+    Returns the replay's summary with ``identical``: for each compared trajectory
+    file, whether it equals the original byte for byte.
+    """
+    run = Path(run_dir)
+    out = Path(out_dir) if out_dir is not None else run / "replay"
+    meta, events, (truth_t, truth_poses) = read_session_bag(run / "session")
+    line_map = read_map(run / str(meta.get("map", "map.json")))
+    plan: FloorPlan | None = None
+    if meta.get("room_plan") is not None:
+        plan = room_from_json(json.dumps(meta["room_plan"]), source=f"{run}/session")
+    session = build_session(meta, plan, line_map, list(sinks or []))
+    source = RecordingSource(events)
+    duration_s = float(meta.get("minutes", 0.0)) * 60.0
+    if events:
+        duration_s = max(duration_s, events[-1][1].t_s)
+    total = int(duration_s * float(meta["display_rate_hz"])) + 1
+
+    def on_frame(pose: VirtualPose) -> None:
+        if on_progress is not None and pose.frame % 60 == 0:
+            on_progress(pose.frame, total)
+
+    t0 = time.perf_counter()
+    try:
+        poses = session.run(source, duration_s, on_frame=on_frame)
+    finally:
+        session.close()
+    elapsed = time.perf_counter() - t0
+    result = SessionRun(poses, session, elapsed, truth_t if len(truth_t) else None,
+                        truth_poses if len(truth_t) else None,
+                        {"replay_of": str(run), "events": len(events)})
+    summary = write_outputs(out, result, plan, line_map, meta,
+                            title=f"replay of {run.name}: real (blue) and virtual (red) paths")
+    identical = {}
+    for name in COMPARED:
+        a, b = run / name, out / name
+        identical[name] = a.exists() and b.exists() and a.read_bytes() == b.read_bytes()
+    summary["identical"] = identical
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    return summary

@@ -159,3 +159,21 @@ def test_head_orientation_output_is_close_to_truth() -> None:
     err = np.degrees(q_angle_between(w.head.quaternion, w.truth.head_q))
     assert np.sqrt(np.mean(err**2)) < 3.0
     assert np.ptp(w.truth.head_yaw_rel_body_rad) > math.radians(100)
+
+
+def test_closed_loop_survives_erratic_commands() -> None:
+    """Commands that change every frame (a redirection controller, resets) stay well formed."""
+    rng = np.random.default_rng(7)
+    p = WalkingPerson(seed=7)
+    n_foot = 0
+    for k in range(1200):                                     # 20 s at 60 Hz
+        speed = float(rng.choice([0.0, 0.5, 1.4, 2.0, -0.5]))
+        turn = float(rng.uniform(-3.0, 3.0)) if k % 120 < 60 else 0.0
+        st = p.advance(float(rng.uniform(0.005, 0.03)), speed, turn,
+                       float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-math.pi, math.pi)))
+        n_foot += len(st.foot)
+        for s in st.foot + st.head:
+            assert np.all(np.isfinite(s.accel_m_s2)) and np.all(np.isfinite(s.gyro_rad_s))
+        assert abs(st.head_yaw_rel_body_rad) <= math.radians(80.0) + 1e-9
+    assert n_foot == math.floor(p.t_s * 200 + 1e-6)
+    assert len(p.steps) > 10

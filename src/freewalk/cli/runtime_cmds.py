@@ -69,6 +69,8 @@ def demo_cmd(
         "corrupt-head). Repeatable.")] = None,
     reset_buffer_m: Annotated[float, typer.Option("--reset-buffer", help="Start a reset this "
                                                   "close (m) to a wall ahead.")] = 1.0,
+    mapping_m: Annotated[float, typer.Option("--mapping-m", help="Length (m) of the loop "
+                                             "walked to map the room first.")] = 60.0,
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="Run at wall-clock pace (for a "
@@ -79,7 +81,7 @@ def demo_cmd(
     from freewalk.runtime.faults import parse_fault
 
     cfg = DemoConfig(room=room, controller=controller, limits=limits, minutes=minutes,
-                     seed=seed, reset_buffer_m=reset_buffer_m,
+                     seed=seed, reset_buffer_m=reset_buffer_m, mapping_length_m=mapping_m,
                      faults=tuple(parse_fault(f) for f in fault or []))
     folder = out if out is not None else Path("runs") / f"demo-{seed}"
     sinks = _stream_sinks(osc, websocket, realtime)

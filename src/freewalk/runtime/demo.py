@@ -133,6 +133,9 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
     start = cfg.start_pose or (float(plan.center[0]), float(plan.center[1]), 0.0)
     if not plan.contains(start[:2])[0]:
         raise ConfigError(f"start pose ({start[0]:g}, {start[1]:g}) is outside room {plan.name}")
+    # Bad names fail now, before the mapping walk.
+    make_controller(cfg.controller, cfg.limits, room=plan, reset=cfg.reset,
+                    reset_buffer_m=cfg.reset_buffer_m)
     n_frames = int(cfg.minutes * 60.0 * cfg.display_rate_hz) + 1
     n_map = len(range(0, round(cfg.mapping_length_m / 1.3 / 0.025) + 1, cfg.mapping_every))
     total = n_map + n_frames
@@ -172,10 +175,6 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
     truth_t, truth_poses = source.truth()
     extra: dict[str, Any] = {"config": {k: v for k, v in asdict(cfg).items() if k != "faults"},
                              "faults_injected": dict(getattr(wrapped, "injected", {}))}
-    for sink in sinks:
-        stats = getattr(sink, "stats", None)
-        if callable(stats):
-            extra["stream"] = stats()
     run = SessionRun(poses, session, elapsed, truth_t, truth_poses, extra)
     return write_outputs(out, run, plan, line_map, meta)
 

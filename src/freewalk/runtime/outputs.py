@@ -132,6 +132,10 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
         out["virtual_share_outside_room"] = float(np.mean(outside))
     if s.localizer is not None:
         out["localization"] = dict(s.localizer.counts)
+    for sink in s.sinks:
+        stats = getattr(sink, "stats", None)
+        if callable(stats):
+            out["stream"] = stats()
     out["elapsed_s"] = run.elapsed_s
     out["realtime_factor"] = duration / run.elapsed_s if run.elapsed_s > 0 else None
     out.update(run.extra)

@@ -181,7 +181,9 @@ class _WebSocketServer:
         try:
             await websocket.send(json.dumps({"schema": STREAM_SCHEMA, "hello": True,
                                              "pose_schema": "freewalk.virtual_pose/1"}))
-            closed = asyncio.ensure_future(websocket.wait_closed())
+            # A reader ends when the client starts closing; the handler then returns and
+            # the server completes the close at once.
+            closed = asyncio.ensure_future(self._drain(websocket))
             while not closed.done():
                 getter = asyncio.ensure_future(queue.get())
                 await asyncio.wait({getter, closed}, return_when=asyncio.FIRST_COMPLETED)
@@ -195,6 +197,14 @@ class _WebSocketServer:
         finally:
             self._clients.pop(websocket, None)
             self.disconnects += 1
+
+    @staticmethod
+    async def _drain(websocket: Any) -> None:
+        try:
+            async for _ in websocket:
+                pass  # clients have nothing to say; ignore what they send
+        except Exception:  # a broken connection ends the reader like a clean close
+            pass
 
     def _broadcast(self, text: str) -> None:
         for queue in list(self._clients.values()):

@@ -1,0 +1,140 @@
+"""The per-frame session: determinism, the display rate, the injected rotation, fallbacks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from freewalk.redirect.base import Steering, rotate_world_about_user
+from freewalk.redirect.registry import make_controller
+from freewalk.runtime.pose import VirtualPose
+from freewalk.runtime.session import (
+    Session,
+    SessionConfig,
+    compose,
+    frame_time_ns,
+    inverse,
+    rotate_world,
+)
+from freewalk.runtime.simsource import ClosedLoopSource, canonical_scan
+from freewalk.sim.rooms import load_room
+
+PLAN = load_room("square-10")
+START = (5.0, 5.0, 0.0)
+
+
+def _run(seconds: float, seed: int = 1, controller: str = "potential-field",
+         rate_hz: float = 60.0) -> tuple[Session, list[VirtualPose], ClosedLoopSource]:
+    session = Session(make_controller(controller, room=PLAN),
+                      config=SessionConfig(display_rate_hz=rate_hz, start_pose=START))
+    source = ClosedLoopSource(PLAN, START, seconds, seed=seed)
+    poses = session.run(source, seconds)
+    session.close()
+    return session, poses, source
+
+
+@pytest.fixture(scope="module")
+def run_a() -> tuple[Session, list[VirtualPose], ClosedLoopSource]:
+    return _run(8.0)
+
+
+def test_same_inputs_same_outputs_bit_for_bit(run_a: tuple) -> None:
+    _, poses_a, _ = run_a
+    _, poses_b, _ = _run(8.0)
+    assert len(poses_a) == len(poses_b)
+    assert all(a.to_json() == b.to_json() for a, b in zip(poses_a, poses_b, strict=True))
+    _, poses_c, _ = _run(8.0, seed=2)
+    assert any(a.to_json() != c.to_json() for a, c in zip(poses_a, poses_c, strict=False))
+
+
+def test_frames_at_the_display_rate(run_a: tuple) -> None:
+    _, poses, _ = run_a
+    t = np.array([p.t_s for p in poses])
+    assert len(poses) == 8 * 60 + 1
+    assert np.allclose(np.diff(t), 1.0 / 60.0, atol=1e-9)
+    assert [p.frame for p in poses] == list(range(len(poses)))
+    _, poses90, _ = _run(2.0, rate_hz=90.0)
+    assert len(poses90) == 2 * 90 + 1
+    assert frame_time_ns(90, 90.0) == 1_000_000_000
+
+
+def test_the_person_walks_and_the_virtual_path_follows(run_a: tuple) -> None:
+    session, poses, source = run_a
+    v = np.array([p.T_virtual_world_base for p in poses])
+    _, truth = source.truth()
+    real_len = float(np.sum(np.hypot(*np.diff(truth[:, :2], axis=0).T)))
+    virt_len = float(np.sum(np.hypot(*np.diff(v[:, :2], axis=0).T)))
+    assert real_len > 3.0  # the person walked
+    assert virt_len == pytest.approx(real_len, rel=0.25)  # locomotion follows the steps
+    assert session.injected_abs_rad > 0.0  # and the controller steered
+
+
+def test_world_transform_matches_the_injected_rotation(run_a: tuple) -> None:
+    _, poses, _ = run_a
+    for p in poses[::37]:
+        # No localiser: map = odom, so T_virtual_world_map turns by exactly the injection.
+        theta = p.T_virtual_world_map[2]
+        assert math.remainder(theta + p.injected_yaw_total_rad, 2 * math.pi) == \
+            pytest.approx(0.0, abs=1e-9)
+        # And the virtual pose is that transform applied to the real pose.
+        assert p.T_map_base is not None
+        T = compose(tuple(p.T_virtual_world_map), tuple(p.T_map_base))
+        assert np.allclose(T[:2], p.T_virtual_world_base[:2], atol=1e-9)
+        assert math.remainder(T[2] - p.yaw_rad, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_float_helpers_match_the_numpy_geometry() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b = rng.uniform(-5, 5, 3), rng.uniform(-5, 5, 3)
+        d = float(rng.uniform(-1, 1))
+        ref = rotate_world_about_user(a, b, d)
+        got = rotate_world(tuple(a), tuple(b), d)
+        assert np.allclose(ref[:2], got[:2], atol=1e-12)
+        assert math.remainder(ref[2] - got[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+        ident = compose(tuple(a), inverse(tuple(a)))
+        assert np.allclose(ident, 0.0, atol=1e-12)
+
+
+class _Scripted:
+    """A controller that injects a constant rate, and records what it was shown."""
+
+    name = "scripted"
+    needs_scan = True
+    needs_pose = False
+
+    def __init__(self, rate: float) -> None:
+        self.rate = rate
+        self.calls = 0
+
+    def reset_state(self) -> None:
+        self.calls = 0
+
+    def step(self, motion: object, obs: object) -> Steering:
+        self.calls += 1
+        return Steering(self.rate)
+
+
+def test_injected_total_integrates_the_rate() -> None:
+    rate = math.radians(3.0)
+    session = Session(_Scripted(rate), config=SessionConfig(start_pose=START))
+    source = ClosedLoopSource(PLAN, START, 4.0, seed=4)
+    poses = session.run(source, 4.0)
+    # Scans arrive from frame 0, so the controller steers from the first frame on.
+    steered = [p for p in poses if p.steering_ok]
+    assert len(steered) > 200
+    assert poses[-1].injected_yaw_total_rad == pytest.approx(rate * len(steered) / 60.0,
+                                                             rel=1e-6)
+
+
+def test_canonical_scan_is_float32_exact() -> None:
+    from freewalk.sim.laser import SimulatedLaser
+
+    scan = SimulatedLaser(PLAN, seed=0).scan(0.123456789123, [5.0, 5.0, 0.0])
+    c = canonical_scan(scan)
+    assert c.t_s == round(0.123456789123 * 1e9) / 1e9
+    assert np.array_equal(c.ranges_m, c.ranges_m.astype(np.float32).astype(np.float64),
+                          equal_nan=True)
+    assert canonical_scan(c) == c

@@ -52,6 +52,10 @@ class IcpConfig:
     trim_factor, trim_floor_m: ours: pairs farther than max(floor, factor * median pair
         distance) are dropped (Rusinkiewicz-Levoy style distance rejection, ref. [55]).
     min_points, min_pairs: below these the match is reported as failed.
+    step_tolerance_m, step_tolerance_rad: ours: convergence also needs the last update to
+        be this small.  With range noise of a few cm the MSE of a near-aligned pair
+        improves by less than the Table 1 threshold per iteration, so that test alone
+        stops at the initial guess; a motion prior makes that the usual case.
     """
 
     max_iterations: int = 50
@@ -66,6 +70,8 @@ class IcpConfig:
     trim_floor_m: float = 0.05
     min_points: int = 20
     min_pairs: int = 10
+    step_tolerance_m: float = 1e-4
+    step_tolerance_rad: float = 1e-4
 
     def __post_init__(self) -> None:
         if self.correspondence not in ("kdtree", "brute"):
@@ -165,7 +171,10 @@ def icp_point_to_point(source_xy: ArrayLike, target_xy: ArrayLike, T_init: Array
         mean_d = float(np.mean(d_after))
         inlier_frac = n_pairs / len(moved)
         # stop when the mean squared distance no longer improves (Table 1 threshold)
-        if abs(prev_mse - mse) <= config.mse_improvement_m2:
+        # and the estimate has stopped moving (ours: the MSE alone stops too early)
+        small_step = (float(np.hypot(dT[0], dT[1])) <= config.step_tolerance_m
+                      and abs(float(dT[2])) <= config.step_tolerance_rad)
+        if abs(prev_mse - mse) <= config.mse_improvement_m2 and small_step:
             converged = True
             break
         prev_mse = mse

@@ -36,12 +36,11 @@ class MergeConfig:
     keep_radius_m: float | None = None
 
 
-def merge_point_maps(old_map_xy: ArrayLike, new_scan_map_xy: ArrayLike, T_map_laser: ArrayLike,
-                     view_rad: tuple[float, float],
-                     config: MergeConfig = MergeConfig()) -> FloatArray:
-    """The merged map: all new points plus the old points outside the new scan's view."""
+def old_points_kept(old_map_xy: ArrayLike, T_map_laser: ArrayLike,
+                    view_rad: tuple[float, float],
+                    config: MergeConfig = MergeConfig()) -> NDArray[np.bool_]:
+    """Mask of the old map's points that rules 2 and 3 keep."""
     old = np.asarray(old_map_xy, dtype=float).reshape(-1, 2)
-    new = np.asarray(new_scan_map_xy, dtype=float).reshape(-1, 2)
     # the old points seen from the new sensor position
     old_laser = se2_apply(se2_inverse(np.asarray(T_map_laser, dtype=float)), old)
     inside = in_viewing_range(old_laser, view_rad, config.view_margin_rad)
@@ -52,5 +51,15 @@ def merge_point_maps(old_map_xy: ArrayLike, new_scan_map_xy: ArrayLike, T_map_la
     keep = ~inside
     if config.keep_radius_m is not None:
         keep &= dist <= config.keep_radius_m
+    return np.asarray(keep, dtype=bool)
+
+
+def merge_point_maps(old_map_xy: ArrayLike, new_scan_map_xy: ArrayLike, T_map_laser: ArrayLike,
+                     view_rad: tuple[float, float],
+                     config: MergeConfig = MergeConfig()) -> FloatArray:
+    """The merged map: all new points plus the old points outside the new scan's view."""
+    old = np.asarray(old_map_xy, dtype=float).reshape(-1, 2)
+    new = np.asarray(new_scan_map_xy, dtype=float).reshape(-1, 2)
+    keep = old_points_kept(old, T_map_laser, view_rad, config)
     # rule 1: always keep the new points
     return np.vstack([new, old[keep]])

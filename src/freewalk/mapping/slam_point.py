@@ -6,6 +6,7 @@ For every new scan the cycle
     predicts the pose from the last motion (a constant-velocity prior; ours)
     matches the old map with the new scan by ICP               (III.B-C, E)
         with the local-minimum escape                          (III.H)
+        polished by point-to-line ICP                           (ours, ``plicp``)
         and, when the fit is still poor, a coarse search for the initial guess
         over +-1 m, +-35 deg around the prediction              (ours, ``search``)
     chains the sensor pose                                     (eq. 3.10-3.11)
@@ -22,7 +23,7 @@ crop radius from the predicted sensor position take no part in the match.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +35,8 @@ from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.chain import chain_pose
 from freewalk.mapping.escape import EscapeConfig, icp_with_escape
 from freewalk.mapping.icp import IcpConfig, MatchResult, icp_point_to_point
-from freewalk.mapping.merge import MergeConfig, merge_point_maps
+from freewalk.mapping.merge import MergeConfig, old_points_kept
+from freewalk.mapping.plicp import icp_point_to_line, scan_normals
 from freewalk.mapping.quality import FitQuality, FreeSpace, ReverseCheck, fit_quality
 from freewalk.mapping.search import CoarseSearchConfig, coarse_search
 from freewalk.sensors.messages import LaserScan
@@ -46,17 +48,24 @@ FloatArray = NDArray[np.float64]
 class PointSlamConfig:
     """The cycle's parts and its own choices (all ours unless a section is named).
 
+    icp: the point-to-point ICP (III.B-E defaults) with a looser step tolerance (1 mm,
+        1 mrad) than standalone, because the point-to-line polish finishes the match.
     coarse_search: "auto" (when the fit from the prediction is poor, or the matched step
         is larger than search_above_m / search_above_rad), "always", "never".
     poor_fit_m: the fit score (``quality.FitQuality.score_m``) above which the search runs.
     fail_fit_m: above this the scan is flagged and not merged.
     crop_radius_m: map points farther than this from the predicted position are ignored.
     constant_velocity: predict with the last motion (else: no motion).
+    polish: "point-to-line" (ours, ``plicp``: removes point-to-point's along-wall bias)
+        or "none" (the dissertation's point-to-point result as it is).
+    max_age_scans: ours: forget old map points merged more than this many scans ago
+        (None: the dissertation's rules alone; their kept points live until seen again).
     merge_flagged: merge a flagged scan (with enough points) at the prior pose, so that
         the map keeps up when the carrier walks into space no match could cover.
     """
 
-    icp: IcpConfig = field(default_factory=IcpConfig)
+    icp: IcpConfig = field(default_factory=lambda: IcpConfig(step_tolerance_m=1e-3,
+                                                             step_tolerance_rad=1e-3))
     escape: EscapeConfig = field(default_factory=EscapeConfig)
     search: CoarseSearchConfig = field(default_factory=CoarseSearchConfig)
     merge: MergeConfig = field(default_factory=MergeConfig)
@@ -69,9 +78,16 @@ class PointSlamConfig:
     reverse_points: int = 180
     search_above_m: float = 0.3
     merge_flagged: bool = True
+    polish: str = "point-to-line"
+    max_age_scans: int | None = None
+    polish_max_shift_m: float = 0.1
+    polish_points: int = 2000
+    polish_max_turn_rad: float = np.deg2rad(3.0)
     search_above_rad: float = np.deg2rad(10.0)
 
     def __post_init__(self) -> None:
+        if self.polish not in ("point-to-line", "none"):
+            raise ConfigError(f"polish must be point-to-line or none, not {self.polish!r}")
         if self.coarse_search not in ("auto", "always", "never"):
             raise ConfigError(f"coarse_search must be auto, always or never, "
                               f"not {self.coarse_search!r}")
@@ -101,6 +117,7 @@ class PointSlam:
     T_map_laser: FloatArray = field(default_factory=lambda: np.zeros(3))
     velocity: FloatArray = field(default_factory=lambda: np.zeros(3))
     n_scans: int = 0
+    map_born: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     _last_free: FreeSpace | None = None
 
     def update(self, scan: LaserScan) -> SlamStep:
@@ -115,6 +132,7 @@ class PointSlam:
                 self.n_scans = 0
                 return self._flag(scan, self.T_map_laser, f"only {len(pts)} valid points")
             self.map_xy = se2_apply(self.T_map_laser, pts)
+            self.map_born = np.zeros(len(pts), dtype=np.int64)
             self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad,
                                         scan.ranges_m)
             return SlamStep(scan.t_s, self.T_map_laser.copy(), True,
@@ -151,6 +169,8 @@ class PointSlam:
         if cfg.coarse_search == "always" or poor or large:
             searched = True
             best, q = self._search(src, pts, tree, view, free, rev, T_still, best, q)
+        if best.ok and cfg.polish == "point-to-line":
+            best, q = self._polish(src, pts, tree, view, free, rev, best, q)
         if not best.ok:
             return self._keep_prior(scan, prior, best.reason, best, q, searched)
         if q.score_m > cfg.fail_fit_m:
@@ -160,11 +180,40 @@ class PointSlam:
         T_new = chain_pose(np.zeros(3), best.T_target_source)  # inverse of T_laser_map
         self.velocity = se2_relative(self.T_map_laser, T_new)
         self.T_map_laser = T_new
-        self.map_xy = merge_point_maps(self.map_xy, se2_apply(T_new, pts), T_new, view,
-                                       cfg.merge)
+        self._merge(pts, T_new, view)
         self._last_free = free
         return SlamStep(scan.t_s, T_new.copy(), True, "", best, q, searched, restarts,
                         len(self.map_xy))
+
+    def _merge(self, pts: FloatArray, T_map_laser: FloatArray,
+               view: tuple[float, float]) -> None:
+        """The three merge rules (III.D), and our optional age limit on old points."""
+        keep = old_points_kept(self.map_xy, T_map_laser, view, self.config.merge)
+        if self.config.max_age_scans is not None:
+            keep &= self.map_born >= self.n_scans - self.config.max_age_scans
+        self.map_xy = np.vstack([se2_apply(T_map_laser, pts), self.map_xy[keep]])
+        self.map_born = np.concatenate([np.full(len(pts), self.n_scans, dtype=np.int64),
+                                        self.map_born[keep]])
+
+    def _polish(self, src: FloatArray, pts: FloatArray, tree: cKDTree,
+                view: tuple[float, float], free: FreeSpace, rev: ReverseCheck | None,
+                best: MatchResult, q: FitQuality) -> tuple[MatchResult, FitQuality]:
+        """Refine the match by point-to-line ICP; keep it unless it jumps away.
+
+        The fit score is a point-to-point measure and prefers the biased point-to-point
+        pose, so the polish is accepted whenever it stays within polish_max_shift_m
+        and polish_max_turn_rad of the match it starts from.
+        """
+        cfg = replace(self.config.icp, min_downsampled_points=self.config.polish_points)
+        res = icp_point_to_line(src, pts, best.T_target_source, cfg, tree, view,
+                                scan_normals(pts))
+        if not res.ok:
+            return best, q
+        d = se2_relative(best.T_target_source, res.T_target_source)
+        if float(np.hypot(d[0], d[1])) > self.config.polish_max_shift_m or \
+                abs(float(d[2])) > self.config.polish_max_turn_rad:
+            return best, q
+        return res, q  # the fit of the match it polished (the score cannot tell them apart)
 
     def _reverse(self, pts: FloatArray) -> ReverseCheck | None:
         """The check of the new scan against the free space of the last merged scan."""
@@ -202,8 +251,7 @@ class PointSlam:
         if self.config.merge_flagged and len(pts) >= self.config.min_points:
             # merge the unmatched scan at the prior, so the map follows into new space
             view = (scan.angle_min_rad, scan.angle_max_rad)
-            self.map_xy = merge_point_maps(self.map_xy, se2_apply(prior, pts), prior, view,
-                                           self.config.merge)
+            self._merge(pts, prior, view)
             self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad,
                                         scan.ranges_m)
         return SlamStep(scan.t_s, prior.copy(), False, reason, match, fit, searched,

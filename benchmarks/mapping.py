@@ -354,7 +354,8 @@ def _print_row(dataset: str, method: str, r: dict[str, object]) -> None:
     rm = r["rel_metre_m"]["mean"]  # type: ignore[index]
     print(f"{dataset:19s} {method:31s} ATE {_fmt(ate, '7.3f')} m  rel/step {_fmt(rs, '6.4f')} m "
           f"{_fmt(rd, '5.2f')} deg  rel/m {_fmt(rm, '6.3f')} m  "
-          f"end {_fmt(r['end_point_m'], '7.2f')} m  ms p50 {_fmt(r['ms_p50'], '6.2f')} p95 {_fmt(r['ms_p95'], '6.2f')}  "
+          f"end {_fmt(r['end_point_m'], '7.2f')} m  ms p50 {_fmt(r['ms_p50'], '6.2f')} "
+          f"p95 {_fmt(r['ms_p95'], '6.2f')}  "
           f"mem {_fmt(r['peak_traced_mib'], '5.1f')} MiB", flush=True)
 
 

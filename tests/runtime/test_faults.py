@@ -120,7 +120,8 @@ def test_a_client_that_disconnects_does_not_stop_the_session() -> None:
 
 
 def test_recording_survives_sigkill(tmp_path: Path) -> None:
-    """A demo killed mid-session leaves a bag readable up to its last flush."""
+    """A demo killed mid-session -- the session and its bag writer, both with SIGKILL --
+    leaves a bag readable up to its last flush (at most a second old)."""
     from freewalk.logs.rosbag import iter_bag
 
     out = tmp_path / "run"
@@ -128,7 +129,7 @@ def test_recording_survives_sigkill(tmp_path: Path) -> None:
             f"run_demo(DemoConfig(room='square-10', minutes=5, mapping_length_m=15, "
             f"localize_every_n_scans=1000000), {str(out)!r})\n")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 40.0
         mcap = out / "session" / "session.mcap"
@@ -136,7 +137,7 @@ def test_recording_survives_sigkill(tmp_path: Path) -> None:
                                                     mcap.stat().st_size > 2_000_000):
             time.sleep(0.2)
         assert proc.poll() is None, "the demo ended before it could be killed"
-        os.kill(proc.pid, signal.SIGKILL)
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole group: no clean close anywhere
         proc.wait(timeout=10)
     finally:
         if proc.poll() is None:

@@ -34,7 +34,7 @@ from freewalk.runtime.faults import Fault, FaultInjectingSource
 from freewalk.runtime.localization import AmortisedLocalizer, LocalizationSchedule
 from freewalk.runtime.outputs import SessionRun, write_outputs
 from freewalk.runtime.pose import VirtualPose
-from freewalk.runtime.recorder import BagRecorder
+from freewalk.runtime.recorder import BagRecorderProcess
 from freewalk.runtime.session import Session, SessionConfig, SessionSink
 from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
 from freewalk.sim.carrier import simulate_walk
@@ -158,7 +158,7 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
     wrapped = FaultInjectingSource(source, cfg.faults, seed=cfg.seed) if cfg.faults else source
     sinks: list[SessionSink] = list(extra_sinks or [])
     if cfg.record:
-        sinks.insert(0, BagRecorder(out / "session", meta, cfg.tf_every,
+        sinks.insert(0, BagRecorderProcess(out / "session", meta, cfg.tf_every,
                                     truth=lambda: source.person.T_map_base))
     session = build_session(meta, plan, line_map, sinks)
 

@@ -2,8 +2,9 @@
 
 Simulated UTM-30LX (1081 beams, 40 Hz, datasheet noise) carried at 1.3 m/s:
 
-* localisation: a map is built by the separated process (Ch. IV-B) from a loop
-  walk, then a second, random walk is localised against it (Ch. IV-C).  Errors
+* localisation: a map is built by the separated process (Ch. IV-B) from a 30 m
+  loop walk ("a small circle around the environment is suggested"), then a
+  second, random walk of 120 m is localised against it (Ch. IV-C).  Errors
   are measured in the map's frame against the truth, with no alignment (the map's
   own error is part of them); RMS and 99th percentile of the position error.
 * line SLAM (Ch. III-G): the 100 m loop in the court (and the ballroom and the
@@ -124,11 +125,11 @@ def main() -> None:
         rows.append(slam("court", 20.0, 0, "view", True))
     else:
         for room in ("ballroom", "court", "hive"):
-            rows.append(localisation(room, 60.0, 120.0, 0))
-        rows.append(localisation("court", 60.0, 120.0, 0,
+            rows.append(localisation(room, 30.0, 120.0, 0))
+        rows.append(localisation("court", 30.0, 120.0, 0,
                                  LaserConfig(skew=True, spurious_probability=0.01),
                                  "court (skew, 1% spurious)"))
-        rows.append(localisation("corridor", 60.0, 60.0, 0))
+        rows.append(localisation("corridor", 30.0, 60.0, 0))
         for rule in ("view", "replace", "anchor"):
             for corr in (True, False):
                 rows.append(slam("court", 100.0, 0, rule, corr))

@@ -4,6 +4,7 @@ import numpy as np
 
 from freewalk.mapping.line_icp import (
     EscapeConfig,
+    LineIcpConfig,
     SegmentIndex,
     match_line_map,
     match_with_escape,
@@ -19,9 +20,27 @@ def test_recovers_a_known_pose_exactly_without_noise() -> None:
     plan = load_room("office")
     T = np.array([3.0, 2.5, 0.4])
     pts = SimulatedLaser(plan, EXACT).scan(0.0, T).points_xy()
-    res = match_line_map(pts, SegmentIndex(plan.segments), T + np.array([0.1, -0.1, 0.03]))
+    no_prior = LineIcpConfig(prior_sigma_m=1e9, prior_sigma_rad=1e9)
+    res = match_line_map(pts, SegmentIndex(plan.segments), T + np.array([0.1, -0.1, 0.03]),
+                         no_prior)
     assert res.ok and res.converged
     np.testing.assert_allclose(res.T_target_source, T, atol=1e-6)
+    # the weak prior on the guess pulls by a negligible amount where the map constrains
+    res = match_line_map(pts, SegmentIndex(plan.segments), T + np.array([0.1, -0.1, 0.03]))
+    np.testing.assert_allclose(res.T_target_source, T, atol=1e-4)
+
+
+def test_degenerate_direction_keeps_the_guess() -> None:
+    plan = load_room("corridor")
+    T = np.array([30.0, 1.25, 0.0])
+    pts = SimulatedLaser(plan, EXACT).scan(0.0, T).points_xy()
+    walls = plan.segments[np.abs(plan.segments[:, 1] - plan.segments[:, 3]) < 1e-9]
+    walls = walls[np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1]) > 10]
+    guess = T + np.array([0.4, 0.05, 0.0])  # 0.4 m along the corridor: unobservable
+    res = match_line_map(pts, SegmentIndex(walls), guess)
+    assert res.ok
+    assert abs(res.T_target_source[0] - guess[0]) < 1e-3  # along: the guess is kept
+    assert abs(res.T_target_source[1] - T[1]) < 1e-3  # across: corrected
 
 
 def test_noisy_pose_within_millimetres() -> None:

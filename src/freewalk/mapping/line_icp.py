@@ -13,10 +13,23 @@ One Gauss-Newton step per iteration, linearised at the current pose:
 Correspondences come from a K-D tree over points sampled every
 ``sample_spacing_m`` along the segments (the nearest sample names the segment;
 the exact projection is then computed).  Where the projection falls beyond a
-segment's end the pair degenerates to point-to-point.  Outliers: a distance gate
-that shrinks with the residual, and Cauchy weights.  A small Levenberg damping
-keeps the pose at its prior along a direction the map does not constrain (the
-corridor).  Stops when the step is below ``tolerance`` (Gauss-Newton converges
+segment's end the pair goes to the extended line when within ``extend_m`` of
+the end, else to the end point.  Choice: ``extend_m`` defaults to the largest gate
+(1 m), since a map segment often ends only where a view ended (range, occlusion),
+and pulling points towards such an end slides the pose along the wall (found in
+the ballroom, where the side walls end at the 30 m range); a value below the
+gate restores the end-point pull at real corners.  Outliers: a distance gate that shrinks with the
+residual, and Cauchy weights.  A weak prior on the initial guess (0.1 m, 0.1 rad
+against 2 cm residuals: 1/25 of one point's weight next to hundreds of points)
+keeps the pose at the guess along a direction the map does not constrain (a
+corridor, or the ballroom's long walls when no end wall is in range) instead of
+letting it slide on noise; where the map constrains the pose its pull is
+negligible (0.3 mm for a 0.7 m error of the guess).  And when fewer than
+``min_direction_weight`` points face a translation direction at all, the step
+along it is dropped (degeneracy-aware ICP, after Zhang, Kaess and Singh, ICRA
+2016): a handful of points at the edge of the view otherwise give a biased
+"measurement" there, which the constant-velocity prior then turns into a runaway.
+Stops when the step is below ``tolerance`` (Gauss-Newton converges
 quadratically, so this replaces the dissertation's threshold of 0.000025 m^2 on the
 improvement of the mean squared distance, Table 2, which stops a millimetre early).
 
@@ -53,7 +66,12 @@ class LineIcpConfig:
     tolerance: float = 1e-4  # stop when |dt| (m) and |dtheta| (rad) are below this
     max_points: int = 400  # down-sample the scan to about this many points
     sample_spacing_m: float = 0.05  # samples along the segments for the K-D tree
+    extend_m: float = 1.0  # points this far beyond a segment's end pair with its line
     damping: float = 1e-6  # Levenberg damping (relative to the trace)
+    prior_sigma_m: float = 0.1  # a weak prior on the initial guess: it holds the pose
+    prior_sigma_rad: float = 0.1  # only along directions the map does not constrain
+    residual_sigma_m: float = 0.02  # the point-to-line residual the weights are relative to
+    min_direction_weight: float = 10.0  # a translation direction fewer points face is kept
     min_pairs: int = 20  # fewer inlier pairs: a failed match
     max_rmse_m: float = 0.10  # larger final RMS point-to-line distance: not ok
     min_inlier_fraction: float = 0.5  # fewer of the scan's points paired: not ok
@@ -92,8 +110,14 @@ class SegmentIndex:
     def __len__(self) -> int:
         return int(self.segments.shape[0])
 
-    def closest(self, points: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Closest point on the nearest segment, the unit normal of the pair, the distance."""
+    def closest(self, points: FloatArray, extend_m: float = 0.0
+                ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Closest point on the nearest segment, the unit normal of the pair, the distance.
+
+        A point beyond a segment's end by at most ``extend_m`` is paired with the
+        line (point-to-line: the end of a segment is often only where the view
+        ended, not a corner); farther beyond, with the end point (point-to-point).
+        """
         assert self.tree is not None
         _, k = self.tree.query(points, k=2)  # two samples: near a corner they differ
         js = self.sample_segment[np.asarray(k).reshape(len(points), -1)]
@@ -107,17 +131,38 @@ class SegmentIndex:
             off = points - q
             dist = np.hypot(off[:, 0], off[:, 1])
             if best is None:
-                best = [u, along, clipped, q, off, dist]
+                best = [a, u, along, clipped, q, off, dist]
             else:
-                closer = dist < best[5]
-                for b, v in zip(best, (u, along, clipped, q, off, dist), strict=True):
+                closer = dist < best[6]
+                for b, v in zip(best, (a, u, along, clipped, q, off, dist), strict=True):
                     b[closer] = v[closer]
         assert best is not None
-        u, along, clipped, q, off, dist = best
+        a, u, along, clipped, q, off, dist = best
         normal = np.column_stack([-u[:, 1], u[:, 0]])
-        at_end = (along != clipped) & (dist > 1e-9)  # beyond an end: point-to-point
+        beyond = np.abs(along - clipped)
+        on_line = (beyond > 0) & (beyond <= extend_m)
+        if on_line.any():  # just beyond an end: the line, extended
+            q[on_line] = a[on_line] + along[on_line, None] * u[on_line]
+            dist[on_line] = np.abs(np.einsum("ij,ij->i", points[on_line] - a[on_line],
+                                             normal[on_line]))
+        at_end = (beyond > extend_m) & (dist > 1e-9)  # far beyond an end: point-to-point
         normal[at_end] = off[at_end] / dist[at_end, None]
         return q, normal, dist
+
+
+def _keep_unobserved(delta_t: FloatArray, facing: FloatArray, min_weight: float) -> FloatArray:
+    """Drop the part of the translation step along a direction the map hardly constrains.
+
+    The direction is the eigenvector of sum(n n^T) over the paired points (unweighted,
+    so that a large first error does not hide the information) with the smaller
+    eigenvalue; when that is below ``min_weight`` (fewer than that many points face
+    it) the pose keeps its guess along it.
+    """
+    vals, vecs = np.linalg.eigh(facing)
+    if vals[0] >= min_weight:
+        return delta_t
+    v = vecs[:, 0]
+    return np.asarray(delta_t - (delta_t @ v) * v, dtype=float)
 
 
 def _downsample(points: FloatArray, max_points: int) -> FloatArray:
@@ -142,12 +187,15 @@ def match_line_map(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
     if pts.shape[0] < cfg.min_pairs:
         return _failed(T, f"too few valid points ({pts.shape[0]} < {cfg.min_pairs})")
     src = _downsample(pts, cfg.max_points)
+    T0 = T.copy()
+    prior_w = np.diag([(cfg.residual_sigma_m / cfg.prior_sigma_m) ** 2] * 2
+                      + [(cfg.residual_sigma_m / cfg.prior_sigma_rad) ** 2])
     gate, converged, it, dth = cfg.max_distance_m, False, 0, 0.0
     for it in range(1, cfg.max_iterations + 1):
         # Move the scan by the current pose and pair every point with its segment.
         c, s = np.cos(T[2]), np.sin(T[2])
         rot = src @ np.array([[c, s], [-s, c]])
-        q, n, dist = index.closest(rot + T[:2])
+        q, n, dist = index.closest(rot + T[:2], cfg.extend_m)
         inl = dist <= gate
         if int(inl.sum()) < cfg.min_pairs:
             return _failed(T, f"too few pairs within {gate:.2f} m ({int(inl.sum())})", it)
@@ -156,9 +204,12 @@ def match_line_map(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
         e = np.einsum("ij,ij->i", n_i, rot[inl] + T[:2] - q[inl])
         A = np.column_stack([n_i[:, 0], n_i[:, 1], n_i[:, 1] * r_i[:, 0] - n_i[:, 0] * r_i[:, 1]])
         w = 1.0 / (1.0 + (e / cfg.cauchy_m) ** 2)
-        H = (A * w[:, None]).T @ A
-        H += cfg.damping * np.trace(H) * np.eye(3)
-        delta = -np.linalg.solve(H, (A * w[:, None]).T @ e)
+        H_data = (A * w[:, None]).T @ A
+        H = H_data + prior_w + cfg.damping * np.trace(H_data) * np.eye(3)
+        off = np.array([T[0] - T0[0], T[1] - T0[1], wrap_angle(T[2] - T0[2])])
+        delta = -np.linalg.solve(H, (A * w[:, None]).T @ e + prior_w @ off)
+        facing = n_i.T @ n_i  # sum of n n^T: how many pairs face each direction
+        delta[:2] = _keep_unobserved(delta[:2], facing, cfg.min_direction_weight)
         # Update the pose; shrink the gate towards the residual.
         T[:2] += delta[:2]
         T[2] = wrap_angle(T[2] + delta[2])
@@ -183,11 +234,29 @@ def residual_at(points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike,
     return _score(src, index, np.asarray(T, dtype=float).copy(), cfg, 0, True, 0.0)
 
 
+def bounded_mean_m(points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike, cap_m: float = 0.3,
+                   config: LineIcpConfig | None = None) -> float:
+    """Mean of min(distance, cap) of the scan's points to the map at pose T (lower is better).
+
+    Unlike the inlier RMS it cannot be improved by pushing points off the map, so it
+    ranks candidate poses of the same scan.
+    """
+    cfg = config or LineIcpConfig()
+    pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    src = _downsample(pts[np.isfinite(pts).all(axis=1)], cfg.max_points)
+    if len(index) == 0 or len(src) == 0:
+        return float(cap_m)
+    Tm = np.asarray(T, dtype=float)
+    c, s = np.cos(Tm[2]), np.sin(Tm[2])
+    _, _, dist = index.closest(src @ np.array([[c, s], [-s, c]]) + Tm[:2], cfg.extend_m)
+    return float(np.mean(np.minimum(dist, cap_m)))
+
+
 def _score(src: FloatArray, index: SegmentIndex, T: FloatArray, cfg: LineIcpConfig,
            iterations: int, converged: bool, last_dth: float) -> MatchResult:
     """Final residuals at the solution: RMS of the inliers, mean distance, inlier fraction."""
     c, s = np.cos(T[2]), np.sin(T[2])
-    _, _, dist = index.closest(src @ np.array([[c, s], [-s, c]]) + T[:2])
+    _, _, dist = index.closest(src @ np.array([[c, s], [-s, c]]) + T[:2], cfg.extend_m)
     inl = dist <= cfg.min_distance_m
     n_pairs = int(inl.sum())
     frac = n_pairs / max(len(src), 1)

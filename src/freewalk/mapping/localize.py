@@ -27,6 +27,12 @@ from freewalk.geometry.se2 import se2_compose, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.line_icp import EscapeConfig, LineIcpConfig, SegmentIndex, match_with_escape
 from freewalk.mapping.linemap import LineMap
+from freewalk.mapping.motion import (
+    MAX_SPEED_M_S,
+    MAX_TURN_RAD_S,
+    clamp_motion,
+    smooth_motion,
+)
 from freewalk.sensors.messages import LaserScan
 
 FloatArray = NDArray[np.float64]
@@ -40,6 +46,9 @@ class LocalizerConfig:
     icp: LineIcpConfig = field(default_factory=LineIcpConfig)
     escape: EscapeConfig = field(default_factory=EscapeConfig)
     constant_velocity: bool = True  # predict with the last motion when no prior is given
+    max_speed_m_s: float = MAX_SPEED_M_S  # the predicted motion is clamped to these
+    max_turn_rad_s: float = MAX_TURN_RAD_S
+    motion_gain: float = 0.05  # the motion prior follows the measured motion with this gain
     min_points: int = 20  # a scan with fewer valid returns is not matched
 
 
@@ -68,6 +77,7 @@ class Localizer:
         self.index = SegmentIndex(line_map.segments, self.config.icp.sample_spacing_m)
         self._pose = np.zeros(3) if T_init is None else np.asarray(T_init, dtype=float).copy()
         self._motion = np.zeros(3)
+        self._t_s: float | None = None
 
     @property
     def pose(self) -> FloatArray:
@@ -78,12 +88,21 @@ class Localizer:
         """Start again from a known pose (no motion)."""
         self._pose = np.asarray(T_map_laser, dtype=float).copy()
         self._motion = np.zeros(3)
+        self._t_s = None
 
     def predict(self) -> FloatArray:
         """Step 1 without a prior: the last pose moved by the last motion."""
         if not self.config.constant_velocity:
             return self._pose.copy()
         return se2_compose(self._pose, self._motion)
+
+    def _remember(self, t_s: float, T: FloatArray) -> None:
+        """Keep the motion to T (clamped to a person's) and T as the last pose."""
+        dt = float(t_s - self._t_s) if self._t_s is not None else 0.0
+        measured = clamp_motion(se2_relative(self._pose, T), dt, self.config.max_speed_m_s,
+                                self.config.max_turn_rad_s)
+        self._motion = smooth_motion(self._motion, measured, self.config.motion_gain)
+        self._pose, self._t_s = T.copy(), float(t_s)
 
     def update(self, scan: LaserScan, T_prior: ArrayLike | None = None) -> LocalizationResult:
         """Locate one scan in the map; returns its pose T_map_laser."""
@@ -98,8 +117,7 @@ class Localizer:
             return self._keep(scan.t_s, prior, match.reason, match)
         # Step 3: accept; remember the motion for the next prediction.
         T = match.T_target_source
-        self._motion = se2_relative(self._pose, T)
-        self._pose = T.copy()
+        self._remember(scan.t_s, T)
         return LocalizationResult(t_s=scan.t_s, T_map_laser=T.copy(), ok=True,
                                   rmse_m=match.rmse_m, n_pairs=match.n_pairs,
                                   iterations=match.iterations, restarts=restarts,
@@ -108,8 +126,7 @@ class Localizer:
     def _keep(self, t_s: float, prior: FloatArray, reason: str,
               match: object | None = None) -> LocalizationResult:
         """A failed scan: keep the prediction, flag it, go on."""
-        self._motion = se2_relative(self._pose, prior)
-        self._pose = prior.copy()
+        self._remember(t_s, prior)
         rmse = float(getattr(match, "rmse_m", float("inf")))
         return LocalizationResult(t_s=t_s, T_map_laser=prior.copy(), ok=False, rmse_m=rmse,
                                   n_pairs=int(getattr(match, "n_pairs", 0)),

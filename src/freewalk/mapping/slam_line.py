@@ -31,19 +31,30 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.correction import CorrectionConfig, correct
+from freewalk.mapping.icp import MatchResult
 from freewalk.mapping.line_icp import (
     EscapeConfig,
     LineIcpConfig,
     SegmentIndex,
+    bounded_mean_m,
+    match_line_map,
     match_with_escape,
     residual_at,
 )
 from freewalk.mapping.line_merge import merge_lines
 from freewalk.mapping.linemap import LineMap, transform_segments
 from freewalk.mapping.lines import LineConfig, extract_segments
+from freewalk.mapping.motion import (
+    MAX_SPEED_M_S,
+    MAX_TURN_RAD_S,
+    clamp_motion,
+    smooth_motion,
+)
+from freewalk.mapping.search import CoarseSearchConfig, coarse_search
 from freewalk.sensors.messages import LaserScan
 
 FloatArray = NDArray[np.float64]
@@ -66,6 +77,20 @@ class LineSlamConfig:
     min_points: int = 20  # fewer valid returns: keep the prior, flag the scan
     keep_points_every: int = 4  # keep every n-th point of merged scans in LineMap.points
     max_points: int = 50000  # cap of LineMap.points (the oldest go first)
+    coarse_search: str = "auto"  # "auto" | "always" | "never" (freewalk.mapping.search)
+    search: CoarseSearchConfig = field(default_factory=CoarseSearchConfig)
+    poor_fit_m: float = 0.06  # "auto": search when the inliers' mean distance is above this
+    search_above_m: float = 0.3  # "auto": ... or the matched step is longer than this
+    search_above_rad: float = float(np.deg2rad(10.0))  # ... or turns more than this
+    max_speed_m_s: float = MAX_SPEED_M_S  # the predicted motion is clamped to these
+    max_turn_rad_s: float = MAX_TURN_RAD_S
+    motion_gain: float = 0.05  # the motion prior follows the measured motion with this gain
+    better_by_m: float = 0.003  # another start wins only if its bounded mean is this much lower
+
+    def __post_init__(self) -> None:
+        if self.coarse_search not in ("auto", "always", "never"):
+            raise ConfigError(f"LineSlamConfig.coarse_search must be auto, always or never, "
+                              f"not {self.coarse_search!r}")
 
 
 @dataclass(frozen=True)
@@ -93,6 +118,7 @@ class LineSlam:
         self._index: SegmentIndex | None = None
         self._pose = np.zeros(3)  # eq. 3.11
         self._motion = np.zeros(3)
+        self._t_s: float | None = None
         self._last_merge: FloatArray | None = None
         self._last: tuple[LaserScan, FloatArray, FloatArray] | None = None
         self.last_inlier_fraction = 1.0
@@ -118,10 +144,10 @@ class LineSlam:
             return self._keep(scan, prior, f"too few valid points ({points.shape[0]})")
         if self._index is None:  # the first usable scan starts the map
             self._merge(scan, points, extract_segments(points, cfg.lines), prior)
-            self._pose = prior
+            self._remember(scan.t_s, prior)
             return self._step(scan, True, "", 0.0, 0, 0, True)
-        # Step 2: match the old line map with the new point scan (+ escape).
-        match, restarts = match_with_escape(points, self._index, prior, cfg.icp, cfg.escape)
+        # Step 2: match the old line map with the new point scan (+ escape, + search).
+        match, restarts = self._match(points, prior)
         if not match.ok:
             return self._keep(scan, prior, match.reason)
         T, rmse = match.T_target_source, match.rmse_m
@@ -131,9 +157,8 @@ class LineSlam:
         # Step 4: the line-feature correction, kept only if it does not hurt.
         n_pairs = 0
         if cfg.use_correction:
-            T, rmse, n_pairs = self._correct(points, new_lines, T, rmse)
-        self._motion = se2_relative(self._pose, T)
-        self._pose = T
+            T, rmse, n_pairs = self._correct(points, new_lines, match)
+        self._remember(scan.t_s, T)
         # Step 5: merge at keyframes (or when told).
         do_merge = self._is_keyframe(T) if merge is None else merge
         self._last = (scan, points, new_lines)
@@ -141,25 +166,78 @@ class LineSlam:
             self._merge(scan, points, new_lines, T)
         return self._step(scan, True, "", rmse, restarts, n_pairs, do_merge)
 
+    def _match(self, points: FloatArray, prior: FloatArray) -> tuple[MatchResult, int]:
+        """ICP from the prediction; when poor or far, from standing still and from a search."""
+        cfg, index = self.config, self._index
+        assert index is not None
+        best, restarts = match_with_escape(points, index, prior, cfg.icp, cfg.escape)
+        if cfg.coarse_search == "never":
+            return best, restarts
+        score: float | None = None  # the bounded mean of the best, computed when needed
+
+        def consider(res: MatchResult) -> None:
+            nonlocal best, score
+            if not res.ok:
+                return
+            sc = bounded_mean_m(points, index, res.T_target_source, config=cfg.icp)
+            if score is None and best.ok:
+                score = bounded_mean_m(points, index, best.T_target_source, config=cfg.icp)
+            if not best.ok or score is None or sc < score - cfg.better_by_m:
+                best, score = res, sc
+
+        poor = not best.ok or best.mean_distance_m > cfg.poor_fit_m
+        if poor and np.any(self._motion != 0):  # the prediction may be the problem
+            still, n = match_with_escape(points, index, self._pose, cfg.icp, cfg.escape)
+            restarts += n
+            consider(still)
+            poor = not best.ok or best.mean_distance_m > cfg.poor_fit_m
+        step = se2_relative(self._pose, best.T_target_source)
+        large = (float(np.hypot(step[0], step[1])) > cfg.search_above_m
+                 or abs(float(step[2])) > cfg.search_above_rad)
+        if cfg.coarse_search == "always" or poor or large:
+            for T0 in self._search(points, prior):
+                consider(match_line_map(points, index, T0, cfg.icp))
+        return best, restarts
+
+    def _search(self, points: FloatArray, prior: FloatArray) -> list[FloatArray]:
+        """Coarse correlative search around the prediction, against the map's samples."""
+        assert self._index is not None
+        samples = self._index.tree.data if self._index.tree is not None else np.empty((0, 2))
+        local = se2_apply(se2_inverse(prior), np.asarray(samples, dtype=float))
+        near = local[np.hypot(local[:, 0], local[:, 1]) <= self.config.search.max_range_m]
+        if len(near) < self.config.min_points:
+            return []
+        found = coarse_search(points, near, np.zeros(3), self.config.search)
+        return [se2_compose(prior, T) for T, _ in found]
+
     def merge_last(self) -> None:
         """Merge the last matched scan into the map (when the caller decides afterwards)."""
         if self._last is not None:
             self._merge(*self._last, self._pose)
 
-    def _correct(self, points: FloatArray, new_lines: FloatArray, T: FloatArray,
-                 rmse: float) -> tuple[FloatArray, float, int]:
+    def _correct(self, points: FloatArray, new_lines: FloatArray, match: MatchResult
+                 ) -> tuple[FloatArray, float, int]:
         assert self._index is not None
+        T = match.T_target_source
         old_in_laser = transform_segments(se2_inverse(T), self.segments)
         dT, pairs = correct(old_in_laser, new_lines, self.config.correction)
         if not pairs:
-            return T, rmse, 0
+            return T, match.rmse_m, 0
         T_new = se2_compose(T, se2_inverse(dT))  # T_laser_map' = dT * T_laser_map
         check = residual_at(points, self._index, T_new, self.config.icp)
-        base = residual_at(points, self._index, T, self.config.icp)
-        if (check.ok and check.rmse_m < base.rmse_m
-                and check.inlier_fraction >= base.inlier_fraction - 0.01):
+        if (check.ok and check.rmse_m < match.rmse_m
+                and check.inlier_fraction >= match.inlier_fraction - 0.01):
             return T_new, check.rmse_m, len(pairs)
-        return T, rmse, 0
+        return T, match.rmse_m, 0
+
+    def _remember(self, t_s: float, T: FloatArray) -> None:
+        """Keep the motion to T (clamped to a person's) and T as the pose."""
+        cfg = self.config
+        dt = float(t_s - self._t_s) if self._t_s is not None else 0.0
+        measured = clamp_motion(se2_relative(self._pose, T), dt, cfg.max_speed_m_s,
+                                cfg.max_turn_rad_s)
+        self._motion = smooth_motion(self._motion, measured, cfg.motion_gain)
+        self._pose, self._t_s = T.copy(), float(t_s)
 
     def _is_keyframe(self, T: FloatArray) -> bool:
         cfg = self.config
@@ -184,7 +262,7 @@ class LineSlam:
 
     def _keep(self, scan: LaserScan, prior: FloatArray, reason: str) -> SlamStep:
         """A scan that cannot be used: keep the motion prior, flag it, go on."""
-        self._pose = prior
+        self._remember(scan.t_s, prior)
         return self._step(scan, False, reason, float("inf"), 0, 0, False)
 
     def _step(self, scan: LaserScan, ok: bool, reason: str, rmse: float, restarts: int,

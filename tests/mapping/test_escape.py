@@ -10,6 +10,7 @@ from freewalk.mapping.icp import IcpConfig, icp_point_to_point
 from freewalk.mapping.plicp import icp_point_to_line, scan_normals, target_normals
 from freewalk.mapping.quality import FreeSpace, fit_quality
 from freewalk.mapping.search import coarse_search
+from freewalk.sensors.messages import LaserScan
 from freewalk.sim.laser import SimulatedLaser
 from freewalk.sim.rooms import load_room
 
@@ -51,7 +52,7 @@ def test_escape_does_nothing_when_not_trapped() -> None:
     assert restarts == 0 and fit.bounded_mean_m < 0.05
 
 
-def _office_pair(T_a_b: np.ndarray, seed: int = 3) -> tuple[np.ndarray, np.ndarray, object]:
+def _office_pair(T_a_b: np.ndarray, seed: int = 3) -> tuple[np.ndarray, np.ndarray, LaserScan]:
     plan = load_room("office")
     laser = SimulatedLaser(plan, seed=seed)
     c = np.asarray(plan.center, dtype=float)

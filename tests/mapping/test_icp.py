@@ -143,3 +143,17 @@ def test_icp_config_validation() -> None:
         IcpConfig(correspondence="octree")
     with pytest.raises(ConfigError):
         IcpConfig(max_iterations=0)
+
+
+@given(seed=st.integers(0, 10_000))
+@settings(max_examples=40, deadline=None)
+def test_planar_closed_form_equals_the_4x4_eigenproblem(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(25, 2)) * 4
+    b = se2_apply(np.array([1.0, -0.5, rng.uniform(-3, 3)]), a) + rng.normal(size=(25, 2)) * 0.3
+    zeros = np.zeros((25, 1))
+    q, d = horn_quaternion(np.hstack([a, zeros]), np.hstack([b, zeros]))
+    yaw = 2.0 * np.arctan2(q[3], q[0])
+    est = horn_align(a, b)
+    assert abs(np.angle(np.exp(1j * (est[2] - yaw)))) < 1e-9
+    assert np.allclose(est[:2], d[:2], atol=1e-9)

@@ -60,7 +60,8 @@ def canonical_scan(scan: LaserScan) -> LaserScan:
 
 def canonical_imu(sample: ImuSample) -> ImuSample:
     """An ImuSample with a nanosecond stamp (sensor_msgs/Imu keeps float64 values)."""
-    return replace(sample, t_s=canonical_time(sample.t_s))
+    t = canonical_time(sample.t_s)
+    return sample if t == sample.t_s else replace(sample, t_s=t)
 
 
 @dataclass(frozen=True)

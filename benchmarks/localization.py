@@ -11,8 +11,9 @@ Simulated UTM-30LX (1081 beams, 40 Hz, datasheet noise) carried at 1.3 m/s:
   corridor), end-point error, for every merge rule, with and without the
   line-feature correction, side by side.
 * the corridor (2.5 x 60 m): the errors split along and across the corridor.
-* time per call, one thread (BLAS pinned to one thread), the machine may be
-  shared: median and 95th percentile ms per localisation / per SLAM cycle.
+* time per call, one thread (BLAS pinned to one thread): median and 95th
+  percentile CPU ms of this process per localisation / per SLAM cycle (the
+  machine is shared, so the wall clock, also recorded, is inflated by others).
 
 Run: .venv/bin/python benchmarks/localization.py [--quick]
 Writes benchmarks/results/localization.json (atomically) and prints a table.
@@ -62,10 +63,12 @@ def _errors(est: np.ndarray, gt: np.ndarray, T_world_map: np.ndarray) -> dict[st
             "x_end_m": float(abs(world[-1, 0])), "y_end_m": float(abs(world[-1, 1]))}
 
 
-def _ms(samples: list[float]) -> dict[str, float]:
-    a = np.asarray(samples) * 1e3
-    return {"p50_ms": float(np.median(a)), "p95_ms": float(np.percentile(a, 95)),
-            "max_ms": float(a.max())}
+def _ms(wall_s: list[float], cpu_s: list[float]) -> dict[str, float]:
+    """Wall and CPU (this process) time per call; under load the CPU time is the cost."""
+    a, c = np.asarray(wall_s) * 1e3, np.asarray(cpu_s) * 1e3
+    return {"p50_ms": float(np.median(c)), "p95_ms": float(np.percentile(c, 95)),
+            "wall_p50_ms": float(np.median(a)), "wall_p95_ms": float(np.percentile(a, 95)),
+            "wall_max_ms": float(a.max())}
 
 
 def localisation(room: str, map_m: float, walk_m: float, seed: int,
@@ -82,16 +85,17 @@ def localisation(room: str, map_m: float, walk_m: float, seed: int,
     assert walk.ground_truth is not None
     gt = se2_compose(se2_inverse(T_world_map), walk.ground_truth.poses)
     loc = Localizer(line_map, T_init=gt[0])
-    est, times, ok = [], [], 0
+    est, times, cpu, ok = [], [], [], 0
     for scan in walk.scans:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r = loc.update(scan)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         est.append(r.T_map_laser)
         ok += r.ok
     return {"task": "localise", "room": label or room, "map_walk_m": map_m,
             "walk_m": walk_m, "scans": len(walk.scans), "ok": ok, "map_segments": len(line_map),
-            "map_build_s": build_s, **_errors(np.array(est), gt, T_world_map), **_ms(times)}
+            "map_build_s": build_s, **_errors(np.array(est), gt, T_world_map), **_ms(times, cpu)}
 
 
 def slam(room: str, length_m: float, seed: int, rule: str, correction: bool) -> dict[str, object]:
@@ -101,18 +105,19 @@ def slam(room: str, length_m: float, seed: int, rule: str, correction: bool) -> 
     T_world_map = log.ground_truth.poses[0]
     gt = se2_compose(se2_inverse(T_world_map), log.ground_truth.poses)
     s = LineSlam(LineSlamConfig(merge_rule=rule, use_correction=correction))
-    est, times, ok, corrected = [], [], 0, 0
+    est, times, cpu, ok, corrected = [], [], [], 0, 0
     for scan in log.scans:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         st = s.update(scan)
         times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         est.append(st.T_map_laser)
         ok += st.ok
         corrected += st.n_pairs_corrected > 0
     return {"task": "slam", "room": room, "walk_m": length_m, "merge_rule": rule,
             "correction": correction, "scans": len(log.scans), "ok": ok,
             "corrected_scans": corrected, "map_segments": int(s.segments.shape[0]),
-            **_errors(np.array(est), gt, T_world_map), **_ms(times)}
+            **_errors(np.array(est), gt, T_world_map), **_ms(times, cpu)}
 
 
 def main() -> None:
@@ -137,18 +142,20 @@ def main() -> None:
             rows.append(slam(room, 100.0, 0, "view", True))
     header = (f"{'task':8} {'room':26} {'rule':8} {'corr':5} {'scans':>6} {'ok':>6} "
               f"{'rms m':>8} {'p99 m':>8} {'end m':>8} {'along x':>8} {'p50 ms':>7} "
-              f"{'p95 ms':>7}")
+              f"{'p95 ms':>7} {'wall50':>7}")
     print(header)
     print("-" * len(header))
     for r in rows:
         print(f"{r['task']:8} {r['room']!s:26} {r.get('merge_rule', '-')!s:8} "
               f"{r.get('correction', '-')!s:5} {r['scans']:>6} {r['ok']:>6} "
               f"{r['rms_m']:8.4f} {r['p99_m']:8.4f} {r['end_m']:8.4f} {r['x_rms_m']:8.4f} "
-              f"{r['p50_ms']:7.2f} {r['p95_ms']:7.2f}")
+              f"{r['p50_ms']:7.2f} {r['p95_ms']:7.2f} {r['wall_p50_ms']:7.2f}")
     doc = {"benchmark": "localization", "quick": args.quick,
            "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
                        "note": "2 cores shared with other processes during the run; "
-                               "BLAS pinned to one thread"},
+                               "BLAS pinned to one thread; p50_ms/p95_ms are CPU time of "
+                               "this process per call (time.process_time), wall_* wall "
+                               "clock", "load_avg_1min": os.getloadavg()[0]},
            "laser": "simulated UTM-30LX, 1081 beams, 40 Hz, datasheet noise",
            "errors": "position error in the map frame against the truth, no alignment; "
                      "x = along the room's x axis (along the corridor)",

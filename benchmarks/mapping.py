@@ -55,6 +55,7 @@ DATA = ROOT.parent / "shared" / "data" / "carmen"
 OUT = ROOT / "benchmarks" / "results" / "mapping.json"
 REAL_LOGS = ["intel", "aces", "csail", "freiburg-079", "infinite-corridor"]
 SIM_ROOMS = ["ballroom", "court", "corridor"]
+LONGEST_FIRST = {"infinite-corridor": 9, "intel": 8, "freiburg-079": 7, "aces": 6, "csail": 5}
 
 Stepper = Callable[[LaserScan], np.ndarray]  # one scan in, T_map_laser out
 
@@ -288,40 +289,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="few scans per log: a smoke run")
     ap.add_argument("--only", nargs="*", default=None, help="dataset names to run")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="datasets in parallel worker processes (ms are per-process CPU time)")
     args = ap.parse_args(argv)
     limit = 60 if args.quick else None
     sim_len = 12.0 if args.quick else 100.0
-    mem_scans = 30 if args.quick else 200
+    mem_scans = 30 if args.quick else 100
 
-    methods: dict[str, Callable[[], Stepper] | None] = {
-        "freewalk point (3 merge rules)": point_mode(MergeConfig()),
-        "freewalk point (scan-to-scan)": point_mode(MergeConfig(keep_radius_m=0.0)),
-        "freewalk line": line_mode(),
-        "KISS-ICP": kiss_icp(),
-        "small_gicp GICP": small_gicp_chain(),
-    }
     names = [n for n in REAL_LOGS + [f"sim:{r}" for r in SIM_ROOMS]
              if args.only is None or n in args.only]
     load = os.getloadavg()
-    results: dict[str, object] = {}
     t_start = time.time()
-    for name in names:
-        data = (sim_walk(name[4:], sim_len, seed=7) if name.startswith("sim:")
-                else real_log(name, limit))
-        entry: dict[str, object] = {"note": data.note, "scans": len(data.scans), "methods": {}}
-        for mname, make in methods.items():
-            if make is None:
-                entry["methods"][mname] = "not available"  # type: ignore[index]
-                continue
-            t0 = time.time()
-            try:
-                r = run_method(make, data, mem_scans)
-            except Exception as exc:  # a peer that crashes is reported, not hidden
-                r = {"error": f"{type(exc).__name__}: {exc}"}
-            r["wall_s"] = time.time() - t0
-            entry["methods"][mname] = r  # type: ignore[index]
-            _print_row(name, mname, r)
-        results[name] = entry
+    # the longest datasets first, so that parallel workers finish together
+    order = sorted(names, key=lambda n: -LONGEST_FIRST.get(n, 0))
+    jobs = [(name, limit, sim_len, mem_scans) for name in order]
+    if args.jobs > 1:
+        import multiprocessing as mp
+        with mp.get_context("spawn").Pool(args.jobs) as pool:
+            done = pool.map(_run_dataset, jobs, chunksize=1)
+    else:
+        done = [_run_dataset(j) for j in jobs]
+    by_name = dict(zip(order, done, strict=True))
+    results: dict[str, object] = {n: by_name[n] for n in names}
     t1 = table1(repeats=3 if args.quick else 10)
     _print_table1(t1)
     doc = {"benchmark": "mapping", "quick": args.quick, "datasets": results, "table1": t1,
@@ -333,11 +322,42 @@ def main(argv: Sequence[str] | None = None) -> int:
                                "than wall time"},
            "memory_note": "peak_traced_mib is tracemalloc's peak over the first memory_scans "
                           "scans; allocations inside C++ (KISS-ICP, small_gicp) are not traced",
-           "wall_s": time.time() - t_start}
+           "jobs": args.jobs, "wall_s": time.time() - t_start}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.out, json.dumps(doc, indent=1, default=float))
     print(f"wrote {args.out}")
     return 0
+
+
+def _methods() -> dict[str, Callable[[], Stepper] | None]:
+    return {
+        "freewalk point (3 merge rules)": point_mode(MergeConfig()),
+        "freewalk point (scan-to-scan)": point_mode(MergeConfig(keep_radius_m=0.0)),
+        "freewalk line": line_mode(),
+        "KISS-ICP": kiss_icp(),
+        "small_gicp GICP": small_gicp_chain(),
+    }
+
+
+def _run_dataset(job: tuple[str, int | None, float, int]) -> dict[str, object]:
+    """Every method on one dataset, in this process (a worker when --jobs > 1)."""
+    name, limit, sim_len, mem_scans = job
+    data = sim_walk(name[4:], sim_len, seed=7) if name.startswith("sim:") else real_log(name, limit)
+    methods: dict[str, object] = {}
+    entry: dict[str, object] = {"note": data.note, "scans": len(data.scans), "methods": methods}
+    for mname, make in _methods().items():
+        if make is None:
+            methods[mname] = "not available"
+            continue
+        t0 = time.time()
+        try:
+            r = run_method(make, data, mem_scans)
+        except Exception as exc:  # a peer that crashes is reported, not hidden
+            r = {"error": f"{type(exc).__name__}: {exc}"}
+        r["wall_s"] = time.time() - t0
+        methods[mname] = r
+        _print_row(name, mname, r)
+    return entry
 
 
 def _fmt(v: object, spec: str) -> str:

@@ -35,6 +35,7 @@ import time  # noqa: E402
 import tracemalloc  # noqa: E402
 from collections.abc import Callable, Sequence  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
+from typing import Any  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -289,9 +290,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="few scans per log: a smoke run")
     ap.add_argument("--only", nargs="*", default=None, help="dataset names to run")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--markdown", type=Path, default=None,
+                    help="print the results of a mapping.json as a markdown table and exit")
+    ap.add_argument("--update", action="store_true",
+                    help="keep the other datasets of an existing --out file (with --only)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="datasets in parallel worker processes (ms are per-process CPU time)")
     args = ap.parse_args(argv)
+    if args.markdown is not None:
+        print(markdown_table(json.loads(args.markdown.read_text())))
+        return 0
     limit = 60 if args.quick else None
     sim_len = 12.0 if args.quick else 100.0
     mem_scans = 30 if args.quick else 100
@@ -323,6 +331,12 @@ def main(argv: Sequence[str] | None = None) -> int:
            "memory_note": "peak_traced_mib is tracemalloc's peak over the first memory_scans "
                           "scans; allocations inside C++ (KISS-ICP, small_gicp) are not traced",
            "jobs": args.jobs, "wall_s": time.time() - t_start}
+    if args.update and args.out.exists():
+        old = json.loads(args.out.read_text())
+        merged = dict(old.get("datasets", {}))
+        merged.update(results)
+        doc["datasets"] = merged
+        doc["updated"] = sorted(results)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.out, json.dumps(doc, indent=1, default=float))
     print(f"wrote {args.out}")
@@ -358,6 +372,34 @@ def _run_dataset(job: tuple[str, int | None, float, int]) -> dict[str, object]:
         methods[mname] = r
         _print_row(name, mname, r)
     return entry
+
+
+def markdown_table(doc: dict[str, Any]) -> str:
+    """The results as a markdown table (one row per dataset and method)."""
+    head = ("| data | method | ATE RMSE m | rel/step m (mean) | rel/step deg | rel/m m (mean) "
+            "| end m | ms p50 | ms p95 | MiB |")
+    lines = [head, "|" + "---|" * 10]
+    for dname, entry in doc["datasets"].items():
+        for mname, r in entry["methods"].items():
+            if not isinstance(r, dict) or "error" in r:
+                lines.append(f"| {dname} | {mname} | {r if isinstance(r, str) else r['error']} "
+                             "| | | | | | | |")
+                continue
+            lines.append(
+                f"| {dname} | {mname} | {r['ate_m']['rmse']:.3f} | {r['rel_step_m']['mean']:.4f} "
+                f"| {r['rel_step_deg']['mean']:.2f} | {r['rel_metre_m']['mean']:.3f} "
+                f"| {r['end_point_m']:.2f} | {r['ms_p50']:.2f} | {r['ms_p95']:.2f} "
+                f"| {r['peak_traced_mib']:.1f} |")
+    t1 = doc["table1"]
+    lines += ["", "| Table 1 setup | iterations | s per cycle | dissertation s | error mm | "
+              "error deg |", "|---|---|---|---|---|---|"]
+    for name, row in t1.items():
+        if name == "dissertation_seconds":
+            continue
+        lines.append(f"| {name} | {row['iterations']} | {row['seconds_per_cycle']:.4f} | "
+                     f"{t1['dissertation_seconds'][name]:.2f} | {row['error_m'] * 1000:.1f} | "
+                     f"{row['error_deg']:.2f} |")
+    return "\n".join(lines)
 
 
 def _fmt(v: object, spec: str) -> str:

@@ -46,3 +46,26 @@ def test_offscreen_screenshot_shows_sky_and_ground(tmp_path: Path) -> None:
     assert bottom[1] > bottom[0] and bottom[1] > bottom[2]
     inset = rgb[-40:, -40:]  # the inset of the real room (white-ish card, dark lines)
     assert inset.mean() > 0.6 and inset.min() < 0.3
+
+
+def test_live_sink_follows_a_session(tmp_path: Path) -> None:
+    """The viewer as a session sink, driven frame by frame (offscreen here)."""
+    from freewalk.redirect.registry import make_controller
+    from freewalk.runtime.session import Session, SessionConfig
+    from freewalk.runtime.simsource import ClosedLoopSource
+    from freewalk.sim.rooms import load_room
+    from freewalk.viz.viewer import ViewerSink
+
+    plan = load_room("square-10")
+    viewer = FarmViewer(plan.segments, size=(160, 120), offscreen=True, origin_xy=(5.0, 5.0))
+    sink = ViewerSink(viewer, every=10)
+    session = Session(make_controller("potential-field"),
+                      config=SessionConfig(start_pose=(5.0, 5.0, 0.0)), sinks=[sink])
+    try:
+        poses = session.run(ClosedLoopSource(plan, (5.0, 5.0, 0.0), 1.0, seed=1), 1.0)
+        cam = viewer.base.camera.getPos()
+        assert cam[0] == pytest.approx(poses[60].position_m[0])
+        assert cam[2] == pytest.approx(poses[60].eye_height_m)
+        assert viewer.frame_rgb().std() > 5
+    finally:
+        session.close()

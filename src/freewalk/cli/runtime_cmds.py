@@ -75,6 +75,9 @@ def demo_cmd(
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="Run at wall-clock pace (for a "
                                            "live VR client).")] = False,
+    view: Annotated[bool, typer.Option("--view", help="Show the live first-person farm view "
+                                       "in a window (needs a display; implies --realtime).")]
+    = False,
 ) -> None:
     """A complete simulated session: map the room, walk N minutes, write the run folder."""
     from freewalk.runtime.demo import DemoConfig, run_demo
@@ -84,7 +87,18 @@ def demo_cmd(
                      seed=seed, reset_buffer_m=reset_buffer_m, mapping_length_m=mapping_m,
                      faults=tuple(parse_fault(f) for f in fault or []))
     folder = out if out is not None else Path("runs") / f"demo-{seed}"
-    sinks = _stream_sinks(osc, websocket, realtime)
+    sinks = _stream_sinks(osc, websocket, realtime or view)
+    if view:
+        from freewalk.sim.rooms import load_room
+        from freewalk.viz.viewer import FarmViewer, ViewerSink, has_display
+
+        if not has_display():
+            raise ConfigError("--view needs a display; use freewalk view RUN --screenshot "
+                              "OUT.png afterwards")
+        plan = load_room(room)
+        sinks.append(ViewerSink(FarmViewer(plan.segments, offscreen=False,
+                                           origin_xy=(float(plan.center[0]),
+                                                      float(plan.center[1]))), every=2))
     with progress(f"demo: mapping {room}, then {minutes:g} min") as update:
         summary = run_demo(cfg, folder, extra_sinks=sinks, on_progress=update)
     print_summary(f"freewalk demo ({folder})", _table(summary))

@@ -224,8 +224,7 @@ class FarmViewer:
         ar = self.base.getAspectRatio()
         cm.setFrame(ar - 0.65, ar - 0.0, -1.0, -0.35)
         bg = self.base.aspect2d.attachNewNode(cm.generate())
-        bg.setColor(1, 1, 1, 0.8)
-        bg.setTransparency(core.TransparencyAttrib.MAlpha)  # type: ignore[attr-defined]
+        bg.setColor(0.92, 0.92, 0.88, 1)  # opaque: the software renderer seams alpha cards
         s, ox, oy = self._inset_transform()
         walls = core.LineSegs("room")  # type: ignore[attr-defined]
         walls.setColor(0, 0, 0, 1)

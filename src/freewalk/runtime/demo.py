@@ -66,7 +66,7 @@ class DemoConfig:
     mapping_every: int = 4
     display_rate_hz: float = 60.0
     localize_every_n_scans: int = 8
-    latency_frames: int = 6
+    latency_frames: int = 12
     tf_every: int = 3
     walker: str = "human"
     faults: tuple[Fault, ...] = ()

@@ -36,7 +36,7 @@ class LocalizationSchedule:
     """How often to localise and how late the result is applied."""
 
     every_n_scans: int = 8  # 5 Hz at 40 Hz scans (a choice: drift between fixes stays small)
-    latency_frames: int = 6  # 100 ms at 60 Hz; 0 = synchronous, in the frame
+    latency_frames: int = 12  # 200 ms at 60 Hz; 0 = synchronous, in the frame
     threaded: bool = True
 
 
@@ -44,7 +44,7 @@ class LocalizationSchedule:
 class _Job:
     frame: int
     scan: LaserScan
-    T_prior: FloatArray
+    T_prior: FloatArray | None
     T_odom_base: FloatArray
     result: LocalizationResult | None = None
     done: threading.Event | None = None
@@ -78,13 +78,14 @@ class AmortisedLocalizer:
             assert job.done is not None
             job.done.set()
 
-    def offer(self, frame: int, scan: LaserScan, T_map_base: FloatArray,
+    def offer(self, frame: int, scan: LaserScan, T_map_base: FloatArray | None,
               T_odom_base: FloatArray) -> None:
-        """A new scan at this frame; every n-th one is localised from the prior T_map_base."""
+        """A new scan at this frame; every n-th one is localised from the prior T_map_base
+        (None: the localiser's own constant-velocity prediction)."""
         self._scans += 1
         if (self._scans - 1) % max(1, self.schedule.every_n_scans):
             return
-        job = _Job(frame, scan, np.array(T_map_base, dtype=float),
+        job = _Job(frame, scan, None if T_map_base is None else np.array(T_map_base, dtype=float),
                    np.array(T_odom_base, dtype=float))
         self.counts["submitted"] += 1
         if self._thread is None:

@@ -107,8 +107,11 @@ class SessionConfig:
     start_pose: the user's known start pose in ``map`` [x, y, yaw] (Ch. VI-C: both
     paths start at the origin); eye_height_m: camera height above the virtual feet;
     reset_timeout_s: give up a reset the user does not make (counted as a fault);
-    localize_turn_rate_deg_s / localize_settle_s: scans are localised only once the head
-    gyro's yaw rate has stayed below the threshold for the settle time -- while the user
+    scan_safety_reset: controllers that do not read the scan still get the scan's reset
+    trigger (a wall ahead within the reset buffer), counted as ``safety_reset_from_scan``;
+    localize_turn_rate_deg_s / localize_settle_s: until the head gyro's yaw rate has stayed
+    below the threshold for the settle time, a scan is localised from the localiser's own
+    constant-velocity prediction rather than from the dead reckoning -- while the user
     turns, the foot's body yaw (eq. 5.3-5.4, updated step by step) lags the true heading
     by up to a step's turn, and a prior that far off makes the map match fail (a choice).
     """
@@ -117,6 +120,7 @@ class SessionConfig:
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     eye_height_m: float = 1.7
     reset_timeout_s: float = 20.0
+    scan_safety_reset: bool = True
     localize_turn_rate_deg_s: float = 20.0
     localize_settle_s: float = 0.6
     health: HealthConfig = field(default_factory=HealthConfig)
@@ -227,9 +231,12 @@ class Session:
                 self.T_map_odom = (float(T_map_odom[0]), float(T_map_odom[1]),
                                    float(T_map_odom[2]))
         T_map_base = compose(self.T_map_odom, self.T_odom_base)
-        if (self.localizer is not None and self._new_scan is not None
-                and t_s >= self._turning_until_s):
-            self.localizer.offer(self.frame, self._new_scan, np.array(T_map_base),
+        if self.localizer is not None and self._new_scan is not None:
+            # While turning, the localiser predicts from its own last fixes instead of
+            # the dead reckoning, whose step-wise body yaw lags the turn.
+            turning = t_s < self._turning_until_s
+            self.localizer.offer(self.frame, self._new_scan,
+                                 None if turning else np.array(T_map_base),
                                  np.array(self.T_odom_base))
         self._new_scan = None
         # Redirection: a reset in progress, or the controller's injected rate.
@@ -288,6 +295,15 @@ class Session:
                 self._count_fault("reset_timeout")
                 self._execution = None
             return world / motion.dt_s if motion.dt_s > 0 else 0.0
+        # Resets come first: a wall ahead in the scan resets whatever the controller
+        # (absolute ones steer on an estimated pose that may be off by a metre).
+        if (self.config.scan_safety_reset and not self.health.out["laser"]
+                and self._scan is not None and not self.controller.needs_scan):
+            request = self._resetter.check_scan(self._scan)
+            if request is not None:
+                self._count_fault("safety_reset_from_scan")
+                self._start_reset(request, motion.t_s)
+                return 0.0
         steering = self._steer(motion, T_map_base)
         if steering.fault:
             self._count_fault(f"controller_{steering.fault}")

@@ -65,7 +65,7 @@ class DemoConfig:
     mapping_length_m: float = 60.0
     mapping_every: int = 4
     display_rate_hz: float = 60.0
-    localize_every_n_scans: int = 8
+    localize_every_n_scans: int | None = None  # None: 8 (absolute controllers), 20 (relative)
     latency_frames: int = 12
     tf_every: int = 3
     walker: str = "human"
@@ -97,12 +97,21 @@ def build_room_map(plan: FloorPlan, length_m: float, every: int, seed: int,
 
 def session_meta(cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, float]
                  ) -> dict[str, Any]:
-    """What a replay needs to rebuild the same session (stored in the bag and the folder)."""
+    """What a replay needs to rebuild the same session (stored in the bag and the folder).
+
+    Localisation: absolute controllers steer on the pose, so they get a fix every 8th
+    scan (5 Hz), from the localiser's own prediction while the user turns; relative
+    ones (potential-field) do not need it during operation (Ch. VI-C) -- it only makes
+    the real path of the report -- so every 20th scan (2 Hz), skipped while turning.
+    """
+    needs_pose = bool(make_controller(cfg.controller, cfg.limits, room=plan).needs_pose)
+    every = cfg.localize_every_n_scans or (8 if needs_pose else 20)
     return {"schema": SESSION_SCHEMA, "freewalk_version": __version__, "room": plan.name,
             "room_plan": json.loads(room_to_json(plan)), "controller": cfg.controller,
             "limits": cfg.limits, "reset": cfg.reset, "reset_buffer_m": cfg.reset_buffer_m,
             "seed": cfg.seed, "minutes": cfg.minutes, "display_rate_hz": cfg.display_rate_hz,
-            "start_pose": list(start), "localize_every_n_scans": cfg.localize_every_n_scans,
+            "start_pose": list(start), "localize_every_n_scans": every,
+            "localize_while_turning": "predict" if needs_pose else "skip",
             "latency_frames": cfg.latency_frames, "walker": cfg.walker, "tf_every": cfg.tf_every,
             "faults": [f.to_text() for f in cfg.faults], "map": "map.json"}
 
@@ -115,7 +124,9 @@ def build_session(meta: dict[str, Any], plan: FloorPlan | None, line_map: LineMa
                                  room=plan, reset=str(meta["reset"]),
                                  reset_buffer_m=float(meta["reset_buffer_m"]))
     schedule = LocalizationSchedule(every_n_scans=int(meta["localize_every_n_scans"]),
-                                    latency_frames=int(meta["latency_frames"]))
+                                    latency_frames=int(meta["latency_frames"]),
+                                    while_turning=str(meta.get("localize_while_turning",
+                                                               "predict")))
     start = tuple(float(v) for v in meta["start_pose"])
     localizer = AmortisedLocalizer(Localizer(line_map, T_init=start), schedule)
     config = SessionConfig(display_rate_hz=float(meta["display_rate_hz"]),

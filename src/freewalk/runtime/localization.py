@@ -33,11 +33,14 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class LocalizationSchedule:
-    """How often to localise and how late the result is applied."""
+    """How often to localise, how late the result is applied, and what to do while the
+    user turns (the session decides when that is): localise from the localiser's own
+    constant-velocity prediction, which needs frequent fixes, or skip the scan."""
 
     every_n_scans: int = 8  # 5 Hz at 40 Hz scans (a choice: drift between fixes stays small)
     latency_frames: int = 12  # 200 ms at 60 Hz; 0 = synchronous, in the frame
     threaded: bool = True
+    while_turning: str = "predict"  # "predict": the localiser's own prediction; "skip"
 
 
 @dataclass

@@ -235,9 +235,10 @@ class Session:
             # While turning, the localiser predicts from its own last fixes instead of
             # the dead reckoning, whose step-wise body yaw lags the turn.
             turning = t_s < self._turning_until_s
-            self.localizer.offer(self.frame, self._new_scan,
-                                 None if turning else np.array(T_map_base),
-                                 np.array(self.T_odom_base))
+            if not (turning and self.localizer.schedule.while_turning == "skip"):
+                self.localizer.offer(self.frame, self._new_scan,
+                                     None if turning else np.array(T_map_base),
+                                     np.array(self.T_odom_base))
         self._new_scan = None
         # Redirection: a reset in progress, or the controller's injected rate.
         speed = math.hypot(dx, dy) / dt if dt > 0 else 0.0

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,12 +27,12 @@ from freewalk.errors import ConfigError, InputError, MapError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.sources import LaserLog, load_laser_log
-from freewalk.mapping.line_merge import merge_lines
+from freewalk.mapping.line_merge import MERGE_RULES, merge_lines
 from freewalk.mapping.linemap import LineMap, transform_segments
 from freewalk.mapping.lines import extract_segments
 from freewalk.mapping.localize import LocalizerConfig, global_localize, localize_scans
-from freewalk.mapping.mapbuild import build_map_separated
-from freewalk.mapping.slam_line import run_line_slam
+from freewalk.mapping.mapbuild import MapBuildConfig, build_map_separated
+from freewalk.mapping.slam_line import LineSlamConfig, run_line_slam
 
 FloatArray = NDArray[np.float64]
 ProgressFn = Callable[[int, int], None]
@@ -126,10 +126,17 @@ def _point_mode(log: LaserLog, on_progress: ProgressFn) -> tuple[LineMap, Trajec
 
 def map_source(source: str, mode: str = "line", separated: bool = False, seed: int = 0,
                laser_topic: str | None = None, walk: str = "loop", length_m: float = 60.0,
-               on_progress: ProgressFn | None = None) -> MappingReport:
-    """Build a map from a source: line SLAM, the separated map building, or point SLAM."""
+               on_progress: ProgressFn | None = None,
+               merge_rule: str | None = None) -> MappingReport:
+    """Build a map from a source: line SLAM, the separated map building, or point SLAM.
+
+    ``merge_rule`` (line mode): view | replace | anchor; default view for SLAM (the
+    dissertation's real-time rule), replace for the separated building (Ch. IV-B).
+    """
     if mode not in MODES:
         raise ConfigError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if merge_rule is not None and merge_rule not in MERGE_RULES:
+        raise ConfigError(f"--merge must be one of {', '.join(MERGE_RULES)}, got {merge_rule!r}")
     if mode == "point" and separated:
         raise ConfigError("--separated builds a line map; it cannot be combined with "
                           "--mode point")
@@ -138,9 +145,13 @@ def map_source(source: str, mode: str = "line", separated: bool = False, seed: i
     if mode == "point":
         line_map, traj = _point_mode(log, timer)
     elif separated:
-        line_map, traj = build_map_separated(log.scans, on_progress=timer)
+        build = MapBuildConfig()
+        if merge_rule is not None:
+            build = replace(build, slam=replace(build.slam, merge_rule=merge_rule))
+        line_map, traj = build_map_separated(log.scans, build, on_progress=timer)
     else:
-        line_map, traj, _ = run_line_slam(log.scans, on_progress=timer)
+        slam = LineSlamConfig(merge_rule=merge_rule or "view")
+        line_map, traj, _ = run_line_slam(log.scans, slam, on_progress=timer)
     prov = dict(line_map.provenance)
     prov.update({"source": log.source, "mode": mode, "separated": separated, "seed": seed})
     gt = None

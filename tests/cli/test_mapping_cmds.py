@@ -51,6 +51,15 @@ def test_map_and_localize_sim_square(tmp_path: Path) -> None:
     assert "escape restarts" in res.output and len(read_tum_2d(loc)) > 100
 
 
+def test_map_point_mode_and_anchor_merge(tmp_path: Path) -> None:
+    for extra in (["--mode", "point"], ["--merge", "anchor"]):
+        m = tmp_path / "m.json"
+        res = CliRunner().invoke(app, ["map", "sim:square-10", "--out", str(m), "--length", "4",
+                                       *extra])
+        assert res.exit_code == 0, res.output
+        assert len(read_map(m)) >= 3
+
+
 def test_map_line_mode_on_a_real_log_slice(shared_data: Path, tmp_path: Path) -> None:
     log = _slice(shared_data, tmp_path)
     m, tum = tmp_path / "m.json", tmp_path / "t.tum"
@@ -66,6 +75,8 @@ def test_map_line_mode_on_a_real_log_slice(shared_data: Path, tmp_path: Path) ->
     (["map", "sim:nowhere", "--out", "X"], "nowhere"),
     (["map", "sim:square-10", "--out", "X", "--mode", "nope"], "--mode must be one of"),
     (["map", "sim:square-10", "--out", "X", "--walk", "jog"], "--walk must be one of"),
+    (["map", "sim:square-10", "--out", "X", "--merge", "glue"], "--merge must be one of"),
+    (["map", "sim:square-10", "--out", "X", "--mode", "point", "--separated"], "--separated"),
     (["map", "MISSING.log", "--out", "X"], "no such file"),
     (["localize", "sim:square-10", "--map", "BAD"], "bad.json"),
     (["localize", "sim:square-10", "--map", "BAD", "--initial", "1,2"], "--initial"),

@@ -41,6 +41,9 @@ def map_cmd(
     separated: Annotated[bool, typer.Option(
         "--separated", help="Separated offline map building (Ch. IV-B): denser merge, "
         "only some scans merged.")] = False,
+    merge: Annotated[str | None, typer.Option(
+        "--merge", help="Line merge rule: view (Ch. III-D, the SLAM default) | replace "
+        "(Ch. IV-B, the --separated default) | anchor (keep the old map, add the new).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of a simulated walk.")] = 0,
     walk: Annotated[str, typer.Option("--walk", help="sim: loop | random.")] = "loop",
     length_m: Annotated[float, typer.Option("--length", help="sim: walk length (m).")] = 60.0,
@@ -51,7 +54,8 @@ def map_cmd(
     from freewalk.mapping_jobs import map_source, write_outputs
 
     with progress("mapping") as update:
-        report = map_source(source, mode, separated, seed, laser_topic, walk, length_m, update)
+        report = map_source(source, mode, separated, seed, laser_topic, walk, length_m, update,
+                            merge)
     print_summary(f"map {source}", report.summary)
     for path in write_outputs(report, out, trajectory, ground_truth, plot):
         console.print(f"wrote {path}")

@@ -53,12 +53,14 @@ KEYS = ("resets", "resets_per_100m", "mean_virtual_distance_between_resets_m",
 def run_task(task: tuple[str, str, str, int, int, float]) -> dict[str, Any]:
     """One run: (room, controller, limits, seed, beams, length_m) -> metrics."""
     room, ctrl, lim, seed, beams, length = task
+    cpu0 = time.process_time()
     plan = load_room(room)
     c = make_controller(ctrl, lim, plan)
     r = simulate_run(plan, c, make_path("random", length, seed=seed),
                      config=SimConfig(laser_beams=beams), seed=seed)
     m = {k: r.metrics[k] for k in KEYS}
-    m.update(room=room, controller=ctrl, limits=lim, seed=seed, beams=beams)
+    m.update(room=room, controller=ctrl, limits=lim, seed=seed, beams=beams,
+             cpu_s=time.process_time() - cpu0)
     return m
 
 
@@ -116,7 +118,18 @@ def main() -> None:
     ap.add_argument("--procs", type=int, default=2)
     ap.add_argument("--rooms", default=",".join(ROOMS), help="comma-separated rooms")
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/redirection.json"))
+    ap.add_argument("--from-json", default=None, help="only print the tables of a saved run")
+    ap.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
     args = ap.parse_args()
+    if args.from_json:
+        saved = json.loads(Path(args.from_json).read_text())
+        saved_rooms = tuple(saved["table"])
+        if args.markdown:
+            print_markdown(saved["table"], saved_rooms, saved["step_time_median_us"])
+        else:
+            print_tables(saved["table"], saved_rooms, saved["step_time_median_us"],
+                         saved["elapsed_s"], args.from_json, saved["runs"])
+        return
     rooms: tuple[str, ...] = tuple(args.rooms.split(","))
     paths, length, full = args.paths, args.length_m, args.full_beam_paths
     if args.quick:
@@ -167,17 +180,19 @@ def main() -> None:
                     "procs": args.procs, "loadavg_before": load0, "loadavg_after": load1,
                     "note": "shared with other processes (other helpers' jobs) during the run"},
         "elapsed_s": elapsed,
+        "cpu_s_all_runs": float(sum(r["cpu_s"] for r in runs)),
+        "cpu_note": "elapsed on an idle 2-core machine would be about cpu_s_all_runs / 2",
         "table": table,
         "ranking_by_resets_per_100m": ranking,
         "step_time_median_us": timing,
         "runs": runs,
     }
     write_text_atomic(args.out, json.dumps(result, indent=1))
-    print_tables(table, rooms, timing, elapsed, args.out)
+    print_tables(table, rooms, timing, elapsed, args.out, runs)
 
 
 def print_tables(table: dict[str, Any], rooms: tuple[str, ...], timing: dict[str, Any],
-                 elapsed: float, out: str) -> None:
+                 elapsed: float, out: str, runs: list[dict[str, Any]] | None = None) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -213,6 +228,34 @@ def print_tables(table: dict[str, Any], rooms: tuple[str, ...], timing: dict[str
     con.print(tt)
     con.print(f"elapsed {elapsed:.0f} s; wrote {out}  (f = forced resets: wall contact "
               "without a controller reset)")
+    cpu = sum(float(r.get("cpu_s", 0.0)) for r in runs) if runs else 0.0
+    if cpu:
+        con.print(f"CPU time of all runs {cpu:.0f} s (about {cpu / 2:.0f} s on 2 idle cores)")
+
+
+def print_markdown(table: dict[str, Any], rooms: tuple[str, ...], timing: dict[str, Any]) -> None:
+    """The same tables as Markdown (for the README)."""
+    for lim in LIMITS:
+        print(f"\n**{lim} limits** - resets per 100 m / mean virtual m between resets "
+              "(mean ± 95% CI over the paths; f = forced resets per run)\n")
+        print("| controller | " + " | ".join(rooms) + " |")
+        print("|---|" + "---|" * len(rooms))
+        names = [*CONTROLLERS, *[k for k in table[rooms[0]][lim] if "@" in k]]
+        for c in names:
+            cells = []
+            for room in rooms:
+                a = table[room][lim].get(c)
+                if a is None:
+                    cells.append("")
+                    continue
+                forced = f" f{a['forced_resets']:.1f}" if a["forced_resets"] >= 0.05 else ""
+                cells.append(f"{a['resets_per_100m']:.2f} ± {a['resets_per_100m_ci95']:.2f} / "
+                             f"{a['mean_virtual_distance_between_resets_m']:.1f} ± "
+                             f"{a['mean_virtual_distance_between_resets_m_ci95']:.1f}{forced}")
+            print(f"| {c} | " + " | ".join(cells) + " |")
+    print("\n| controller | step median us, square-10 | court |\n|---|---|---|")
+    for c, v in timing.items():
+        print(f"| {c} | {v['square-10']:.1f} | {v['court']:.1f} |")
 
 
 if __name__ == "__main__":

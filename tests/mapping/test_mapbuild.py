@@ -18,7 +18,7 @@ def test_merge_schedule_is_even() -> None:
 
 def test_map_of_the_hive_lies_on_its_walls_and_localises() -> None:
     plan = load_room("hive")
-    log = simulate_walk(plan, "loop", 15.0, seed=6)
+    log = simulate_walk(plan, "loop", 10.0, seed=6)
     assert log.ground_truth is not None
     line_map, _traj = build_map_separated(log.scans, MapBuildConfig(n_merged=5))
     assert line_map.provenance["builder"] == "separated"

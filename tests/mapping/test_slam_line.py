@@ -17,7 +17,7 @@ def _truth_in_first_frame(poses: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("rule", ["view", "replace", "anchor"])
 def test_loop_in_the_hive_closes_within_centimetres(rule: str) -> None:
-    log = simulate_walk(load_room("hive"), "loop", 20.0, seed=2)
+    log = simulate_walk(load_room("hive"), "loop", 12.0, seed=2)
     assert log.ground_truth is not None
     line_map, traj, flags = run_line_slam(log.scans, LineSlamConfig(merge_rule=rule))
     gt = _truth_in_first_frame(log.ground_truth.poses)

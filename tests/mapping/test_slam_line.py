@@ -1,10 +1,15 @@
 """Real-time line-based SLAM on a simulated walk; bad scans are flagged, not fatal."""
 
+import gzip
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
+from freewalk.logs.sources import load_laser_log
+from freewalk.mapping.metrics import evaluate
 from freewalk.mapping.slam_line import LineSlam, LineSlamConfig, run_line_slam
 from freewalk.sensors.messages import LaserScan
 from freewalk.sim.carrier import simulate_walk
@@ -49,3 +54,24 @@ def test_unknown_merge_rule_is_a_config_error() -> None:
     log = simulate_walk(load_room("square-10"), "loop", 2.0, seed=3)
     with pytest.raises(ConfigError):
         run_line_slam(log.scans[:30], LineSlamConfig(merge_rule="nope", merge_every_m=0.0))
+
+
+def test_real_log_slice_fr079(shared_data: Path, tmp_path: Path) -> None:
+    """The first 60 scans (5.4 m) of the dense Freiburg 079 log, against its corrected poses."""
+    lines, kept = [], 0
+    with gzip.open(shared_data / "carmen/freiburg-079-corrected.log.gz", "rt") as fh:
+        for line in fh:
+            if line.startswith(("PARAM", "FLASER")):
+                lines.append(line)
+                kept += line.startswith("FLASER")
+                if kept == 60:
+                    break
+    path = tmp_path / "fr079.log"
+    path.write_text("".join(lines))
+    log = load_laser_log(path)
+    assert log.ground_truth is not None and len(log.scans) == 60
+    _, traj, flags = run_line_slam(log.scans)
+    errors = evaluate(traj.poses, log.ground_truth.poses)
+    assert not flags.any()
+    assert errors.ate_m.rmse < 0.05  # measured 0.017 m
+    assert errors.rel_step_m.mean < 0.03  # measured 0.018 m per step

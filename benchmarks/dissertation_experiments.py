@@ -81,7 +81,8 @@ def main() -> None:
                         m = r.metrics
                         fig = None
                         if seed == 0 and buffer == 0.5:
-                            fig = OUT / f"dissertation_{room}_{kind}_{limits}.png"
+                            tag = "_quick" if args.quick else ""
+                            fig = OUT / f"dissertation_{room}_{kind}_{limits}{tag}.png"
                             plot_paths(r.real_xy, r.virtual_xy, plan, fig, resets_xy=r.resets_xy,
                                        title=(f"potential-field, {limits} limits, {room}, {kind}:"
                                               f" real blue, virtual red\nvirtual path "

@@ -23,15 +23,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from freewalk.geometry.se2 import se2_compose, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.line_icp import EscapeConfig, LineIcpConfig, SegmentIndex, match_with_escape
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.motion import (
     MAX_SPEED_M_S,
     MAX_TURN_RAD_S,
-    clamp_motion,
-    smooth_motion,
+    TIME_CONSTANT_S,
+    VelocityPrior,
 )
 from freewalk.sensors.messages import LaserScan
 
@@ -48,7 +47,7 @@ class LocalizerConfig:
     constant_velocity: bool = True  # predict with the last motion when no prior is given
     max_speed_m_s: float = MAX_SPEED_M_S  # the predicted motion is clamped to these
     max_turn_rad_s: float = MAX_TURN_RAD_S
-    motion_gain: float = 0.05  # the motion prior follows the measured motion with this gain
+    motion_time_constant_s: float = TIME_CONSTANT_S  # the velocity prior's filter
     min_points: int = 20  # a scan with fewer valid returns is not matched
 
 
@@ -76,8 +75,8 @@ class Localizer:
         self.line_map = line_map
         self.index = SegmentIndex(line_map.segments, self.config.icp.sample_spacing_m)
         self._pose = np.zeros(3) if T_init is None else np.asarray(T_init, dtype=float).copy()
-        self._motion = np.zeros(3)
-        self._t_s: float | None = None
+        c = self.config
+        self._prior = VelocityPrior(c.max_speed_m_s, c.max_turn_rad_s, c.motion_time_constant_s)
 
     @property
     def pose(self) -> FloatArray:
@@ -87,26 +86,23 @@ class Localizer:
     def reset(self, T_map_laser: ArrayLike) -> None:
         """Start again from a known pose (no motion)."""
         self._pose = np.asarray(T_map_laser, dtype=float).copy()
-        self._motion = np.zeros(3)
-        self._t_s = None
+        self._prior.reset()
 
-    def predict(self) -> FloatArray:
-        """Step 1 without a prior: the last pose moved by the last motion."""
+    def predict(self, t_s: float | None = None) -> FloatArray:
+        """Step 1 without a prior: the last pose moved on by the velocity to time t_s
+        (to one more interval like the last when t_s is not given)."""
         if not self.config.constant_velocity:
             return self._pose.copy()
-        return se2_compose(self._pose, self._motion)
+        return self._prior.predict(self._pose, t_s)
 
     def _remember(self, t_s: float, T: FloatArray) -> None:
-        """Keep the motion to T (clamped to a person's) and T as the last pose."""
-        dt = float(t_s - self._t_s) if self._t_s is not None else 0.0
-        measured = clamp_motion(se2_relative(self._pose, T), dt, self.config.max_speed_m_s,
-                                self.config.max_turn_rad_s)
-        self._motion = smooth_motion(self._motion, measured, self.config.motion_gain)
-        self._pose, self._t_s = T.copy(), float(t_s)
+        """Update the velocity with the motion to T and keep T as the last pose."""
+        self._prior.moved(self._pose, T, t_s)
+        self._pose = T.copy()
 
     def update(self, scan: LaserScan, T_prior: ArrayLike | None = None) -> LocalizationResult:
         """Locate one scan in the map; returns its pose T_map_laser."""
-        prior = self.predict() if T_prior is None else np.asarray(T_prior, dtype=float)
+        prior = self.predict(scan.t_s) if T_prior is None else np.asarray(T_prior, dtype=float)
         points = scan.points_xy()
         if points.shape[0] < self.config.min_points:
             return self._keep(scan.t_s, prior, f"too few valid points ({points.shape[0]})")

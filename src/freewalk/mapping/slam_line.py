@@ -51,8 +51,8 @@ from freewalk.mapping.lines import LineConfig, extract_segments
 from freewalk.mapping.motion import (
     MAX_SPEED_M_S,
     MAX_TURN_RAD_S,
-    clamp_motion,
-    smooth_motion,
+    TIME_CONSTANT_S,
+    VelocityPrior,
 )
 from freewalk.mapping.search import CoarseSearchConfig, coarse_search
 from freewalk.sensors.messages import LaserScan
@@ -84,7 +84,7 @@ class LineSlamConfig:
     search_above_rad: float = float(np.deg2rad(10.0))  # ... or turns more than this
     max_speed_m_s: float = MAX_SPEED_M_S  # the predicted motion is clamped to these
     max_turn_rad_s: float = MAX_TURN_RAD_S
-    motion_gain: float = 0.05  # the motion prior follows the measured motion with this gain
+    motion_time_constant_s: float = TIME_CONSTANT_S  # the velocity prior's filter
     better_by_m: float = 0.003  # another start wins only if its bounded mean is this much lower
 
     def __post_init__(self) -> None:
@@ -117,8 +117,8 @@ class LineSlam:
         self.points: list[FloatArray] = []
         self._index: SegmentIndex | None = None
         self._pose = np.zeros(3)  # eq. 3.11
-        self._motion = np.zeros(3)
-        self._t_s: float | None = None
+        c = self.config
+        self._prior = VelocityPrior(c.max_speed_m_s, c.max_turn_rad_s, c.motion_time_constant_s)
         self._last_merge: FloatArray | None = None
         self._last: tuple[LaserScan, FloatArray, FloatArray] | None = None
         self.last_inlier_fraction = 1.0
@@ -138,7 +138,7 @@ class LineSlam:
         """One cycle; ``merge`` forces (True) or forbids (False) the merge, None = keyframes."""
         cfg = self.config
         self.n_scans += 1
-        prior = se2_compose(self._pose, self._motion)  # step 1
+        prior = self._prior.predict(self._pose, scan.t_s)  # step 1
         points = scan.points_xy()
         if points.shape[0] < cfg.min_points:
             return self._keep(scan, prior, f"too few valid points ({points.shape[0]})")
@@ -186,7 +186,7 @@ class LineSlam:
                 best, score = res, sc
 
         poor = not best.ok or best.mean_distance_m > cfg.poor_fit_m
-        if poor and np.any(self._motion != 0):  # the prediction may be the problem
+        if poor and np.any(self._prior.velocity != 0):  # the prediction may be the problem
             still, n = match_with_escape(points, index, self._pose, cfg.icp, cfg.escape)
             restarts += n
             consider(still)
@@ -231,13 +231,9 @@ class LineSlam:
         return T, match.rmse_m, 0
 
     def _remember(self, t_s: float, T: FloatArray) -> None:
-        """Keep the motion to T (clamped to a person's) and T as the pose."""
-        cfg = self.config
-        dt = float(t_s - self._t_s) if self._t_s is not None else 0.0
-        measured = clamp_motion(se2_relative(self._pose, T), dt, cfg.max_speed_m_s,
-                                cfg.max_turn_rad_s)
-        self._motion = smooth_motion(self._motion, measured, cfg.motion_gain)
-        self._pose, self._t_s = T.copy(), float(t_s)
+        """Update the velocity with the motion to T and keep T as the pose."""
+        self._prior.moved(self._pose, T, t_s)
+        self._pose = T.copy()
 
     def _is_keyframe(self, T: FloatArray) -> bool:
         cfg = self.config

@@ -178,3 +178,40 @@ def view_cmd(
     path = view_run(run, screenshot, t_s, (w, h))
     if path is not None:
         console.print(f"wrote {path}")
+
+
+@app.command("live")
+def live_cmd(
+    map_path: Annotated[Path, typer.Option("--map", help="The room's line map (freewalk map "
+                                           "--out MAP.json).")],
+    out: Annotated[Path, typer.Option("--out", help="Run folder to write.")],
+    laser: Annotated[str | None, typer.Option("--laser", help="Hokuyo serial port.")] = None,
+    foot_imu: Annotated[str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port.")]
+    = None,
+    head_imu: Annotated[str | None, typer.Option("--head-imu", help="3DM-GX3 port or "
+                                                 "'isense'.")] = None,
+    start: Annotated[str, typer.Option("--start", help="Where the user starts in the map: "
+                                       "X,Y,YAW_DEG.")] = "0,0,0",
+    controller: Annotated[str, typer.Option("--controller", help="Redirection controller.")]
+    = "potential-field",
+    limits: Annotated[str, typer.Option("--limits", help="dissertation | imperceptible.")]
+    = "dissertation",
+    minutes: Annotated[float, typer.Option("--minutes", help="Session length.")] = 10.0,
+    room: Annotated[str | None, typer.Option("--room", help="Floor plan for absolute "
+                                             "controllers (built-in name or .json).")] = None,
+    osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
+    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
+) -> None:
+    """A session on the live devices: locomotion, redirection, pose stream, recording."""
+    import math
+
+    from freewalk.runtime.live import run_live
+
+    try:
+        x, y, yaw_deg = (float(v) for v in start.split(","))
+    except ValueError as exc:
+        raise ConfigError(f"--start must be X,Y,YAW_DEG, got {start!r}") from exc
+    summary = run_live(laser, foot_imu, head_imu, str(map_path), (x, y, math.radians(yaw_deg)),
+                       str(out), controller, limits, minutes, room,
+                       extra_sinks=_stream_sinks(osc, websocket, False))
+    print_summary(f"freewalk live ({out})", _table(summary))

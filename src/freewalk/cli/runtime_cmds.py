@@ -46,6 +46,15 @@ def _stream_sinks(osc: str | None, websocket: str | None, realtime: bool) -> lis
     return sinks
 
 
+def _free_folder(folder: Path) -> Path:
+    """The default run folder, or the next free one (demo-0-2, ...) so make demo can rerun."""
+    candidate, n = folder, 1
+    while (candidate / "session").exists():
+        n += 1
+        candidate = folder.with_name(f"{folder.name}-{n}")
+    return candidate
+
+
 OSC_HELP = "Stream poses over OSC/UDP to HOST:PORT (e.g. 127.0.0.1:9000)."
 WS_HELP = "Serve poses over WebSocket on HOST:PORT (e.g. 127.0.0.1:8765)."
 
@@ -86,7 +95,7 @@ def demo_cmd(
     cfg = DemoConfig(room=room, controller=controller, limits=limits, minutes=minutes,
                      seed=seed, reset_buffer_m=reset_buffer_m, mapping_length_m=mapping_m,
                      faults=tuple(parse_fault(f) for f in fault or []))
-    folder = out if out is not None else Path("runs") / f"demo-{seed}"
+    folder = out if out is not None else _free_folder(Path("runs") / f"demo-{seed}")
     sinks = _stream_sinks(osc, websocket, realtime or view)
     if view:
         from freewalk.sim.rooms import load_room

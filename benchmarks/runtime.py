@@ -35,7 +35,8 @@ from freewalk.runtime.demo import DemoConfig, run_demo
 RESULTS = Path(__file__).resolve().parent / "results" / "runtime.json"
 KEYS = ("virtual_distance_m", "real_distance_m", "resets", "min_wall_distance_m",
         "left_walk_area", "injected_rotation_deg", "frame_ms_p50", "frame_ms_p99",
-        "frame_cpu_ms_p50", "frame_cpu_ms_p99", "real_estimate_rmse_m", "realtime_factor",
+        "frame_cpu_ms_p50", "frame_cpu_ms_p99", "localization_cpu_ms_per_frame",
+        "frame_amortised_cpu_ms_p99", "real_estimate_rmse_m", "realtime_factor",
         "elapsed_s", "faults", "localization")
 
 
@@ -97,6 +98,7 @@ def print_table(doc: dict[str, Any]) -> None:
     rows = [doc["demo"], doc["absolute_controller"], *doc["safety_runs"]]
     cols = ("room", "controller", "seed", "minutes", "record", "total_wall_s",
             "realtime_factor", "frame_ms_p50", "frame_ms_p99", "frame_cpu_ms_p99",
+            "frame_amortised_cpu_ms_p99",
             "min_wall_distance_m", "resets", "virtual_distance_m", "real_estimate_rmse_m")
     widths = [max(len(c), *(len(_fmt(r.get(c))) for r in rows)) for c in cols]
     print(" | ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True)))

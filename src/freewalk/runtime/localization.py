@@ -62,7 +62,8 @@ class AmortisedLocalizer:
         self._pending: deque[_Job] = deque()
         self._scans = 0
         self.counts = {"submitted": 0, "ok": 0, "failed": 0, "waits": 0}
-        self.work_s = 0.0
+        self.work_s = 0.0  # wall time of the fixes
+        self.work_cpu_s = 0.0  # CPU time of the fixes (on whichever thread ran them)
         self._jobs: queue.Queue[_Job | None] = queue.Queue()
         self._thread: threading.Thread | None = None
         if self.schedule.threaded and self.schedule.latency_frames > 0:
@@ -71,9 +72,10 @@ class AmortisedLocalizer:
             self._thread.start()
 
     def _run(self, job: _Job) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         job.result = self.localizer.update(job.scan, job.T_prior)
         self.work_s += time.perf_counter() - t0
+        self.work_cpu_s += time.thread_time() - c0
 
     def _work(self) -> None:
         while (job := self._jobs.get()) is not None:

@@ -131,7 +131,12 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
         outside = ~plan.contains(vxy)
         out["virtual_share_outside_room"] = float(np.mean(outside))
     if s.localizer is not None:
-        out["localization"] = dict(s.localizer.counts)
+        loc = s.localizer
+        out["localization"] = {**loc.counts, "cpu_s": loc.work_cpu_s, "wall_s": loc.work_s}
+        # Amortised: the fixes' CPU time spread over the frames, on top of each frame's own.
+        per_frame_ms = 1e3 * loc.work_cpu_s / max(1, len(s.frame_cpu_s))
+        out["localization_cpu_ms_per_frame"] = per_frame_ms
+        out["frame_amortised_cpu_ms_p99"] = out["frame_cpu_ms_p99"] + per_frame_ms
     for sink in s.sinks:
         stats = getattr(sink, "stats", None)
         if callable(stats):

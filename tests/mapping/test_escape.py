@@ -104,3 +104,17 @@ def test_point_to_line_removes_along_wall_bias() -> None:
     n2, planarity = target_normals(cKDTree(wall))
     assert np.allclose(np.abs(n1[:, 1]), 1.0) and np.allclose(np.abs(n2[:, 1]), 1.0)
     assert planarity.min() > 0.99
+
+
+def test_point_to_line_keeps_the_guess_along_an_unobserved_direction() -> None:
+    # two parallel walls: motion along them (x) is not observed
+    x = np.linspace(-10, 10, 200)
+    walls = np.vstack([np.column_stack([x, np.full(200, 1.5)]),
+                       np.column_stack([x + 0.05, np.full(200, -1.5)])])
+    target = walls + np.array([0.0, 0.1])
+    guess = np.array([0.3, 0.0, 0.0])
+    res = icp_point_to_line(walls, target, guess, IcpConfig(reject_outside_view=False),
+                            degeneracy_ratio=0.01)
+    assert res.ok
+    assert abs(res.T_target_source[0] - 0.3) < 1e-6  # along the walls: the guess is kept
+    assert abs(res.T_target_source[1] - 0.1) < 1e-3  # across: solved

@@ -77,11 +77,28 @@ def scan_normals(points_xy: ArrayLike, half_window: int = 2,
     return np.column_stack([-np.sin(phi), np.cos(phi)])
 
 
+def _solve_observable(A: FloatArray, b: FloatArray, ratio: float) -> FloatArray | None:
+    """Least squares restricted to the well-observed eigen-directions of A^T A."""
+    H = A.T @ A
+    g = A.T @ b
+    vals, vecs = np.linalg.eigh(H)
+    if not np.all(np.isfinite(vals)) or vals[-1] <= 0:
+        return None
+    keep = vals > max(ratio, 1e-12) * vals[-1]
+    return np.asarray(vecs[:, keep] @ ((vecs[:, keep].T @ g) / vals[keep]), dtype=float)
+
+
 def icp_point_to_line(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayLike,
                       config: IcpConfig | None = None, tree: cKDTree | None = None,
                       target_view_rad: tuple[float, float] | None = None,
-                      normals: FloatArray | None = None) -> MatchResult:
-    """Match source with target by the point-to-line metric, from T_init (T_target_source)."""
+                      normals: FloatArray | None = None,
+                      degeneracy_ratio: float = 0.0) -> MatchResult:
+    """Match source with target by the point-to-line metric, from T_init (T_target_source).
+
+    ``degeneracy_ratio`` > 0 keeps the estimate unchanged along directions the geometry
+    does not observe (eigenvalues of A^T A below this share of the largest; e.g. along a
+    corridor whose ends are out of range); 0 solves plain least squares.
+    """
     cfg = config if config is not None else IcpConfig()
     T = np.asarray(T_init, dtype=float).reshape(3).copy()
     src = _finite(source_xy)
@@ -117,9 +134,8 @@ def icp_point_to_line(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayL
         perp = np.column_stack([-p[:, 1], p[:, 0]])
         A = np.column_stack([n[:, 0], n[:, 1], (n * perp).sum(axis=1)])
         b = -(n * (p - q)).sum(axis=1)
-        try:
-            x = np.linalg.lstsq(A, b, rcond=None)[0]
-        except np.linalg.LinAlgError:
+        x = _solve_observable(A, b, degeneracy_ratio)
+        if x is None:
             return _failed(T, "degenerate point-to-line system", it)
         dT = np.array([x[0], x[1], x[2]])
         T = se2_compose(dT, T)

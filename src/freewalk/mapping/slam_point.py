@@ -58,6 +58,8 @@ class PointSlamConfig:
     constant_velocity: predict with the last motion (else: no motion).
     polish: "point-to-line" (ours, ``plicp``: removes point-to-point's along-wall bias)
         or "none" (the dissertation's point-to-point result as it is).
+    polish_degeneracy: the polish keeps the match along directions whose information is
+        below this share of the best-observed one (0: plain least squares).
     max_age_scans: ours: forget old map points merged more than this many scans ago
         (None: the dissertation's rules alone; their kept points live until seen again).
     merge_flagged: merge a flagged scan (with enough points) at the prior pose, so that
@@ -82,6 +84,7 @@ class PointSlamConfig:
     max_age_scans: int | None = None
     polish_max_shift_m: float = 0.1
     polish_points: int = 2000
+    polish_degeneracy: float = 0.0
     polish_max_turn_rad: float = np.deg2rad(3.0)
     search_above_rad: float = np.deg2rad(10.0)
 
@@ -206,7 +209,7 @@ class PointSlam:
         """
         cfg = replace(self.config.icp, min_downsampled_points=self.config.polish_points)
         res = icp_point_to_line(src, pts, best.T_target_source, cfg, tree, view,
-                                scan_normals(pts))
+                                scan_normals(pts), self.config.polish_degeneracy)
         if not res.ok:
             return best, q
         d = se2_relative(best.T_target_source, res.T_target_source)

@@ -34,6 +34,7 @@ from freewalk.log import get_logger
 from freewalk.sensors import scip
 from freewalk.sensors.messages import LaserScan
 from freewalk.sensors.serial_link import LinkStats, SerialLink
+from freewalk.sensors.streaming import ReconnectingStream
 
 log = get_logger(__name__)
 
@@ -69,8 +70,10 @@ class HokuyoInfo:
     clock_offset_s: float = 0.0
 
 
-class HokuyoDriver:
+class HokuyoDriver(ReconnectingStream[LaserScan]):
     """A SCIP 2.0 scanner: ``open()``, then ``scans()`` (blocking) or ``poll()`` (select loops)."""
+
+    device_name = "scanner"
 
     def __init__(self, config: HokuyoConfig) -> None:
         self.config = config
@@ -238,34 +241,6 @@ class HokuyoDriver:
             time_increment_s=g.time_increment_s * c.cluster, scan_time_s=g.scan_time_s,
             frame_id=c.frame_id)
 
-    def reconnect(self) -> None:
-        """Reopen the port and start a fresh session, retrying until reconnect_timeout_s."""
-        self.link.close()
-        end = time.monotonic() + self.config.reconnect_timeout_s
-        while True:
-            try:
-                self.open()
-                self.stats.reconnects += 1
-                return
-            except DeviceError as exc:
-                if time.monotonic() > end:
-                    raise DeviceError(f"{self.config.port}: gone, and not back within "
-                                      f"{self.config.reconnect_timeout_s:g} s ({exc})") from exc
-                time.sleep(0.2)
-
     def scans(self, duration_s: float | None = None) -> Iterator[LaserScan]:
         """Scans until duration_s (or forever); reconnects after an unplug when configured."""
-        end = None if duration_s is None else time.monotonic() + duration_s
-        last = 0.0
-        while end is None or time.monotonic() < end:
-            now = time.monotonic()
-            if now - last < self.config.min_period_s:  # let bytes gather: fewer, larger reads
-                time.sleep(self.config.min_period_s - (now - last))
-            last = time.monotonic()
-            try:
-                yield from self.poll(0.05)
-            except DeviceError:
-                if not self.config.reconnect:
-                    raise
-                log.warning("%s: lost the scanner; reconnecting", self.config.port)
-                self.reconnect()
+        return self._reconnecting_stream(duration_s)

@@ -29,6 +29,7 @@ from freewalk.log import get_logger
 from freewalk.sensors import microstrain_protocol as mp
 from freewalk.sensors.messages import ImuSample
 from freewalk.sensors.serial_link import LinkStats, SerialLink
+from freewalk.sensors.streaming import ReconnectingStream
 
 log = get_logger(__name__)
 
@@ -65,8 +66,10 @@ class MicrostrainInfo:
     gyro_bias_rad_s: list[float] | None = None
 
 
-class MicrostrainDriver:
+class MicrostrainDriver(ReconnectingStream[ImuSample]):
     """A 3DM-GX3-25: ``open()``, then ``samples()`` (blocking) or ``poll()`` (select loops)."""
+
+    device_name = "IMU"
 
     def __init__(self, config: MicrostrainConfig) -> None:
         self.config = config
@@ -179,33 +182,6 @@ class MicrostrainDriver:
         return [ImuSample(t[i], b.accel_m_s2[i], b.gyro_rad_s[i], b.mag_t[i], q[i], fid)
                 for i in range(len(b))]
 
-    def reconnect(self) -> None:
-        self.link.close()
-        end = time.monotonic() + self.config.reconnect_timeout_s
-        while True:
-            try:
-                self.open()
-                self.stats.reconnects += 1
-                return
-            except DeviceError as exc:
-                if time.monotonic() > end:
-                    raise DeviceError(f"{self.config.port}: gone, and not back within "
-                                      f"{self.config.reconnect_timeout_s:g} s ({exc})") from exc
-                time.sleep(0.2)
-
     def samples(self, duration_s: float | None = None) -> Iterator[ImuSample]:
         """Samples until duration_s (or forever); reconnects after an unplug when configured."""
-        end = None if duration_s is None else time.monotonic() + duration_s
-        last = 0.0
-        while end is None or time.monotonic() < end:
-            now = time.monotonic()
-            if now - last < self.config.min_period_s:  # let bytes gather: fewer, larger reads
-                time.sleep(self.config.min_period_s - (now - last))
-            last = time.monotonic()
-            try:
-                yield from self.poll(0.05)
-            except DeviceError:
-                if not self.config.reconnect:
-                    raise
-                log.warning("%s: lost the IMU; reconnecting", self.config.port)
-                self.reconnect()
+        return self._reconnecting_stream(duration_s)

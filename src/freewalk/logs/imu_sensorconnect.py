@@ -24,8 +24,7 @@ import numpy as np
 from freewalk.errors import FormatError
 from freewalk.geometry.quaternion import q_from_euler, q_mul
 from freewalk.logs.imu_csv import (
-    clean_timeline,
-    count_gaps,
+    checked_timeline,
     count_saturated,
     read_table,
     require_columns,
@@ -42,7 +41,6 @@ GYRO_RANGE_RAD_S = math.radians(500.0)
 _H = math.sqrt(0.5)
 Q_ENU_NED = np.array([0.0, _H, _H, 0.0])
 Q_FRD_FLU = np.array([0.0, 1.0, 0.0, 0.0])
-MAX_DROPPED_SHARE = 0.1
 
 
 def _strip(name: str) -> str:
@@ -108,16 +106,9 @@ def read_sensorconnect(path: str | Path, topic: str | None = None) -> ImuLog:
     gyr = np.column_stack([table.column(f"scaledGyro{a}") for a in axes])
     mag = np.column_stack([table.column(f"scaledMag{a}") for a in axes]) if has_mag else None
     vals = np.hstack([acc, gyr] + ([mag] if mag is not None else []))
-    keep, counts = clean_timeline(t, vals)
-    dropped = int((~keep).sum())
-    if dropped > MAX_DROPPED_SHARE * len(t):
-        first = int(table.lines[int(np.flatnonzero(~keep)[0])])
-        raise FormatError(f"{dropped} of {len(t)} rows have NaN, repeated or backward "
-                          "timestamps (first at this line)", path=p, line=first)
+    keep, counts, longest = checked_timeline(table, t, vals, p)
     t, acc, gyr = t[keep], acc[keep], gyr[keep]
-    gaps, longest = count_gaps(t)
-    counts.update(truncated_last_line=table.counts["truncated_last_line"], gaps=gaps,
-                  saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
+    counts.update(saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
                   saturated_gyro=count_saturated(gyr, GYRO_RANGE_RAD_S))
     quat = None
     if has_rpy:

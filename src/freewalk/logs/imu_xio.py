@@ -23,10 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from freewalk.errors import FormatError
 from freewalk.logs.imu_csv import (
-    clean_timeline,
-    count_gaps,
+    checked_timeline,
     count_saturated,
     read_table,
     require_columns,
@@ -37,7 +35,6 @@ from freewalk.sensors.messages import ImuSeries
 G0_M_S2 = 9.80665
 ACCEL_RANGE_G = 16.0  # NGIMU datasheet: +-16 g
 GYRO_RANGE_DEG_S = 2000.0  # NGIMU datasheet: +-2000 deg/s
-MAX_DROPPED_SHARE = 0.1
 GYRO = [f"Gyroscope {a} (deg/s)" for a in "XYZ"]
 ACCEL = [f"Accelerometer {a} (g)" for a in "XYZ"]
 MAG = [f"Magnetometer {a} (uT)" for a in "XYZ"]
@@ -60,16 +57,9 @@ def read_xio(path: str | Path, topic: str | None = None) -> ImuLog:
     acc = np.column_stack([table.column(c) for c in ACCEL])
     has_mag = all(c in table.header for c in MAG)
     mag = np.column_stack([table.column(c) for c in MAG]) if has_mag else None
-    keep, counts = clean_timeline(t, np.hstack([gyr, acc]))
-    dropped = int((~keep).sum())
-    if dropped > MAX_DROPPED_SHARE * len(t):
-        first = int(table.lines[int(np.flatnonzero(~keep)[0])])
-        raise FormatError(f"{dropped} of {len(t)} rows have NaN, repeated or backward "
-                          "timestamps (first at this line)", path=p, line=first)
+    keep, counts, longest = checked_timeline(table, t, np.hstack([gyr, acc]), p)
     t, gyr, acc = t[keep], gyr[keep], acc[keep]
-    gaps, longest = count_gaps(t)
-    counts.update(truncated_last_line=table.counts["truncated_last_line"], gaps=gaps,
-                  saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
+    counts.update(saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
                   saturated_gyro=count_saturated(gyr, GYRO_RANGE_DEG_S))
     mag_t = None
     if mag is not None and np.all(np.isfinite(mag[keep])):

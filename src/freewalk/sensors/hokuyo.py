@@ -176,20 +176,6 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
             except DeviceError:
                 pass
 
-    def close(self) -> None:
-        self.stop()
-        self.link.close()
-
-    def __enter__(self) -> HokuyoDriver:
-        self.open()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def fileno(self) -> int:
-        return self.link.fileno()
-
     # ------------------------------------------------------------------ streaming
     def poll(self, timeout_s: float = 0.0) -> list[LaserScan]:
         """The scans completed by whatever arrives within timeout_s (DeviceError on unplug)."""

@@ -149,20 +149,6 @@ class MicrostrainDriver(ReconnectingStream[ImuSample]):
             except DeviceError:
                 pass
 
-    def close(self) -> None:
-        self.stop()
-        self.link.close()
-
-    def __enter__(self) -> MicrostrainDriver:
-        self.open()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def fileno(self) -> int:
-        return self.link.fileno()
-
     # ------------------------------------------------------------------ streaming
     def poll(self, timeout_s: float = 0.0) -> list[ImuSample]:
         """The samples completed by whatever arrives within timeout_s (DeviceError on unplug)."""

@@ -1,17 +1,19 @@
-"""The reconnecting read loop both serial drivers share (Hokuyo, MicroStrain).
+"""The lifecycle and reconnecting read loop both serial drivers share (Hokuyo, MicroStrain).
 
-A driver provides ``open()``, ``poll(timeout_s) -> list[message]``, a ``link``
-(SerialLink), ``stats`` with a ``reconnects`` counter, and a config with ``port``,
-``reconnect``, ``reconnect_timeout_s`` and ``min_period_s``.  The mixin adds
-``reconnect()`` and ``_reconnecting_stream(duration_s)``: messages until the duration ends,
-reopening the port after an unplug when the config allows it.
+A driver provides ``open()``, ``stop()`` (its device's stop command),
+``poll(timeout_s) -> list[message]``, a ``link`` (SerialLink), ``stats`` with a
+``reconnects`` counter, and a config with ``port``, ``reconnect``,
+``reconnect_timeout_s`` and ``min_period_s``.  The mixin adds ``close()``, the
+context manager, ``fileno()`` for select loops, ``reconnect()`` and
+``_reconnecting_stream(duration_s)``: messages until the duration ends, reopening
+the port after an unplug when the config allows it.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Iterator, Sequence
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Self, TypeVar
 
 from freewalk.errors import DeviceError
 from freewalk.log import get_logger
@@ -21,7 +23,7 @@ T = TypeVar("T")
 
 
 class ReconnectingStream(Generic[T]):
-    """Mixin: a blocking message stream that survives an unplug."""
+    """Mixin: close, context manager, fileno, and a blocking stream that survives an unplug."""
 
     config: Any  # has port, reconnect, reconnect_timeout_s, min_period_s
     link: Any
@@ -33,6 +35,25 @@ class ReconnectingStream(Generic[T]):
 
     def poll(self, timeout_s: float) -> Sequence[T]:  # pragma: no cover - provided by the driver
         raise NotImplementedError
+
+    def stop(self) -> None:  # pragma: no cover - provided by the driver
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Stop the device (best effort) and close the port."""
+        self.stop()
+        self.link.close()
+
+    def __enter__(self) -> Self:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def fileno(self) -> int:
+        """The port's file descriptor, for select loops."""
+        return int(self.link.fileno())
 
     def reconnect(self) -> None:
         """Reopen the port and start a fresh session, retrying until reconnect_timeout_s."""

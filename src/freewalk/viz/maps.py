@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from freewalk.geometry.trajectory import Trajectory2D
-from freewalk.logs.atomic import atomic_path
 from freewalk.mapping.linemap import LineMap
+from freewalk.viz.figures import finish_plan_axes, save_figure
 
 
 def plot_map(path: str | Path, line_map: LineMap, trajectory: Trajectory2D | None = None,
@@ -38,15 +38,6 @@ def plot_map(path: str | Path, line_map: LineMap, trajectory: Trajectory2D | Non
                 label=f"trajectory ({len(t)} scans)")
         ax.plot(t[:1, 0], t[:1, 1], "k^", ms=6, label="start")
     ax.autoscale()
-    ax.set_title(title or "Laser scan map", fontsize=9)
-    ax.set_xlabel(f"x ({line_map.units}, frame {line_map.frame})")
-    ax.set_ylabel(f"y ({line_map.units})")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    out = Path(path)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
-    return out
+    finish_plan_axes(ax, title or "Laser scan map",
+                     f"x ({line_map.units}, frame {line_map.frame})", f"y ({line_map.units})")
+    return save_figure(fig, path)

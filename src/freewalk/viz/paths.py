@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from freewalk.logs.atomic import atomic_path
 from freewalk.sim.floorplan import FloorPlan, polygon_edges
+from freewalk.viz.figures import finish_plan_axes, save_figure
 
 
 def _segments(plan_or_segments: FloorPlan | ArrayLike) -> tuple[np.ndarray, np.ndarray | None]:
@@ -46,14 +46,5 @@ def plot_paths(real_xy: ArrayLike, virtual_xy: ArrayLike, plan_or_segments: Floo
         r = np.asarray(resets_xy, dtype=float).reshape(-1, 2)
         if len(r):
             ax.plot(r[:, 0], r[:, 1], "x", color="orange", markersize=5, label="resets")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m, map)")
-    ax.set_ylabel("y (m, map)")
-    ax.set_title(title, fontsize=10)
-    ax.legend(loc="best", fontsize=8)
-    ax.grid(True, linewidth=0.3)
-    out = Path(out_path)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return out
+    finish_plan_axes(ax, title, "x (m, map)", "y (m, map)", title_size=10, adjustable=None)
+    return save_figure(fig, out_path, dpi=110, tight=False)

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from freewalk.logs.atomic import atomic_path
+from freewalk.viz.figures import finish_plan_axes, save_figure
 
 if TYPE_CHECKING:
     from freewalk.inertial_jobs import TrackReport
@@ -47,15 +47,5 @@ def plot_track(report: TrackReport, path: str | Path) -> Path:
         title += f", footprint error {report.footprints['mean_error_pct']:.2f}%"
     if report.loop:
         title += f", loop closure {report.loop['error_pct']:.2f}%"
-    ax.set_title(title, fontsize=9)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, lw=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    out = Path(path)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
-    return out
+    finish_plan_axes(ax, title, "x (m)", "y (m)")
+    return save_figure(fig, path)

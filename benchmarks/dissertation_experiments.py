@@ -48,8 +48,12 @@ OUT = ROOT / "benchmarks" / "results"
 def rooms() -> dict[str, tuple[FloorPlan, np.ndarray]]:
     """Room and start pose [x, y, theta]: near one end, on the centre line, facing along it."""
     court = load_room("court")
-    hall = FloorPlan(name="court-hall", walls=court.walls, obstacles=court.obstacles,
-                     description="the court's hall, walkable up to the walls and bleachers")
+    hall = FloorPlan(
+        name="court-hall",
+        walls=court.walls,
+        obstacles=court.obstacles,
+        description="the court's hall, walkable up to the walls and bleachers",
+    )
     return {
         "ballroom": (load_room("ballroom"), np.array([5.0, 7.5, 0.0])),
         "court": (court, np.array([14.0, 8.0, math.pi / 2])),
@@ -73,48 +77,91 @@ def main() -> None:
                 for seed in range(seeds if kind == "walk-randomly" else 1):
                     vp = make_path(kind, make_path(kind).length_m * scale, seed=seed)
                     for buffer in (0.5, 0.0):
-                        ctrl = make_controller("potential-field", limits, plan,
-                                               reset_buffer_m=buffer)
-                        r = simulate_run(plan, ctrl, vp, walker=make_walker("human"),
-                                         start=start, config=SimConfig(laser_beams=beams),
-                                         seed=seed)
+                        ctrl = make_controller(
+                            "potential-field", limits, plan, reset_buffer_m=buffer
+                        )
+                        r = simulate_run(
+                            plan,
+                            ctrl,
+                            vp,
+                            walker=make_walker("human"),
+                            start=start,
+                            config=SimConfig(laser_beams=beams),
+                            seed=seed,
+                        )
                         m = r.metrics
                         fig = None
                         if seed == 0 and buffer == 0.5:
                             tag = "_quick" if args.quick else ""
                             fig = OUT / f"dissertation_{room}_{kind}_{limits}{tag}.png"
-                            plot_paths(r.real_xy, r.virtual_xy, plan, fig, resets_xy=r.resets_xy,
-                                       title=(f"potential-field, {limits} limits, {room}, {kind}:"
-                                              f" real blue, virtual red\nvirtual path "
-                                              f"{m['virtual_distance_m']:.0f} m, reaches "
-                                              f"{m['virtual_max_beyond_walls_m']:.0f} m beyond"
-                                              f" the walls; resets {m['resets']}"))
-                        rows.append({
-                            "room": room, "path": kind, "limits": limits, "seed": seed,
-                            "reset_buffer_m": buffer, "laser_beams": beams,
-                            "start": [float(start[0]), float(start[1]),
-                                      math.degrees(float(start[2]))],
-                            "figure": None if fig is None else str(fig.relative_to(ROOT)),
-                            **{k: m[k] for k in (
-                                "virtual_distance_m", "real_distance_m", "resets",
-                                "forced_resets", "min_wall_distance_m", "mean_wall_distance_m",
-                                "virtual_extent_m", "virtual_max_beyond_walls_m",
-                                "real_left_room", "injected_rotation_deg",
-                                "peak_injected_rate_deg_s", "completed")},
-                        })
-    result = {"benchmark": "dissertation_experiments", "controller": "potential-field",
-              "walker": "human (turns while walking, 1 m/s)", "elapsed_s": time.time() - t0,
-              "machine_note": "shared with other processes during the run; loadavg "
-                              f"{os.getloadavg()}", "runs": rows}
+                            plot_paths(
+                                r.real_xy,
+                                r.virtual_xy,
+                                plan,
+                                fig,
+                                resets_xy=r.resets_xy,
+                                title=(
+                                    f"potential-field, {limits} limits, {room}, {kind}:"
+                                    f" real blue, virtual red\nvirtual path "
+                                    f"{m['virtual_distance_m']:.0f} m, reaches "
+                                    f"{m['virtual_max_beyond_walls_m']:.0f} m beyond"
+                                    f" the walls; resets {m['resets']}"
+                                ),
+                            )
+                        rows.append(
+                            {
+                                "room": room,
+                                "path": kind,
+                                "limits": limits,
+                                "seed": seed,
+                                "reset_buffer_m": buffer,
+                                "laser_beams": beams,
+                                "start": [
+                                    float(start[0]),
+                                    float(start[1]),
+                                    math.degrees(float(start[2])),
+                                ],
+                                "figure": None if fig is None else str(fig.relative_to(ROOT)),
+                                **{
+                                    k: m[k]
+                                    for k in (
+                                        "virtual_distance_m",
+                                        "real_distance_m",
+                                        "resets",
+                                        "forced_resets",
+                                        "min_wall_distance_m",
+                                        "mean_wall_distance_m",
+                                        "virtual_extent_m",
+                                        "virtual_max_beyond_walls_m",
+                                        "real_left_room",
+                                        "injected_rotation_deg",
+                                        "peak_injected_rate_deg_s",
+                                        "completed",
+                                    )
+                                },
+                            }
+                        )
+    result = {
+        "benchmark": "dissertation_experiments",
+        "controller": "potential-field",
+        "walker": "human (turns while walking, 1 m/s)",
+        "elapsed_s": time.time() - t0,
+        "machine_note": f"shared with other processes during the run; loadavg {os.getloadavg()}",
+        "runs": rows,
+    }
     name = "dissertation_experiments_quick.json" if args.quick else "dissertation_experiments.json"
     write_text_atomic(OUT / name, json.dumps(result, indent=1))
-    print(f"{'room':10s} {'path':14s} {'limits':13s} seed buf  virt_m  extent_m beyond_m "
-          "resets forced min_wall_m")
+    print(
+        f"{'room':10s} {'path':14s} {'limits':13s} seed buf  virt_m  extent_m beyond_m "
+        "resets forced min_wall_m"
+    )
     for r in rows:
-        print(f"{r['room']:10s} {r['path']:14s} {r['limits']:13s} {r['seed']:4d} "
-              f"{r['reset_buffer_m']:.1f} {r['virtual_distance_m']:7.1f} "
-              f"{r['virtual_extent_m']:9.1f} {r['virtual_max_beyond_walls_m']:8.1f} "
-              f"{r['resets']:6d} {r['forced_resets']:6d} {r['min_wall_distance_m']:10.2f}")
+        print(
+            f"{r['room']:10s} {r['path']:14s} {r['limits']:13s} {r['seed']:4d} "
+            f"{r['reset_buffer_m']:.1f} {r['virtual_distance_m']:7.1f} "
+            f"{r['virtual_extent_m']:9.1f} {r['virtual_max_beyond_walls_m']:8.1f} "
+            f"{r['resets']:6d} {r['forced_resets']:6d} {r['min_wall_distance_m']:10.2f}"
+        )
     print(f"elapsed {result['elapsed_s']:.0f} s; wrote {OUT / name}")
 
 

@@ -46,9 +46,20 @@ TARGET_CPU_PCT = 5.0
 
 
 def _emulator(kind: str, link: Path) -> subprocess.Popen[str]:
-    proc = subprocess.Popen([sys.executable, "-c", "from freewalk.cli import main; main()",
-                             "emulate", kind, "--link", str(link)], stdout=subprocess.PIPE,
-                            text=True, env={**os.environ, "PYTHONPATH": str(REPO / "src")})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "from freewalk.cli import main; main()",
+            "emulate",
+            kind,
+            "--link",
+            str(link),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(REPO / "src")},
+    )
     assert proc.stdout is not None
     proc.stdout.readline()  # the pty path: the emulator is serving
     return proc
@@ -72,8 +83,14 @@ def _drive(driver: Any, seconds: float, min_period_s: float) -> dict[str, float]
     stats = driver.stats.as_dict()
     driver.close()
     dropped = sum(v for k, v in stats.items() if k not in ("packets", "reconnects"))
-    return {"wall_s": wall, "cpu_s": cpu, "cpu_pct_of_core": 100.0 * cpu / wall,
-            "received": n, "rate_hz": n / wall, "dropped": dropped}
+    return {
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "cpu_pct_of_core": 100.0 * cpu / wall,
+        "received": n,
+        "rate_hz": n / wall,
+        "dropped": dropped,
+    }
 
 
 def _py_decode(data: bytes, n_chars: int) -> list[int]:
@@ -81,7 +98,7 @@ def _py_decode(data: bytes, n_chars: int) -> list[int]:
     out = []
     for i in range(0, len(data), n_chars):
         v = 0
-        for c in data[i:i + n_chars]:
+        for c in data[i : i + n_chars]:
             v = (v << 6) | (c - 0x30)
         out.append(v)
     return out
@@ -94,8 +111,10 @@ def _decode_peers(repeats: int) -> dict[str, float]:
     payload = scip.data_payload(lines)
     assert list(scip.decode_array(payload, 3)) == _py_decode(payload, 3) == list(codes)
     res = {}
-    for name, fn in (("numpy (ours)", lambda: scip.decode_array(scip.data_payload(lines), 3)),
-                     ("pure Python", lambda: _py_decode(scip.data_payload(lines), 3))):
+    for name, fn in (
+        ("numpy (ours)", lambda: scip.decode_array(scip.data_payload(lines), 3)),
+        ("pure Python", lambda: _py_decode(scip.data_payload(lines), 3)),
+    ):
         t0 = time.process_time()
         for _ in range(repeats):
             fn()
@@ -116,19 +135,43 @@ def main() -> None:
         try:
             for period in (0.0, 0.005):
                 r = _drive(HokuyoDriver(HokuyoConfig(port=str(hok_link))), seconds, period)
-                rows.append({"driver": "hokuyo", "stream": "40 Hz x 1081 beams",
-                             "target_hz": 40.0, "min_period_ms": 1000 * period, **r})
-                r = _drive(MicrostrainDriver(MicrostrainConfig(port=str(ms_link))), seconds,
-                           period)
-                rows.append({"driver": "microstrain", "stream": "1 kHz 0xCB packets",
-                             "target_hz": 1000.0, "min_period_ms": 1000 * period, **r})
+                rows.append(
+                    {
+                        "driver": "hokuyo",
+                        "stream": "40 Hz x 1081 beams",
+                        "target_hz": 40.0,
+                        "min_period_ms": 1000 * period,
+                        **r,
+                    }
+                )
+                r = _drive(MicrostrainDriver(MicrostrainConfig(port=str(ms_link))), seconds, period)
+                rows.append(
+                    {
+                        "driver": "microstrain",
+                        "stream": "1 kHz 0xCB packets",
+                        "target_hz": 1000.0,
+                        "min_period_ms": 1000 * period,
+                        **r,
+                    }
+                )
             c0, w0 = time.process_time(), time.monotonic()
-            res = record(RecordConfig(out=Path(tmp) / "run", laser=str(hok_link),
-                                      foot_imu=str(ms_link), duration_s=seconds))
+            res = record(
+                RecordConfig(
+                    out=Path(tmp) / "run",
+                    laser=str(hok_link),
+                    foot_imu=str(ms_link),
+                    duration_s=seconds,
+                )
+            )
             cpu, wall = time.process_time() - c0, time.monotonic() - w0
-            rec = {"wall_s": wall, "cpu_s": cpu, "cpu_pct_of_core": 100 * cpu / wall,
-                   "scans": res.counts.get("/scan", 0),
-                   "imu": res.counts.get("/imu/foot", 0), "stopped_by": res.stopped_by}
+            rec = {
+                "wall_s": wall,
+                "cpu_s": cpu,
+                "cpu_pct_of_core": 100 * cpu / wall,
+                "scans": res.counts.get("/scan", 0),
+                "imu": res.counts.get("/imu/foot", 0),
+                "stopped_by": res.stopped_by,
+            }
         finally:
             for p in procs:
                 p.terminate()
@@ -138,29 +181,48 @@ def main() -> None:
         r["meets_cpu_target"] = bool(r["cpu_pct_of_core"] <= TARGET_CPU_PCT)
     decode = _decode_peers(50 if args.quick else 300)
 
-    print(f"\nDriver CPU against the pty emulators ({seconds:g} s per run; target <= "
-          f"{TARGET_CPU_PCT:g}% of a core)")
-    print(f"{'driver':<12} {'stream':<20} {'wake':>7} {'rate Hz':>9} {'dropped':>8} "
-          f"{'CPU %core':>10} {'keeps up':>9} {'<=5%':>5}")
+    print(
+        f"\nDriver CPU against the pty emulators ({seconds:g} s per run; target <= "
+        f"{TARGET_CPU_PCT:g}% of a core)"
+    )
+    print(
+        f"{'driver':<12} {'stream':<20} {'wake':>7} {'rate Hz':>9} {'dropped':>8} "
+        f"{'CPU %core':>10} {'keeps up':>9} {'<=5%':>5}"
+    )
     for r in rows:
         up, cpu_ok = ("yes" if r[k] else "NO" for k in ("keeps_up", "meets_cpu_target"))
-        print(f"{r['driver']:<12} {r['stream']:<20} {r['min_period_ms']:>5.0f}ms "
-              f"{r['rate_hz']:>9.1f} {r['dropped']:>8d} {r['cpu_pct_of_core']:>10.2f} "
-              f"{up:>9} {cpu_ok:>5}")
-    print(f"\nrecord (both devices + MCAP bag): {rec['cpu_pct_of_core']:.1f}% of a core, "
-          f"{rec['scans']} scans + {rec['imu']} IMU samples in {rec['wall_s']:.1f} s")
+        print(
+            f"{r['driver']:<12} {r['stream']:<20} {r['min_period_ms']:>5.0f}ms "
+            f"{r['rate_hz']:>9.1f} {r['dropped']:>8d} {r['cpu_pct_of_core']:>10.2f} "
+            f"{up:>9} {cpu_ok:>5}"
+        )
+    print(
+        f"\nrecord (both devices + MCAP bag): {rec['cpu_pct_of_core']:.1f}% of a core, "
+        f"{rec['scans']} scans + {rec['imu']} IMU samples in {rec['wall_s']:.1f} s"
+    )
     print("\nSCIP decode of one 1081-beam scan (checksums + 3-char values), us CPU:")
     for name, us in decode.items():
         print(f"  {name:<14} {us:8.1f}")
     load1 = os.getloadavg()
-    out = {"benchmark": "drivers", "quick": args.quick, "seconds_per_run": seconds,
-           "target_cpu_pct_of_core": TARGET_CPU_PCT, "drivers": rows, "record": rec,
-           "scip_decode_us_per_scan": decode,
-           "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                       "cpus": os.cpu_count(), "loadavg_start": load0, "loadavg_end": load1,
-                       "note": "2 cores shared with other processes (other helpers' tests and "
-                               "benchmarks) while this ran; the emulators run in their own "
-                               "processes and are not counted"}}
+    out = {
+        "benchmark": "drivers",
+        "quick": args.quick,
+        "seconds_per_run": seconds,
+        "target_cpu_pct_of_core": TARGET_CPU_PCT,
+        "drivers": rows,
+        "record": rec,
+        "scip_decode_us_per_scan": decode,
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "loadavg_start": load0,
+            "loadavg_end": load1,
+            "note": "2 cores shared with other processes (other helpers' tests and "
+            "benchmarks) while this ran; the emulators run in their own "
+            "processes and are not counted",
+        },
+    }
     path = REPO / "benchmarks" / "results" / "drivers.json"
     write_text_atomic(path, json.dumps(out, indent=2) + "\n")
     print(f"\nwrote {path.relative_to(REPO)}")

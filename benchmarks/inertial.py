@@ -72,9 +72,14 @@ def euler_errors_deg(q_est: np.ndarray, q_true: np.ndarray) -> dict[str, float]:
     qz = np.array([math.cos(off / 2), 0.0, 0.0, math.sin(off / 2)])
     d = q_to_euler(q_mul(qz, e)) - q_to_euler(t)
     d = np.degrees(np.angle(np.exp(1j * d)))
-    rms = np.sqrt(np.mean(d ** 2, axis=0))
-    return {"roll": float(rms[0]), "pitch": float(rms[1]), "yaw": float(rms[2]),
-            "samples": int(ok.sum()), "failed": int((~ok).sum())}
+    rms = np.sqrt(np.mean(d**2, axis=0))
+    return {
+        "roll": float(rms[0]),
+        "pitch": float(rms[1]),
+        "yaw": float(rms[2]),
+        "samples": int(ok.sum()),
+        "failed": int((~ok).sum()),
+    }
 
 
 def _ned_to_ours(q_ned_frd: np.ndarray) -> np.ndarray:
@@ -88,10 +93,10 @@ def peers(imu: ImuSeries) -> dict[str, np.ndarray]:
     fs = imu.rate_hz
     out: dict[str, np.ndarray] = {}
     mag_ut = imu.mag_t * 1e6 if imu.mag_t is not None else None
-    out["ahrs Madgwick"] = Madgwick(gyr=imu.gyro_rad_s, acc=imu.accel_m_s2, mag=mag_ut,
-                                    frequency=fs).Q
-    out["ahrs Mahony"] = Mahony(gyr=imu.gyro_rad_s, acc=imu.accel_m_s2, mag=mag_ut,
-                                frequency=fs).Q
+    out["ahrs Madgwick"] = Madgwick(
+        gyr=imu.gyro_rad_s, acc=imu.accel_m_s2, mag=mag_ut, frequency=fs
+    ).Q
+    out["ahrs Mahony"] = Mahony(gyr=imu.gyro_rad_s, acc=imu.accel_m_s2, mag=mag_ut, frequency=fs).Q
     frd = np.array([1.0, -1.0, -1.0])
     fqa_ = FQA(mag_ref=np.array([22.0, 0.0, 42.0]))  # the simulator's field in NED (uT)
     q = np.full((len(imu), 4), np.nan)
@@ -111,19 +116,22 @@ def orientation_bench(quick: bool) -> list[dict[str, Any]]:
     from freewalk.sim.walks import simulate_walk
 
     rows: list[dict[str, Any]] = []
-    scripts = ["straight", "turns90"] if quick else ["straight", "turns90", "random",
-                                                     "turn-in-place"]
+    scripts = (
+        ["straight", "turns90"] if quick else ["straight", "turns90", "random", "turn-in-place"]
+    )
     for name in scripts:
         w = simulate_walk(name, seed=0)
         imu, q_true = w.foot, w.truth.foot_q
         stance = detect_stance(imu)
-        ours = {"ours (mag)": complementary_batch(imu, stance, ComplementaryConfig()),
-                "ours (no mag)": complementary_batch(imu, stance,
-                                                     ComplementaryConfig(use_mag=False)),
-                "ours FQA alone": fqa_batch(imu.accel_m_s2, imu.mag_t)}
+        ours = {
+            "ours (mag)": complementary_batch(imu, stance, ComplementaryConfig()),
+            "ours (no mag)": complementary_batch(imu, stance, ComplementaryConfig(use_mag=False)),
+            "ours FQA alone": fqa_batch(imu.accel_m_s2, imu.mag_t),
+        }
         for method, q in {**ours, **peers(imu)}.items():
-            rows.append({"data": f"sim walk {name}", "method": method,
-                         **euler_errors_deg(q, q_true)})
+            rows.append(
+                {"data": f"sim walk {name}", "method": method, **euler_errors_deg(q, q_true)}
+            )
     return rows
 
 
@@ -132,10 +140,9 @@ def synthetic_dr(quick: bool) -> list[dict[str, Any]]:
     from freewalk.sim.walks import simulate_walk
 
     rows: list[dict[str, Any]] = []
-    scripts = ["straight", "turns90"] if quick else ["straight", "turns90", "random",
-                                                     "mixed-steps"]
+    scripts = ["straight", "turns90"] if quick else ["straight", "turns90", "random", "mixed-steps"]
     for name in scripts:
-        for seed in ([0] if quick else [0, 1, 2]):
+        for seed in [0] if quick else [0, 1, 2]:
             w = simulate_walk(name, seed=seed)
             fp = np.array([w.steps[0].start_xy_m] + [s.end_xy_m for s in w.steps])
             fp = fp - fp[0]
@@ -143,11 +150,16 @@ def synthetic_dr(quick: bool) -> list[dict[str, Any]]:
                 cfg = FootTrackConfig(filter=ComplementaryConfig(use_mag=mag))
                 tr = track_foot(w.foot, cfg)
                 e = footprint_error(tr, fp, np.arange(len(fp)))
-                rows.append({"data": f"sim {name} seed {seed}", "config": f"zupt, {label}",
-                             "distance_m": e["distance_truth_m"],
-                             "strides": f"{e['strides_detected']}/{e['strides_truth']}",
-                             "error_pct": e["mean_error_pct"],
-                             "end_error_pct": 100.0 * e["end_error_m"] / e["distance_truth_m"]})
+                rows.append(
+                    {
+                        "data": f"sim {name} seed {seed}",
+                        "config": f"zupt, {label}",
+                        "distance_m": e["distance_truth_m"],
+                        "strides": f"{e['strides_detected']}/{e['strides_truth']}",
+                        "error_pct": e["mean_error_pct"],
+                        "end_error_pct": 100.0 * e["end_error_m"] / e["distance_truth_m"],
+                    }
+                )
     return rows
 
 
@@ -157,9 +169,11 @@ def real_dr(quick: bool) -> list[dict[str, Any]]:
     configs: list[tuple[str, FootTrackConfig]] = [("zupt, no mag", FootTrackConfig())]
     if not quick:
         base = FootTrackConfig()
-        configs += [("gait 1.0 rad/s, no mag", replace(base, detector="gait")),
-                    ("shoe, no mag", replace(base, detector="shoe")),
-                    ("zupt, mag", replace(base, filter=replace(base.filter, use_mag=True)))]
+        configs += [
+            ("gait 1.0 rad/s, no mag", replace(base, detector="gait")),
+            ("shoe, no mag", replace(base, detector="shoe")),
+            ("zupt, mag", replace(base, filter=replace(base.filter, use_mag=True))),
+        ]
     for f in files:
         log = load_imu_log(f)
         for label, cfg in configs:
@@ -168,15 +182,25 @@ def real_dr(quick: bool) -> list[dict[str, Any]]:
             tr = track_foot(log.imu, cfg)
             row: dict[str, Any] = {"data": f.name, "config": label}
             if "footprints_m" in log.meta:
-                e = footprint_error(tr, np.asarray(log.meta["footprints_m"]),
-                                    np.asarray(log.meta["footprint_strides"]))
-                row.update(metric="mean footprint error", distance_m=e["distance_truth_m"],
-                           strides=f"{e['strides_detected']}/{e['strides_truth']}",
-                           error_pct=e["mean_error_pct"])
+                e = footprint_error(
+                    tr,
+                    np.asarray(log.meta["footprints_m"]),
+                    np.asarray(log.meta["footprint_strides"]),
+                )
+                row.update(
+                    metric="mean footprint error",
+                    distance_m=e["distance_truth_m"],
+                    strides=f"{e['strides_detected']}/{e['strides_truth']}",
+                    error_pct=e["mean_error_pct"],
+                )
             else:
                 lp = loop_closure_error(tr)
-                row.update(metric="loop closure", distance_m=lp["path_length_m"],
-                           strides=f"{tr.zupt.n_strides}/?", error_pct=lp["error_pct"])
+                row.update(
+                    metric="loop closure",
+                    distance_m=lp["path_length_m"],
+                    strides=f"{tr.zupt.n_strides}/?",
+                    error_pct=lp["error_pct"],
+                )
             rows.append(row)
     return rows
 
@@ -201,19 +225,26 @@ def speed_bench(quick: bool) -> dict[str, Any]:
     dt = float(np.median(np.diff(imu.t_s)))
     span = float(imu.t_s[-1] - imu.t_s[0]) + dt
     t = np.concatenate([imu.t_s + k * span for k in range(reps)])[:n_target]
-    big = ImuSeries(t, np.tile(imu.accel_m_s2, (reps, 1))[:n_target],
-                    np.tile(imu.gyro_rad_s, (reps, 1))[:n_target],
-                    None if imu.mag_t is None else np.tile(imu.mag_t, (reps, 1))[:n_target])
+    big = ImuSeries(
+        t,
+        np.tile(imu.accel_m_s2, (reps, 1))[:n_target],
+        np.tile(imu.gyro_rad_s, (reps, 1))[:n_target],
+        None if imu.mag_t is None else np.tile(imu.mag_t, (reps, 1))[:n_target],
+    )
     times = []
     for _ in range(1 if quick else 3):
         t0 = time.perf_counter()
         track_foot(big, FootTrackConfig())
         times.append(time.perf_counter() - t0)
-    return {"streaming_median_us_per_sample": stream_us,
-            "streaming_p90_us_per_sample": float(np.percentile(per, 90)) / 1000.0,
-            "streaming_samples": len(per), "batch_samples": n_target,
-            "batch_duration_s_of_data": n_target / 200.0, "batch_s_best": min(times),
-            "batch_s_all": times}
+    return {
+        "streaming_median_us_per_sample": stream_us,
+        "streaming_p90_us_per_sample": float(np.percentile(per, 90)) / 1000.0,
+        "streaming_samples": len(per),
+        "batch_samples": n_target,
+        "batch_duration_s_of_data": n_target / 200.0,
+        "batch_s_best": min(times),
+        "batch_s_all": times,
+    }
 
 
 # ---------------------------------------------------------------- locomotion (I2)
@@ -234,8 +265,9 @@ def table(title: str, rows: list[dict[str, Any]], cols: list[str]) -> str:
         return f"{v:.3f}" if isinstance(v, float) else str(v)
 
     cells = [[fmt(r.get(c, "")) for c in cols] for r in rows]
-    width = [max(len(c), *(len(x[i]) for x in cells)) if cells else len(c)
-             for i, c in enumerate(cols)]
+    width = [
+        max(len(c), *(len(x[i]) for x in cells)) if cells else len(c) for i, c in enumerate(cols)
+    ]
     lines = [title, "  ".join(c.ljust(w) for c, w in zip(cols, width, strict=True))]
     lines += ["  ".join(x.ljust(w) for x, w in zip(row, width, strict=True)) for row in cells]
     return "\n".join(lines)
@@ -247,41 +279,77 @@ def main() -> None:
     quick = ap.parse_args().quick
     load = os.getloadavg()[0]
     res: dict[str, Any] = {
-        "benchmark": "inertial", "quick": quick,
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                    "load_avg_1min": load,
-                    "note": "shared machine: other processes were running" if load > 0.5
-                    else "machine mostly idle"},
+        "benchmark": "inertial",
+        "quick": quick,
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "load_avg_1min": load,
+            "note": "shared machine: other processes were running"
+            if load > 0.5
+            else "machine mostly idle",
+        },
         "orientation": orientation_bench(quick),
         "dead_reckoning_synthetic": synthetic_dr(quick),
         "dead_reckoning_real": real_dr(quick),
         "speed": speed_bench(quick),
         "locomotion_fidelity": locomotion(quick),
     }
-    print(table("Orientation RMS error (deg), synthetic foot IMU, no disturbance",
-                res["orientation"], ["data", "method", "roll", "pitch", "yaw", "failed"]))
+    print(
+        table(
+            "Orientation RMS error (deg), synthetic foot IMU, no disturbance",
+            res["orientation"],
+            ["data", "method", "roll", "pitch", "yaw", "failed"],
+        )
+    )
     print()
-    print(table("Dead reckoning, synthetic walks (mean footprint error, % of distance)",
-                res["dead_reckoning_synthetic"],
-                ["data", "config", "distance_m", "strides", "error_pct", "end_error_pct"]))
+    print(
+        table(
+            "Dead reckoning, synthetic walks (mean footprint error, % of distance)",
+            res["dead_reckoning_synthetic"],
+            ["data", "config", "distance_m", "strides", "error_pct", "end_error_pct"],
+        )
+    )
     print()
-    print(table("Dead reckoning, real recordings (% of distance)", res["dead_reckoning_real"],
-                ["data", "config", "metric", "distance_m", "strides", "error_pct"]))
+    print(
+        table(
+            "Dead reckoning, real recordings (% of distance)",
+            res["dead_reckoning_real"],
+            ["data", "config", "metric", "distance_m", "strides", "error_pct"],
+        )
+    )
     print()
     sp = res["speed"]
-    print(f"Speed: streaming median {sp['streaming_median_us_per_sample']:.2f} us/sample "
-          f"(p90 {sp['streaming_p90_us_per_sample']:.2f}); batch "
-          f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s")
+    print(
+        f"Speed: streaming median {sp['streaming_median_us_per_sample']:.2f} us/sample "
+        f"(p90 {sp['streaming_p90_us_per_sample']:.2f}); batch "
+        f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s"
+    )
     loco = res["locomotion_fidelity"]
     if loco.get("available") and isinstance(loco.get("summary"), dict):
-        keys = ["distance_error_pct_mean_abs", "distance_error_pct_worst",
-                "turn90_yaw_error_deg_max", "signed_share", "head_yaw_rms_deg_mean"]
-        lrows = [{"variant": k, **{c: v.get(c, "") for c in keys}}
-                 for k, v in loco["summary"].items() if isinstance(v, dict)]
-        print(table("Locomotion fidelity (benchmarks/locomotion_fidelity.py, helper I2)",
-                    lrows, ["variant", *keys]))
-        print(f"  locomotion streaming cost: {loco.get('streaming_cost')}; "
-              f"10-min session: {loco.get('session')}")
+        keys = [
+            "distance_error_pct_mean_abs",
+            "distance_error_pct_worst",
+            "turn90_yaw_error_deg_max",
+            "signed_share",
+            "head_yaw_rms_deg_mean",
+        ]
+        lrows = [
+            {"variant": k, **{c: v.get(c, "") for c in keys}}
+            for k, v in loco["summary"].items()
+            if isinstance(v, dict)
+        ]
+        print(
+            table(
+                "Locomotion fidelity (benchmarks/locomotion_fidelity.py, helper I2)",
+                lrows,
+                ["variant", *keys],
+            )
+        )
+        print(
+            f"  locomotion streaming cost: {loco.get('streaming_cost')}; "
+            f"10-min session: {loco.get('session')}"
+        )
     else:
         print(f"Locomotion fidelity: not available ({loco.get('reason')})")
     print(f"Machine: {res['machine']}")

@@ -60,9 +60,9 @@ from freewalk.sim.walks import SCRIPT_NAMES, SyntheticWalk, simulate_walk  # noq
 
 OUT = ROOT / "benchmarks" / "results" / "locomotion_fidelity.json"
 FRAME_HZ = 60.0
-DRIFT_RATE = 0.5   # chosen on the real recordings below: tuned, not held out
+DRIFT_RATE = 0.5  # chosen on the real recordings below: tuned, not held out
 LITERAL = LocomotionConfig(foot=FootConfig(swing_yaw="current", yaw_clamp="drop"))
-VARIANTS: dict[str, tuple[LocomotionConfig, bool]] = {   # config, feed the head IMU
+VARIANTS: dict[str, tuple[LocomotionConfig, bool]] = {  # config, feed the head IMU
     "freewalk": (LocomotionConfig(), True),
     "literal": (LITERAL, True),
     "no-drift-rm": (LocomotionConfig(foot=FootConfig(constrain_signs=False)), True),
@@ -88,8 +88,9 @@ def evaluate(w: SyntheticWalk, frames: list[LocomotionFrame]) -> dict[str, Any]:
         if f.n_steps:
             by_step[f.n_steps] = f.step_direction
     got = [by_step[k] for k in sorted(by_step)]
-    signed = [(s.direction, g) for s, g in zip(w.steps, got, strict=False)
-              if s.direction != "in_place"]
+    signed = [
+        (s.direction, g) for s, g in zip(w.steps, got, strict=False) if s.direction != "in_place"
+    ]
     # yaw change across each turn (consecutive turn segments merged), from 0.5 s before
     # it to the end of the standing segment after it (or 1.5 s into the walk after it) ...
     yaw_v = np.unwrap([f.body_yaw_rad for f in frames])
@@ -98,7 +99,7 @@ def evaluate(w: SyntheticWalk, frames: list[LocomotionFrame]) -> dict[str, Any]:
     st = w.truth.in_stance
     tt = w.truth.t_foot_s
     edges = np.flatnonzero(np.diff(np.r_[0, st.astype(np.int8), 0]))
-    runs = tt[np.minimum(edges, len(tt) - 1)].reshape(-1, 2)     # [start, end) of stances
+    runs = tt[np.minimum(edges, len(tt) - 1)].reshape(-1, 2)  # [start, end) of stances
     for t0, t1 in _turns(w.truth.segments):
         # ... evaluated in the middle of the stance that contains or follows t1: a foot in
         # the air has not reported its new yaw yet
@@ -125,15 +126,21 @@ def evaluate(w: SyntheticWalk, frames: list[LocomotionFrame]) -> dict[str, Any]:
     world_v = np.unwrap([f.body_yaw_rad + f.head_yaw_rel_body_rad for f in frames])
     werr = np.degrees([_wrap(v) for v in ((world_v - world_v[0]) - (h_t - h_t[0]))[skip:]])
     return {
-        "script": w.script.name, "seed": w.seed,
-        "true_footprint_distance_m": foot_true, "true_body_distance_m": body_true,
+        "script": w.script.name,
+        "seed": w.seed,
+        "true_footprint_distance_m": foot_true,
+        "true_body_distance_m": body_true,
         "virtual_distance_m": virt,
         "distance_error_pct_footprints": 100.0 * (virt / foot_true - 1.0) if foot_true else 0.0,
         "distance_error_pct_body": 100.0 * (virt / body_true - 1.0) if body_true else 0.0,
-        "steps_true": len(w.steps), "steps_detected": len(got),
-        "signed_steps": len(signed), "signed_correct": sum(a == b for a, b in signed),
-        "turn_yaw_errors_deg": turn_err, "turn_true_deg": turn_true,
-        "head_yaw_rms_deg": _rms(herr), "head_yaw_vs_foot_rms_deg": _rms(ferr),
+        "steps_true": len(w.steps),
+        "steps_detected": len(got),
+        "signed_steps": len(signed),
+        "signed_correct": sum(a == b for a, b in signed),
+        "turn_yaw_errors_deg": turn_err,
+        "turn_true_deg": turn_true,
+        "head_yaw_rms_deg": _rms(herr),
+        "head_yaw_vs_foot_rms_deg": _rms(ferr),
         "head_world_yaw_rms_deg": _rms(werr),
     }
 
@@ -175,9 +182,12 @@ def streaming_cost_us(w: SyntheticWalk) -> dict[str, float]:
         loco.feed_foot(s)
         tf.append((clock() - c0) / 1e3)
     both = tf + th
-    return {"foot_median_us": statistics.median(tf), "head_median_us": statistics.median(th),
-            "all_median_us": statistics.median(both),
-            "all_p95_us": float(np.percentile(both, 95))}
+    return {
+        "foot_median_us": statistics.median(tf),
+        "head_median_us": statistics.median(th),
+        "all_median_us": statistics.median(both),
+        "all_p95_us": float(np.percentile(both, 95)),
+    }
 
 
 def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
@@ -190,7 +200,7 @@ def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
     c0 = time.perf_counter()
     speed = turn = look = 0.0
     for k in range(n):
-        if k % int(3 * FRAME_HZ) == 0:   # a new command every 3 s
+        if k % int(3 * FRAME_HZ) == 0:  # a new command every 3 s
             speed = float(rng.choice([0.0, 0.8, 1.2, 1.4]))
             turn = float(rng.uniform(-0.6, 0.6)) if rng.uniform() < 0.5 else 0.0
             look = float(rng.uniform(-0.5, 0.5))
@@ -209,10 +219,17 @@ def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
     p0, c0 = time.process_time(), time.perf_counter()
     run_locomotion(fs, None, frames_t)
     foot_s, foot_cpu = time.perf_counter() - c0, time.process_time() - p0
-    return {"minutes": minutes, "foot_samples": len(foot), "head_samples": len(head),
-            "synthesis_s": synth_s, "synthesis_cpu_s": synth_cpu,
-            "batch_locomotion_s": batch_s, "batch_locomotion_cpu_s": batch_cpu,
-            "batch_foot_only_s": foot_s, "batch_foot_only_cpu_s": foot_cpu}
+    return {
+        "minutes": minutes,
+        "foot_samples": len(foot),
+        "head_samples": len(head),
+        "synthesis_s": synth_s,
+        "synthesis_cpu_s": synth_cpu,
+        "batch_locomotion_s": batch_s,
+        "batch_locomotion_cpu_s": batch_cpu,
+        "batch_foot_only_s": foot_s,
+        "batch_foot_only_cpu_s": foot_cpu,
+    }
 
 
 def disturbance_study(seeds: list[int]) -> list[dict[str, Any]]:
@@ -221,18 +238,31 @@ def disturbance_study(seeds: list[int]) -> list[dict[str, Any]]:
     dist = (MagneticDisturbance((3.0, 0.6), 1.0, (30e-6, 0.0, 0.0)),)
     out = []
     for disturbed in (False, True):
-        walks = [simulate_walk("turns90", seed=s, disturbances=dist if disturbed else ())
-                 for s in seeds]
+        walks = [
+            simulate_walk("turns90", seed=s, disturbances=dist if disturbed else ()) for s in seeds
+        ]
         for use_mag in (True, False):
             cfg = LocomotionConfig(orientation=ComplementaryConfig(use_mag=use_mag))
-            rows = [evaluate(w, run_locomotion(w.foot, w.head, np.arange(
-                0.0, w.foot.t_s[-1] + 1e-9, 1.0 / FRAME_HZ), cfg)) for w in walks]
+            rows = [
+                evaluate(
+                    w,
+                    run_locomotion(
+                        w.foot, w.head, np.arange(0.0, w.foot.t_s[-1] + 1e-9, 1.0 / FRAME_HZ), cfg
+                    ),
+                )
+                for w in walks
+            ]
             s_ = summarize(rows)
-            out.append({"disturbance": disturbed, "magnetometer": use_mag,
-                        "turn90_yaw_error_deg_max": s_["turn90_yaw_error_deg_max"],
-                        "turn_yaw_error_deg_mean": s_["turn_yaw_error_deg_mean"],
-                        "distance_error_pct_worst": s_["distance_error_pct_worst"],
-                        "head_world_yaw_rms_deg_mean": s_["head_world_yaw_rms_deg_mean"]})
+            out.append(
+                {
+                    "disturbance": disturbed,
+                    "magnetometer": use_mag,
+                    "turn90_yaw_error_deg_max": s_["turn90_yaw_error_deg_max"],
+                    "turn_yaw_error_deg_mean": s_["turn_yaw_error_deg_mean"],
+                    "distance_error_pct_worst": s_["distance_error_pct_worst"],
+                    "head_world_yaw_rms_deg_mean": s_["head_world_yaw_rms_deg_mean"],
+                }
+            )
     return out
 
 
@@ -250,35 +280,55 @@ def real_recordings() -> list[dict[str, Any]]:
     from freewalk.logs.imu_xio import read_xio
 
     files: list[tuple[str, Any, float]] = [
-        (f"SensorConnectData_{n}", lambda n=n: read_sensorconnect(
-            SHARED / "gait-driven" / f"SensorConnectData_{n}.csv.gz"), 180.0)
-        for n in ("31", "32", "34", "35")]
-    files.append(("xio short_walk", lambda: read_xio(
-        SHARED / "xio-gait-tracking" / "short_walk.csv.gz"), 0.0))
+        (
+            f"SensorConnectData_{n}",
+            lambda n=n: read_sensorconnect(
+                SHARED / "gait-driven" / f"SensorConnectData_{n}.csv.gz"
+            ),
+            180.0,
+        )
+        for n in ("31", "32", "34", "35")
+    ]
+    files.append(
+        (
+            "xio short_walk",
+            lambda: read_xio(SHARED / "xio-gait-tracking" / "short_walk.csv.gz"),
+            0.0,
+        )
+    )
     out = []
     for (name, load, mount), rate in itertools.product(files, (0.0, DRIFT_RATE)):
         log = load()
         imu = log.imu
-        cfg = LocomotionConfig(orientation=ComplementaryConfig(use_mag=False),
-                               foot=FootConfig(drift_learning_rate=rate),
-                               foot_mount_yaw_deg=mount)
-        frames = run_locomotion(imu, None, np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / FRAME_HZ),
-                                cfg)
+        cfg = LocomotionConfig(
+            orientation=ComplementaryConfig(use_mag=False),
+            foot=FootConfig(drift_learning_rate=rate),
+            foot_mount_yaw_deg=mount,
+        )
+        frames = run_locomotion(imu, None, np.arange(imu.t_s[0], imu.t_s[-1], 1.0 / FRAME_HZ), cfg)
         virt = float(sum(math.hypot(*f.delta_world_xy_m) for f in frames))
         by_step: dict[int, str] = {}
         for f in frames:
             if f.n_steps:
                 by_step[f.n_steps] = f.step_direction
-        row: dict[str, Any] = {"recording": name, "mount_yaw_deg": mount, "samples": len(imu),
-                               "variant": "drift-learn" if rate else "dissertation",
-                               "virtual_distance_m": virt, "swings": frames[-1].n_steps,
-                               "forward_swings": sum(v == "forward" for v in by_step.values())}
+        row: dict[str, Any] = {
+            "recording": name,
+            "mount_yaw_deg": mount,
+            "samples": len(imu),
+            "variant": "drift-learn" if rate else "dissertation",
+            "virtual_distance_m": virt,
+            "swings": frames[-1].n_steps,
+            "forward_swings": sum(v == "forward" for v in by_step.values()),
+        }
         fp = log.meta.get("footprints_m")
         if fp is not None:
             fp = np.asarray(fp, dtype=float)
             true = float(np.sum(np.linalg.norm(np.diff(fp, axis=0), axis=1)))
-            row.update(true_distance_m=true, strides_true=log.meta.get("n_strides_truth"),
-                       distance_error_pct=100.0 * (virt / true - 1.0))
+            row.update(
+                true_distance_m=true,
+                strides_true=log.meta.get("n_strides_truth"),
+                distance_error_pct=100.0 * (virt / true - 1.0),
+            )
         else:
             end = np.hypot(*frames[-1].position_xy_m)
             row.update(loop_closure_m=float(end), loop_closure_pct=100.0 * end / virt)
@@ -303,16 +353,31 @@ def run(quick: bool = False) -> dict[str, Any]:
     timing = session_timing(1.0 if quick else 10.0)
     load = os.getloadavg()
     return {
-        "benchmark": "locomotion_fidelity", "quick": quick, "seeds": seeds,
-        "scripts": list(SCRIPT_NAMES), "frame_rate_hz": FRAME_HZ,
-        "summary": summary, "walks": rows, "streaming_cost": cost, "session": timing,
-        "magnetic_disturbance": magnetic, "real_recordings": real,
-        "targets": {"distance_error_pct_abs_max": 3.0, "signed_steps_share": 1.0,
-                    "turn_yaw_error_deg_max": 3.0, "streaming_median_us_max": 20.0,
-                    "batch_10min_s_max": 2.0},
-        "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                    "cpus": os.cpu_count(), "loadavg_1_5_15": list(load),
-                    "note": "shared machine: other helpers' processes ran at the same time"},
+        "benchmark": "locomotion_fidelity",
+        "quick": quick,
+        "seeds": seeds,
+        "scripts": list(SCRIPT_NAMES),
+        "frame_rate_hz": FRAME_HZ,
+        "summary": summary,
+        "walks": rows,
+        "streaming_cost": cost,
+        "session": timing,
+        "magnetic_disturbance": magnetic,
+        "real_recordings": real,
+        "targets": {
+            "distance_error_pct_abs_max": 3.0,
+            "signed_steps_share": 1.0,
+            "turn_yaw_error_deg_max": 3.0,
+            "streaming_median_us_max": 20.0,
+            "batch_10min_s_max": 2.0,
+        },
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "loadavg_1_5_15": list(load),
+            "note": "shared machine: other helpers' processes ran at the same time",
+        },
     }
 
 
@@ -320,8 +385,12 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     d = [r["distance_error_pct_footprints"] for r in rows]
     db = [r["distance_error_pct_body"] for r in rows]
     turns = [e for r in rows for e in r["turn_yaw_errors_deg"]]
-    t90 = [e for r in rows for e, tt in zip(r["turn_yaw_errors_deg"], r["turn_true_deg"],
-                                            strict=True) if abs(abs(tt) - 90.0) < 10.0]
+    t90 = [
+        e
+        for r in rows
+        for e, tt in zip(r["turn_yaw_errors_deg"], r["turn_true_deg"], strict=True)
+        if abs(abs(tt) - 90.0) < 10.0
+    ]
     n_signed = sum(r["signed_steps"] for r in rows)
     ok = sum(r["signed_correct"] for r in rows)
     head = [r["head_yaw_rms_deg"] for r in rows]
@@ -335,62 +404,82 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "turn_yaw_error_deg_max": float(np.max(turns)) if turns else 0.0,
         "turns_90": len(t90),
         "turn90_yaw_error_deg_max": float(np.max(t90)) if t90 else 0.0,
-        "signed_steps": n_signed, "signed_correct": ok,
+        "signed_steps": n_signed,
+        "signed_correct": ok,
         "signed_share": ok / n_signed if n_signed else 1.0,
         "steps_detected_minus_true": sum(r["steps_detected"] - r["steps_true"] for r in rows),
         "head_yaw_rms_deg_mean": float(np.mean(head)),
         "head_yaw_rms_deg_max": float(np.max(head)),
-        "head_yaw_vs_foot_rms_deg_mean": float(np.mean([r["head_yaw_vs_foot_rms_deg"]
-                                                        for r in rows])),
-        "head_world_yaw_rms_deg_mean": float(np.mean([r["head_world_yaw_rms_deg"]
-                                                      for r in rows])),
+        "head_yaw_vs_foot_rms_deg_mean": float(
+            np.mean([r["head_yaw_vs_foot_rms_deg"] for r in rows])
+        ),
+        "head_world_yaw_rms_deg_mean": float(np.mean([r["head_world_yaw_rms_deg"] for r in rows])),
     }
 
 
 def print_table(res: dict[str, Any]) -> None:
-    print(f"locomotion fidelity ({'quick' if res['quick'] else 'full'}; seeds {res['seeds']}; "
-          f"{len(res['scripts'])} scripts, {res['frame_rate_hz']:.0f} Hz frames)")
-    hdr = (f"{'variant':<12} {'walks':>5} {'dist err % |mean| worst':>24} {'vs body worst':>13} "
-           f"{'90-deg turn err max':>19} {'all turns mean|max':>19} {'signed steps':>13} "
-           f"{'head yaw RMS rel body|rel foot|world':>37}")
+    print(
+        f"locomotion fidelity ({'quick' if res['quick'] else 'full'}; seeds {res['seeds']}; "
+        f"{len(res['scripts'])} scripts, {res['frame_rate_hz']:.0f} Hz frames)"
+    )
+    hdr = (
+        f"{'variant':<12} {'walks':>5} {'dist err % |mean| worst':>24} {'vs body worst':>13} "
+        f"{'90-deg turn err max':>19} {'all turns mean|max':>19} {'signed steps':>13} "
+        f"{'head yaw RMS rel body|rel foot|world':>37}"
+    )
     print(hdr)
     print("-" * len(hdr))
     for v, s in res["summary"].items():
-        print(f"{v:<12} {s['walks']:>5} "
-              f"{s['distance_error_pct_mean_abs']:>12.2f} {s['distance_error_pct_worst']:>+11.2f} "
-              f"{s['distance_error_pct_body_worst']:>+13.2f} "
-              f"{s['turn90_yaw_error_deg_max']:>12.2f} ({s['turns_90']:>3}) "
-              f"{s['turn_yaw_error_deg_mean']:>9.2f} |{s['turn_yaw_error_deg_max']:>7.2f} "
-              f"{s['signed_correct']:>6}/{s['signed_steps']:<6} "
-              + (f"{s['head_yaw_rms_deg_mean']:>15.2f} |"
-                 f"{s['head_yaw_vs_foot_rms_deg_mean']:>7.2f} |"
-                 f"{s['head_world_yaw_rms_deg_mean']:>6.2f}" if s["head_fed"] else
-                 f"{'(no head IMU)':>31}"))
+        print(
+            f"{v:<12} {s['walks']:>5} "
+            f"{s['distance_error_pct_mean_abs']:>12.2f} {s['distance_error_pct_worst']:>+11.2f} "
+            f"{s['distance_error_pct_body_worst']:>+13.2f} "
+            f"{s['turn90_yaw_error_deg_max']:>12.2f} ({s['turns_90']:>3}) "
+            f"{s['turn_yaw_error_deg_mean']:>9.2f} |{s['turn_yaw_error_deg_max']:>7.2f} "
+            f"{s['signed_correct']:>6}/{s['signed_steps']:<6} "
+            + (
+                f"{s['head_yaw_rms_deg_mean']:>15.2f} |"
+                f"{s['head_yaw_vs_foot_rms_deg_mean']:>7.2f} |"
+                f"{s['head_world_yaw_rms_deg_mean']:>6.2f}"
+                if s["head_fed"]
+                else f"{'(no head IMU)':>31}"
+            )
+        )
     print("turns90, magnetic disturbance (30 uT beside the first straight):")
     for m in res["magnetic_disturbance"]:
-        print(f"  disturbance {'yes' if m['disturbance'] else 'no ':<4} magnetometer "
-              f"{'on ' if m['magnetometer'] else 'off'}: 90-deg turn err max "
-              f"{m['turn90_yaw_error_deg_max']:.2f} deg, dist err worst "
-              f"{m['distance_error_pct_worst']:+.2f} %, head world yaw RMS "
-              f"{m['head_world_yaw_rms_deg_mean']:.2f} deg")
+        print(
+            f"  disturbance {'yes' if m['disturbance'] else 'no ':<4} magnetometer "
+            f"{'on ' if m['magnetometer'] else 'off'}: 90-deg turn err max "
+            f"{m['turn90_yaw_error_deg_max']:.2f} deg, dist err worst "
+            f"{m['distance_error_pct_worst']:+.2f} %, head world yaw RMS "
+            f"{m['head_world_yaw_rms_deg_mean']:.2f} deg"
+        )
     print("real recordings (dissertation defaults, gyro-only yaw):")
     for r in res["real_recordings"]:
         if "true_distance_m" in r:
-            extra = (f"true {r['true_distance_m']:.1f} m, error {r['distance_error_pct']:+.1f} %, "
-                     f"strides true {r['strides_true']}")
+            extra = (
+                f"true {r['true_distance_m']:.1f} m, error {r['distance_error_pct']:+.1f} %, "
+                f"strides true {r['strides_true']}"
+            )
         else:
             extra = f"loop closure {r['loop_closure_m']:.2f} m ({r['loop_closure_pct']:.1f} %)"
-        print(f"  {r['recording']:<20} {r['variant']:<12} virtual {r['virtual_distance_m']:6.1f}"
-              f" m, {extra}, swings {r['swings']} ({r['forward_swings']} forward)")
+        print(
+            f"  {r['recording']:<20} {r['variant']:<12} virtual {r['virtual_distance_m']:6.1f}"
+            f" m, {extra}, swings {r['swings']} ({r['forward_swings']} forward)"
+        )
     c = res["streaming_cost"]
     ss = res["session"]
-    print(f"streaming cost per sample: foot {c['foot_median_us']:.1f} us, head "
-          f"{c['head_median_us']:.1f} us (median), all p95 {c['all_p95_us']:.1f} us")
-    print(f"{ss['minutes']:.0f}-minute session ({ss['foot_samples']} foot + "
-          f"{ss['head_samples']} head samples), wall / CPU seconds: synthesis "
-          f"{ss['synthesis_s']:.2f} / {ss['synthesis_cpu_s']:.2f}, batch locomotion "
-          f"{ss['batch_locomotion_s']:.2f} / {ss['batch_locomotion_cpu_s']:.2f}, foot only "
-          f"{ss['batch_foot_only_s']:.2f} / {ss['batch_foot_only_cpu_s']:.2f}")
+    print(
+        f"streaming cost per sample: foot {c['foot_median_us']:.1f} us, head "
+        f"{c['head_median_us']:.1f} us (median), all p95 {c['all_p95_us']:.1f} us"
+    )
+    print(
+        f"{ss['minutes']:.0f}-minute session ({ss['foot_samples']} foot + "
+        f"{ss['head_samples']} head samples), wall / CPU seconds: synthesis "
+        f"{ss['synthesis_s']:.2f} / {ss['synthesis_cpu_s']:.2f}, batch locomotion "
+        f"{ss['batch_locomotion_s']:.2f} / {ss['batch_locomotion_cpu_s']:.2f}, foot only "
+        f"{ss['batch_foot_only_s']:.2f} / {ss['batch_foot_only_cpu_s']:.2f}"
+    )
 
 
 def main() -> None:

@@ -71,10 +71,12 @@ class Dataset:
 
 # ---------------------------------------------------------------- methods (factories)
 
+
 def point_mode(merge: MergeConfig) -> Callable[[], Stepper]:
     def make() -> Stepper:
         slam = PointSlam(PointSlamConfig(merge=merge))
         return lambda scan: slam.update(scan).T_map_laser
+
     return make
 
 
@@ -87,6 +89,7 @@ def line_mode() -> Callable[[], Stepper] | None:
     def make() -> Stepper:
         slam = LineSlam()
         return lambda scan: np.asarray(slam.update(scan).T_map_laser, dtype=float)
+
     return make
 
 
@@ -115,7 +118,9 @@ def kiss_icp() -> Callable[[], Stepper] | None:
             odom.register_frame(xyz, np.zeros(len(xyz)))
             T = odom.last_pose
             return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
+
         return step
+
     return make
 
 
@@ -137,9 +142,15 @@ def small_gicp_chain() -> Callable[[], Stepper] | None:
                 c, s = np.cos(v[2]), np.sin(v[2])
                 init[:2, :2] = [[c, -s], [s, c]]
                 init[:2, 3] = v[:2]
-                res = small_gicp.align(prev[0], xyz, init_T_target_source=init,
-                                       registration_type="GICP", downsampling_resolution=0.05,
-                                       max_correspondence_distance=1.0, num_threads=1)
+                res = small_gicp.align(
+                    prev[0],
+                    xyz,
+                    init_T_target_source=init,
+                    registration_type="GICP",
+                    downsampling_resolution=0.05,
+                    max_correspondence_distance=1.0,
+                    num_threads=1,
+                )
                 T = res.T_target_source
                 rel = np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
                 state["vel"] = rel
@@ -147,11 +158,14 @@ def small_gicp_chain() -> Callable[[], Stepper] | None:
             if len(xyz) >= 10:
                 prev[:] = [xyz]
             return state["pose"].copy()
+
         return step
+
     return make
 
 
 # ---------------------------------------------------------------- running and scoring
+
 
 def run_method(make: Callable[[], Stepper], data: Dataset, mem_scans: int) -> dict[str, object]:
     step = make()
@@ -172,15 +186,22 @@ def run_method(make: Callable[[], Stepper], data: Dataset, mem_scans: int) -> di
     out: dict[str, object] = e.as_dict()
     out.update(_along_across(P, data.gt))
     est_len = float(np.sum(np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1)))
-    out.update({"ms_p50": float(np.median(ms)), "ms_p95": float(np.percentile(ms, 95)),
-                "peak_traced_mib": peak / 2**20, "memory_scans": min(mem_scans, len(data.scans)),
-                "path_length_ratio": est_len / max(e.path_length_m, 1e-9)})
+    out.update(
+        {
+            "ms_p50": float(np.median(ms)),
+            "ms_p95": float(np.percentile(ms, 95)),
+            "peak_traced_mib": peak / 2**20,
+            "memory_scans": min(mem_scans, len(data.scans)),
+            "path_length_ratio": est_len / max(e.path_length_m, 1e-9),
+        }
+    )
     return out
 
 
 def _along_across(P: np.ndarray, gt: np.ndarray) -> dict[str, float]:
     """ATE split into along-track and across-track parts (RMS), after SE(2) alignment."""
     from freewalk.mapping.metrics import align_se2, apply_alignment
+
     A = apply_alignment(align_se2(P, gt), P)
     d = A[:, :2] - gt[:, :2]
     tangent = np.gradient(gt[:, :2], axis=0)
@@ -188,11 +209,14 @@ def _along_across(P: np.ndarray, gt: np.ndarray) -> dict[str, float]:
     tangent = np.where(norm > 1e-9, tangent / np.maximum(norm, 1e-12), [1.0, 0.0])
     along = np.sum(d * tangent, axis=1)
     across = d[:, 0] * -tangent[:, 1] + d[:, 1] * tangent[:, 0]
-    return {"ate_along_rms_m": float(np.sqrt(np.mean(along ** 2))),
-            "ate_across_rms_m": float(np.sqrt(np.mean(across ** 2)))}
+    return {
+        "ate_along_rms_m": float(np.sqrt(np.mean(along**2))),
+        "ate_across_rms_m": float(np.sqrt(np.mean(across**2))),
+    }
 
 
 # ---------------------------------------------------------------- data
+
 
 def real_log(name: str, limit: int | None) -> Dataset:
     log = read_carmen(DATA / f"{name}-corrected.log.gz")
@@ -205,6 +229,7 @@ def real_log(name: str, limit: int | None) -> Dataset:
 def sim_walk(room: str, length_m: float, seed: int) -> Dataset:
     try:
         from freewalk.sim.carrier import simulate_walk
+
         log = simulate_walk(load_room(room), "loop", length_m, seed=seed)
         assert log.ground_truth is not None
         note = f"freewalk.sim.carrier loop of {length_m:.0f} m, UTM-30LX at 40 Hz, seed {seed}"
@@ -240,6 +265,7 @@ def _own_loop(room: str, length_m: float, seed: int) -> Dataset:
 
 # ---------------------------------------------------------------- Table 1
 
+
 def table1(repeats: int) -> dict[str, object]:
     """One map-building cycle (match + merge) on a 1081-beam pair, three search setups."""
     plan = load_room("court")
@@ -264,38 +290,57 @@ def table1(repeats: int) -> dict[str, object]:
             t0 = time.process_time()
             res = icp_point_to_point(old.points_xy(), new.points_xy(), np.zeros(3), cfg)
             T_new_old = res.T_target_source
-            merge_point_maps(_moved(old.points_xy(), T_new_old), new.points_xy(), np.zeros(3),
-                             view)
+            merge_point_maps(_moved(old.points_xy(), T_new_old), new.points_xy(), np.zeros(3), view)
             times.append(time.process_time() - t0)
         assert res is not None
         err = se2_relative(truth, res.T_target_source)
-        rows[name] = {"iterations": res.iterations, "seconds_per_cycle": float(np.median(times)),
-                      "error_m": float(np.hypot(err[0], err[1])),
-                      "error_deg": float(abs(np.rad2deg(err[2]))),
-                      "n_old": len(old.points_xy()), "n_new": len(new.points_xy())}
-    rows["dissertation_seconds"] = {"brute force": 127.49573576200, "K-D tree": 10.70492927460,
-                                    "down-sampled by 20 + K-D tree": 1.13340847026}
+        rows[name] = {
+            "iterations": res.iterations,
+            "seconds_per_cycle": float(np.median(times)),
+            "error_m": float(np.hypot(err[0], err[1])),
+            "error_deg": float(abs(np.rad2deg(err[2]))),
+            "n_old": len(old.points_xy()),
+            "n_new": len(new.points_xy()),
+        }
+    rows["dissertation_seconds"] = {
+        "brute force": 127.49573576200,
+        "K-D tree": 10.70492927460,
+        "down-sampled by 20 + K-D tree": 1.13340847026,
+    }
     return rows
 
 
 def _moved(points: np.ndarray, T: np.ndarray) -> np.ndarray:
     from freewalk.geometry.se2 import se2_apply
+
     return se2_apply(T, points)
 
 
 # ---------------------------------------------------------------- main
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="few scans per log: a smoke run")
     ap.add_argument("--only", nargs="*", default=None, help="dataset names to run")
     ap.add_argument("--out", type=Path, default=OUT)
-    ap.add_argument("--markdown", type=Path, default=None,
-                    help="print the results of a mapping.json as a markdown table and exit")
-    ap.add_argument("--update", action="store_true",
-                    help="keep the other datasets of an existing --out file (with --only)")
-    ap.add_argument("--jobs", type=int, default=1,
-                    help="datasets in parallel worker processes (ms are per-process CPU time)")
+    ap.add_argument(
+        "--markdown",
+        type=Path,
+        default=None,
+        help="print the results of a mapping.json as a markdown table and exit",
+    )
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="keep the other datasets of an existing --out file (with --only)",
+    )
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="datasets in parallel worker processes (ms are per-process CPU time)",
+    )
     args = ap.parse_args(argv)
     if args.markdown is not None:
         print(markdown_table(json.loads(args.markdown.read_text())))
@@ -304,8 +349,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim_len = 12.0 if args.quick else 100.0
     mem_scans = 30 if args.quick else 100
 
-    names = [n for n in REAL_LOGS + [f"sim:{r}" for r in SIM_ROOMS]
-             if args.only is None or n in args.only]
+    names = [
+        n
+        for n in REAL_LOGS + [f"sim:{r}" for r in SIM_ROOMS]
+        if args.only is None or n in args.only
+    ]
     load = os.getloadavg()
     t_start = time.time()
     # the longest datasets first, so that parallel workers finish together
@@ -313,6 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = [(name, limit, sim_len, mem_scans) for name in order]
     if args.jobs > 1:
         import multiprocessing as mp
+
         with mp.get_context("spawn").Pool(args.jobs) as pool:
             done = pool.map(_run_dataset, jobs, chunksize=1)
     else:
@@ -321,16 +370,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     results: dict[str, object] = {n: by_name[n] for n in names}
     t1 = table1(repeats=3 if args.quick else 10)
     _print_table1(t1)
-    doc = {"benchmark": "mapping", "quick": args.quick, "datasets": results, "table1": t1,
-           "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                       "cpu_count": os.cpu_count(), "loadavg_at_start": load,
-                       "loadavg_at_end": os.getloadavg(),
-                       "note": "shared machine: other processes ran alongside; ms are CPU "
-                               "time of this process (one thread), which load inflates less "
-                               "than wall time"},
-           "memory_note": "peak_traced_mib is tracemalloc's peak over the first memory_scans "
-                          "scans; allocations inside C++ (KISS-ICP, small_gicp) are not traced",
-           "jobs": args.jobs, "wall_s": time.time() - t_start}
+    doc = {
+        "benchmark": "mapping",
+        "quick": args.quick,
+        "datasets": results,
+        "table1": t1,
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpu_count": os.cpu_count(),
+            "loadavg_at_start": load,
+            "loadavg_at_end": os.getloadavg(),
+            "note": "shared machine: other processes ran alongside; ms are CPU "
+            "time of this process (one thread), which load inflates less "
+            "than wall time",
+        },
+        "memory_note": "peak_traced_mib is tracemalloc's peak over the first memory_scans "
+        "scans; allocations inside C++ (KISS-ICP, small_gicp) are not traced",
+        "jobs": args.jobs,
+        "wall_s": time.time() - t_start,
+    }
     if args.update and args.out.exists():
         old = json.loads(args.out.read_text())
         merged = dict(old.get("datasets", {}))
@@ -376,29 +435,39 @@ def _run_dataset(job: tuple[str, int | None, float, int]) -> dict[str, object]:
 
 def markdown_table(doc: dict[str, Any]) -> str:
     """The results as a markdown table (one row per dataset and method)."""
-    head = ("| data | method | ATE RMSE m | rel/step m (mean) | rel/step deg | rel/m m (mean) "
-            "| end m | ms p50 | ms p95 | MiB |")
+    head = (
+        "| data | method | ATE RMSE m | rel/step m (mean) | rel/step deg | rel/m m (mean) "
+        "| end m | ms p50 | ms p95 | MiB |"
+    )
     lines = [head, "|" + "---|" * 10]
     for dname, entry in doc["datasets"].items():
         for mname, r in entry["methods"].items():
             if not isinstance(r, dict) or "error" in r:
-                lines.append(f"| {dname} | {mname} | {r if isinstance(r, str) else r['error']} "
-                             "| | | | | | | |")
+                lines.append(
+                    f"| {dname} | {mname} | {r if isinstance(r, str) else r['error']} "
+                    "| | | | | | | |"
+                )
                 continue
             lines.append(
                 f"| {dname} | {mname} | {r['ate_m']['rmse']:.3f} | {r['rel_step_m']['mean']:.4f} "
                 f"| {r['rel_step_deg']['mean']:.2f} | {r['rel_metre_m']['mean']:.3f} "
                 f"| {r['end_point_m']:.2f} | {r['ms_p50']:.2f} | {r['ms_p95']:.2f} "
-                f"| {r['peak_traced_mib']:.1f} |")
+                f"| {r['peak_traced_mib']:.1f} |"
+            )
     t1 = doc["table1"]
-    lines += ["", "| Table 1 setup | iterations | s per cycle | dissertation s | error mm | "
-              "error deg |", "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "| Table 1 setup | iterations | s per cycle | dissertation s | error mm | error deg |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, row in t1.items():
         if name == "dissertation_seconds":
             continue
-        lines.append(f"| {name} | {row['iterations']} | {row['seconds_per_cycle']:.4f} | "
-                     f"{t1['dissertation_seconds'][name]:.2f} | {row['error_m'] * 1000:.1f} | "
-                     f"{row['error_deg']:.2f} |")
+        lines.append(
+            f"| {name} | {row['iterations']} | {row['seconds_per_cycle']:.4f} | "
+            f"{t1['dissertation_seconds'][name]:.2f} | {row['error_m'] * 1000:.1f} | "
+            f"{row['error_deg']:.2f} |"
+        )
     return "\n".join(lines)
 
 
@@ -414,11 +483,14 @@ def _print_row(dataset: str, method: str, r: dict[str, object]) -> None:
     rs = r["rel_step_m"]["mean"]  # type: ignore[index]
     rd = r["rel_step_deg"]["mean"]  # type: ignore[index]
     rm = r["rel_metre_m"]["mean"]  # type: ignore[index]
-    print(f"{dataset:19s} {method:31s} ATE {_fmt(ate, '7.3f')} m  rel/step {_fmt(rs, '6.4f')} m "
-          f"{_fmt(rd, '5.2f')} deg  rel/m {_fmt(rm, '6.3f')} m  "
-          f"end {_fmt(r['end_point_m'], '7.2f')} m  ms p50 {_fmt(r['ms_p50'], '6.2f')} "
-          f"p95 {_fmt(r['ms_p95'], '6.2f')}  "
-          f"mem {_fmt(r['peak_traced_mib'], '5.1f')} MiB", flush=True)
+    print(
+        f"{dataset:19s} {method:31s} ATE {_fmt(ate, '7.3f')} m  rel/step {_fmt(rs, '6.4f')} m "
+        f"{_fmt(rd, '5.2f')} deg  rel/m {_fmt(rm, '6.3f')} m  "
+        f"end {_fmt(r['end_point_m'], '7.2f')} m  ms p50 {_fmt(r['ms_p50'], '6.2f')} "
+        f"p95 {_fmt(r['ms_p95'], '6.2f')}  "
+        f"mem {_fmt(r['peak_traced_mib'], '5.1f')} MiB",
+        flush=True,
+    )
 
 
 def _print_table1(t1: dict[str, object]) -> None:
@@ -427,9 +499,11 @@ def _print_table1(t1: dict[str, object]) -> None:
     for name, row in t1.items():
         if name == "dissertation_seconds":
             continue
-        print(f"  {name:32s} iterations {row['iterations']:3d}  {row['seconds_per_cycle']:.4f} s "  # type: ignore[index]
-              f"(dissertation {diss[name]:.2f} s)  error {row['error_m'] * 1000:.1f} mm "  # type: ignore[index]
-              f"{row['error_deg']:.2f} deg")  # type: ignore[index]
+        print(
+            f"  {name:32s} iterations {row['iterations']:3d}  {row['seconds_per_cycle']:.4f} s "  # type: ignore[index]
+            f"(dissertation {diss[name]:.2f} s)  error {row['error_m'] * 1000:.1f} mm "  # type: ignore[index]
+            f"{row['error_deg']:.2f} deg"
+        )  # type: ignore[index]
 
 
 if __name__ == "__main__":

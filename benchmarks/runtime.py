@@ -33,22 +33,44 @@ from freewalk.logs.atomic import write_text_atomic
 from freewalk.runtime.demo import DemoConfig, run_demo
 
 RESULTS = Path(__file__).resolve().parent / "results" / "runtime.json"
-KEYS = ("virtual_distance_m", "real_distance_m", "resets", "min_wall_distance_m",
-        "left_walk_area", "injected_rotation_deg", "frame_ms_p50", "frame_ms_p99",
-        "frame_cpu_ms_p50", "frame_cpu_ms_p99", "localization_cpu_ms_per_frame",
-        "frame_amortised_cpu_ms_p99", "real_estimate_rmse_m", "realtime_factor",
-        "elapsed_s", "faults", "localization")
+KEYS = (
+    "virtual_distance_m",
+    "real_distance_m",
+    "resets",
+    "min_wall_distance_m",
+    "left_walk_area",
+    "injected_rotation_deg",
+    "frame_ms_p50",
+    "frame_ms_p99",
+    "frame_cpu_ms_p50",
+    "frame_cpu_ms_p99",
+    "localization_cpu_ms_per_frame",
+    "frame_amortised_cpu_ms_p99",
+    "real_estimate_rmse_m",
+    "realtime_factor",
+    "elapsed_s",
+    "faults",
+    "localization",
+)
 
 
 def _session(args: tuple[str, str, int, float, bool]) -> dict[str, Any]:
     room, controller, seed, minutes, record = args
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        summary = run_demo(DemoConfig(room=room, controller=controller, seed=seed,
-                                      minutes=minutes, record=record), Path(tmp) / "run")
+        summary = run_demo(
+            DemoConfig(room=room, controller=controller, seed=seed, minutes=minutes, record=record),
+            Path(tmp) / "run",
+        )
         total = time.perf_counter() - t0
-    row = {"room": room, "controller": controller, "seed": seed, "minutes": minutes,
-           "record": record, "total_wall_s": total}
+    row = {
+        "room": room,
+        "controller": controller,
+        "seed": seed,
+        "minutes": minutes,
+        "record": record,
+        "total_wall_s": total,
+    }
     row.update({k: summary.get(k) for k in KEYS})
     return row
 
@@ -62,22 +84,34 @@ def run(quick: bool = False) -> dict[str, Any]:
     if quick:
         sweep = [("square-10", "potential-field", 1, 0.5, False)]
     else:
-        sweep = [(room, "potential-field", seed, 3.0, False)
-                 for room in ("court", "ballroom", "hive", "square-10") for seed in (1, 2)]
+        sweep = [
+            (room, "potential-field", seed, 3.0, False)
+            for room in ("court", "ballroom", "hive", "square-10")
+            for seed in (1, 2)
+        ]
         sweep += [(room, "s2c", 1, 3.0, False) for room in ("court", "hive")]
     with get_context("spawn").Pool(2) as pool:
         safety = pool.map(_session, sweep)
-    walls = [r["min_wall_distance_m"] for r in [demo, *safety]
-             if r["controller"] == "potential-field"]
+    walls = [
+        r["min_wall_distance_m"] for r in [demo, *safety] if r["controller"] == "potential-field"
+    ]
     return {
         "benchmark": "runtime",
-        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "load_average_before": load_before, "load_average_after": os.getloadavg(),
-                    "note": "a shared machine: other processes ran during the measurement; "
-                            "wall-time figures include time this process was not scheduled"},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "load_average_before": load_before,
+            "load_average_after": os.getloadavg(),
+            "note": "a shared machine: other processes ran during the measurement; "
+            "wall-time figures include time this process was not scheduled",
+        },
         "quick": quick,
-        "targets": {"frame_ms_p99": 2.0, "realtime_factor": 10.0, "min_wall_distance_m": 0.3,
-                    "demo_total_wall_s": 90.0},
+        "targets": {
+            "frame_ms_p99": 2.0,
+            "realtime_factor": 10.0,
+            "min_wall_distance_m": 0.3,
+            "demo_total_wall_s": 90.0,
+        },
         "demo": demo,
         "absolute_controller": absolute,
         "safety_runs": safety,
@@ -96,20 +130,37 @@ def _fmt(v: Any) -> str:
 
 def print_table(doc: dict[str, Any]) -> None:
     rows = [doc["demo"], doc["absolute_controller"], *doc["safety_runs"]]
-    cols = ("room", "controller", "seed", "minutes", "record", "total_wall_s",
-            "realtime_factor", "frame_ms_p50", "frame_ms_p99", "frame_cpu_ms_p99",
-            "frame_amortised_cpu_ms_p99",
-            "min_wall_distance_m", "resets", "virtual_distance_m", "real_estimate_rmse_m")
+    cols = (
+        "room",
+        "controller",
+        "seed",
+        "minutes",
+        "record",
+        "total_wall_s",
+        "realtime_factor",
+        "frame_ms_p50",
+        "frame_ms_p99",
+        "frame_cpu_ms_p99",
+        "frame_amortised_cpu_ms_p99",
+        "min_wall_distance_m",
+        "resets",
+        "virtual_distance_m",
+        "real_estimate_rmse_m",
+    )
     widths = [max(len(c), *(len(_fmt(r.get(c))) for r in rows)) for c in cols]
     print(" | ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True)))
     print("-+-".join("-" * w for w in widths))
     for r in rows:
         print(" | ".join(_fmt(r.get(c)).ljust(w) for c, w in zip(cols, widths, strict=True)))
-    print(f"safety: closest approach to a wall (potential-field runs) "
-          f"{doc['safety_min_wall_distance_m']:.3f} m; left the walk area: "
-          f"{doc['safety_left_walk_area']}")
-    print(f"load average before/after: {doc['machine']['load_average_before']} / "
-          f"{doc['machine']['load_average_after']}")
+    print(
+        f"safety: closest approach to a wall (potential-field runs) "
+        f"{doc['safety_min_wall_distance_m']:.3f} m; left the walk area: "
+        f"{doc['safety_left_walk_area']}"
+    )
+    print(
+        f"load average before/after: {doc['machine']['load_average_before']} / "
+        f"{doc['machine']['load_average_after']}"
+    )
 
 
 def main() -> None:

@@ -18,15 +18,48 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "freewalk"
 PURE = ["geometry", "mapping", "inertial", "locomotion", "redirect"]
-ALLOWED_TOP = {"__future__", "numpy", "scipy", "math", "cmath", "dataclasses", "typing",
-               "collections", "functools", "itertools", "enum", "abc", "heapq", "bisect",
-               "operator", "statistics", "warnings", "numbers", "fractions"}
+ALLOWED_TOP = {
+    "__future__",
+    "numpy",
+    "scipy",
+    "math",
+    "cmath",
+    "dataclasses",
+    "typing",
+    "collections",
+    "functools",
+    "itertools",
+    "enum",
+    "abc",
+    "heapq",
+    "bisect",
+    "operator",
+    "statistics",
+    "warnings",
+    "numbers",
+    "fractions",
+}
 ALLOWED_FREEWALK = {f"freewalk.{p}" for p in PURE} | {
-    "freewalk.errors", "freewalk.sensors.messages", "freewalk.sim.floorplan",
-    "freewalk.sim.raycast"}
-FORBIDDEN_LOADED = ["serial", "matplotlib", "panda3d", "rosbags", "typer", "rich",
-                    "websockets", "pythonosc", "tkinter", "http.client", "urllib.request",
-                    "sqlite3", "mcap"]
+    "freewalk.errors",
+    "freewalk.sensors.messages",
+    "freewalk.sim.floorplan",
+    "freewalk.sim.raycast",
+}
+FORBIDDEN_LOADED = [
+    "serial",
+    "matplotlib",
+    "panda3d",
+    "rosbags",
+    "typer",
+    "rich",
+    "websockets",
+    "pythonosc",
+    "tkinter",
+    "http.client",
+    "urllib.request",
+    "sqlite3",
+    "mcap",
+]
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:
@@ -49,9 +82,12 @@ def _allowed(module: str) -> bool:
 
 @pytest.mark.parametrize("package", PURE)
 def test_pure_modules_import_only_pure_code(package: str) -> None:
-    bad = [f"{f.relative_to(SRC)}:{line} imports {mod}"
-           for f in sorted((SRC / package).rglob("*.py"))
-           for line, mod in _imports(f) if not _allowed(mod)]
+    bad = [
+        f"{f.relative_to(SRC)}:{line} imports {mod}"
+        for f in sorted((SRC / package).rglob("*.py"))
+        for line, mod in _imports(f)
+        if not _allowed(mod)
+    ]
     assert not bad, "\n".join(bad)
 
 

@@ -22,8 +22,9 @@ class ConfigError(FreewalkError):
 class InputError(FreewalkError):
     """Bad input data: a file, a line in it, or a value."""
 
-    def __init__(self, message: str, *, path: str | Path | None = None,
-                 line: int | None = None) -> None:
+    def __init__(
+        self, message: str, *, path: str | Path | None = None, line: int | None = None
+    ) -> None:
         self.path = None if path is None else Path(path)
         self.line = line
         where = ""

@@ -47,57 +47,84 @@ def trajectory_of(track: FootTrack) -> Trajectory2D:
     poses = track.footprint_poses()
     if len(poses):
         poses[:, :2] -= poses[0, :2]
-    return Trajectory2D(t_s=track.zupt.stride_t_s.copy(), poses=poses, frame="odom",
-                        child_frame="foot_imu",
-                        meta={"heading_offset_rad": track.heading_offset_rad})
+    return Trajectory2D(
+        t_s=track.zupt.stride_t_s.copy(),
+        poses=poses,
+        frame="odom",
+        child_frame="foot_imu",
+        meta={"heading_offset_rad": track.heading_offset_rad},
+    )
 
 
-def track_log(log: ImuLog, config: FootTrackConfig | None = None,
-              loop: bool = False) -> TrackReport:
+def track_log(
+    log: ImuLog, config: FootTrackConfig | None = None, loop: bool = False
+) -> TrackReport:
     """Run the foot pipeline on a loaded recording and evaluate it."""
     config = config or FootTrackConfig()
     tr = _track_foot(log.imu, config)
     imu = log.imu
     summary: dict[str, object] = {
-        "file": log.source, "format": log.format, "samples": len(imu),
-        "duration_s": float(imu.t_s[-1] - imu.t_s[0]), "rate_hz": imu.rate_hz,
-        "detector": config.detector, "magnetometer": bool(config.filter.use_mag
-                                                          and imu.mag_t is not None),
-        "strides": tr.zupt.n_strides, "distance_m": tr.zupt.distance_m,
+        "file": log.source,
+        "format": log.format,
+        "samples": len(imu),
+        "duration_s": float(imu.t_s[-1] - imu.t_s[0]),
+        "rate_hz": imu.rate_hz,
+        "detector": config.detector,
+        "magnetometer": bool(config.filter.use_mag and imu.mag_t is not None),
+        "strides": tr.zupt.n_strides,
+        "distance_m": tr.zupt.distance_m,
         "start_to_end_m": float(np.linalg.norm(tr.zupt.positions_m[-1, :2])),
         "stance_share": float(tr.stance.mean()),
         "mounting_heading_offset_deg": float(np.degrees(tr.heading_offset_rad)),
     }
     counts = log.meta.get("counts", {})
     if isinstance(counts, dict):
-        for key in ("repeated_timestamps", "non_monotonic", "nan_rows", "gaps",
-                    "saturated_accel", "saturated_gyro"):
+        for key in (
+            "repeated_timestamps",
+            "non_monotonic",
+            "nan_rows",
+            "gaps",
+            "saturated_accel",
+            "saturated_gyro",
+        ):
             if counts.get(key):
                 summary[f"input_{key}"] = counts[key]
     fp = None
     if "footprints_m" in log.meta and "footprint_strides" in log.meta:
-        fp = footprint_error(tr, np.asarray(log.meta["footprints_m"]),
-                             np.asarray(log.meta["footprint_strides"]))
-        summary.update({"strides_truth": fp["strides_truth"],
-                        "distance_truth_m": fp["distance_truth_m"],
-                        "footprint_error_mean_m": fp["mean_error_m"],
-                        "footprint_error_pct": fp["mean_error_pct"]})
+        fp = footprint_error(
+            tr, np.asarray(log.meta["footprints_m"]), np.asarray(log.meta["footprint_strides"])
+        )
+        summary.update(
+            {
+                "strides_truth": fp["strides_truth"],
+                "distance_truth_m": fp["distance_truth_m"],
+                "footprint_error_mean_m": fp["mean_error_m"],
+                "footprint_error_pct": fp["mean_error_pct"],
+            }
+        )
     lp = None
     if loop:
         lp = loop_closure_error(tr)
-        summary.update({"loop_closure_m": lp["end_to_start_m"],
-                        "loop_closure_pct": lp["error_pct"]})
+        summary.update(
+            {"loop_closure_m": lp["end_to_start_m"], "loop_closure_pct": lp["error_pct"]}
+        )
     return TrackReport(log, tr, trajectory_of(tr), summary, fp, lp)
 
 
-def track_file(path: str | Path, fmt: str | None = None, topic: str | None = None,
-               config: FootTrackConfig | None = None, loop: bool = False) -> TrackReport:
+def track_file(
+    path: str | Path,
+    fmt: str | None = None,
+    topic: str | None = None,
+    config: FootTrackConfig | None = None,
+    loop: bool = False,
+) -> TrackReport:
     """Load an IMU recording (format detected from its header) and track the foot."""
     return track_log(load_imu_log(path, fmt, topic), config, loop)
 
 
-def write_outputs(report: TrackReport, trajectory: Path | None = None,
-                  plot: Path | None = None) -> list[Path]:
+def write_outputs(
+    report: TrackReport, trajectory: Path | None = None, plot: Path | None = None
+) -> list[Path]:
     """Write the TUM trajectory and / or the plot; returns the written paths."""
     out: list[Path] = []
     if trajectory is not None:

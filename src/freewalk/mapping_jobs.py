@@ -51,8 +51,13 @@ class MappingReport:
     summary: dict[str, object] = field(default_factory=dict)
 
 
-def load_source(source: str, seed: int = 0, laser_topic: str | None = None,
-                walk: str = "loop", length_m: float = 60.0) -> LaserLog:
+def load_source(
+    source: str,
+    seed: int = 0,
+    laser_topic: str | None = None,
+    walk: str = "loop",
+    length_m: float = 60.0,
+) -> LaserLog:
     """A LaserLog from a file or from ``sim:ROOM`` (a walk of ``walk`` kind and length)."""
     if source.startswith("sim:"):
         from freewalk.sim.carrier import simulate_walk
@@ -88,23 +93,31 @@ def _in_frame(T_world_frame: ArrayLike, gt: Trajectory2D, frame: str) -> Traject
     return Trajectory2D(t_s=gt.t_s.copy(), poses=poses, frame=frame, child_frame="laser")
 
 
-def _summary(log: LaserLog, traj: Trajectory2D, gt: Trajectory2D | None, ms: list[float],
-             ok: list[bool]) -> dict[str, object]:
+def _summary(
+    log: LaserLog, traj: Trajectory2D, gt: Trajectory2D | None, ms: list[float], ok: list[bool]
+) -> dict[str, object]:
     from freewalk.mapping.metrics import evaluate
 
     out: dict[str, object] = {
-        "source": log.source, "scans": len(traj), "flagged scans": int(len(ok) - sum(ok)),
+        "source": log.source,
+        "scans": len(traj),
+        "flagged scans": int(len(ok) - sum(ok)),
         "ms per scan p50": float(np.median(ms)) if ms else float("nan"),
         "ms per scan p95": float(np.percentile(ms, 95)) if ms else float("nan"),
-        "path length m": traj.path_length_m()}
+        "path length m": traj.path_length_m(),
+    }
     if gt is not None and len(gt) == len(traj) and len(traj) > 1:
         err = np.hypot(*(traj.positions_xy - gt.positions_xy).T)
         e = evaluate(traj.poses, gt.poses)
-        out.update({"position error rms m": float(np.sqrt(np.mean(err ** 2))),
-                    "position error p99 m": float(np.percentile(err, 99)),
-                    "end-point error m": float(err[-1]),
-                    "ATE rmse (aligned) m": e.ate_m.rmse,
-                    "relative error per step m": e.rel_step_m.mean})
+        out.update(
+            {
+                "position error rms m": float(np.sqrt(np.mean(err**2))),
+                "position error p99 m": float(np.percentile(err, 99)),
+                "end-point error m": float(err[-1]),
+                "ATE rmse (aligned) m": e.ate_m.rmse,
+                "relative error per step m": e.rel_step_m.mean,
+            }
+        )
     return out
 
 
@@ -118,16 +131,24 @@ def _point_mode(log: LaserLog, on_progress: ProgressFn) -> tuple[LineMap, Trajec
         if last is not None and np.hypot(*(T[:2] - last[:2])) < 1.0:
             continue  # lines of scans 1 m apart, placed at the point-SLAM poses
         new = transform_segments(T, extract_segments(scan.points_xy()))
-        segs = merge_lines(segs, new, T, "replace", (scan.angle_min_rad, scan.angle_max_rad),
-                           scan.range_max_m)
+        segs = merge_lines(
+            segs, new, T, "replace", (scan.angle_min_rad, scan.angle_max_rad), scan.range_max_m
+        )
         last = T
     return LineMap(segments=segs, points=map_xy, provenance={"builder": "point-slam"}), traj
 
 
-def map_source(source: str, mode: str = "line", separated: bool = False, seed: int = 0,
-               laser_topic: str | None = None, walk: str = "loop", length_m: float = 60.0,
-               on_progress: ProgressFn | None = None,
-               merge_rule: str | None = None) -> MappingReport:
+def map_source(
+    source: str,
+    mode: str = "line",
+    separated: bool = False,
+    seed: int = 0,
+    laser_topic: str | None = None,
+    walk: str = "loop",
+    length_m: float = 60.0,
+    on_progress: ProgressFn | None = None,
+    merge_rule: str | None = None,
+) -> MappingReport:
     """Build a map from a source: line SLAM, the separated map building, or point SLAM.
 
     ``merge_rule`` (line mode): view | replace | anchor; default view for SLAM (the
@@ -138,8 +159,7 @@ def map_source(source: str, mode: str = "line", separated: bool = False, seed: i
     if merge_rule is not None and merge_rule not in MERGE_RULES:
         raise ConfigError(f"--merge must be one of {', '.join(MERGE_RULES)}, got {merge_rule!r}")
     if mode == "point" and separated:
-        raise ConfigError("--separated builds a line map; it cannot be combined with "
-                          "--mode point")
+        raise ConfigError("--separated builds a line map; it cannot be combined with --mode point")
     log = load_source(source, seed, laser_topic, walk, length_m)
     timer = _Timer(on_progress)
     if mode == "point":
@@ -165,10 +185,17 @@ def map_source(source: str, mode: str = "line", separated: bool = False, seed: i
     return MappingReport(log, line_map, traj, gt, summary)
 
 
-def localize_source(source: str, map_path: str | Path, seed: int = 1,
-                    laser_topic: str | None = None, walk: str = "random",
-                    length_m: float = 60.0, initial: ArrayLike | None = None,
-                    search: bool = False, on_progress: ProgressFn | None = None) -> MappingReport:
+def localize_source(
+    source: str,
+    map_path: str | Path,
+    seed: int = 1,
+    laser_topic: str | None = None,
+    walk: str = "random",
+    length_m: float = 60.0,
+    initial: ArrayLike | None = None,
+    search: bool = False,
+    on_progress: ProgressFn | None = None,
+) -> MappingReport:
     """Localise every scan of a source against a map file.
 
     The first pose: ``initial`` when given; else a global search when ``search``;
@@ -203,9 +230,14 @@ def localize_source(source: str, map_path: str | Path, seed: int = 1,
     return MappingReport(log, line_map, traj, gt, summary)
 
 
-def write_outputs(report: MappingReport, out_map: Path | None = None,
-                  trajectory: Path | None = None, ground_truth: Path | None = None,
-                  plot: Path | None = None, title: str = "") -> list[Path]:
+def write_outputs(
+    report: MappingReport,
+    out_map: Path | None = None,
+    trajectory: Path | None = None,
+    ground_truth: Path | None = None,
+    plot: Path | None = None,
+    title: str = "",
+) -> list[Path]:
     """Write whichever outputs were asked for; returns their paths."""
     from freewalk.logs.tum import write_tum_2d
 
@@ -218,13 +250,22 @@ def write_outputs(report: MappingReport, out_map: Path | None = None,
         written.append(write_tum_2d(trajectory, report.trajectory))
     if ground_truth is not None:
         if report.ground_truth is None:
-            raise InputError("the source has no ground truth to write (--ground-truth)",
-                             path=report.log.source)
+            raise InputError(
+                "the source has no ground truth to write (--ground-truth)", path=report.log.source
+            )
         written.append(write_tum_2d(ground_truth, report.ground_truth))
     if plot is not None:
         from freewalk.viz.maps import plot_map
 
-        written.append(plot_map(plot, report.line_map, report.trajectory, report.ground_truth,
-                                title or f"{report.log.source}: {len(report.line_map)} lines, "
-                                f"{len(report.trajectory)} scans"))
+        written.append(
+            plot_map(
+                plot,
+                report.line_map,
+                report.trajectory,
+                report.ground_truth,
+                title
+                or f"{report.log.source}: {len(report.line_map)} lines, "
+                f"{len(report.trajectory)} scans",
+            )
+        )
     return written

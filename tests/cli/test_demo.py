@@ -16,25 +16,55 @@ from freewalk.logs.rosbag import iter_bag
 from freewalk.logs.tum import read_tum
 
 runner = CliRunner()
-SUMMARY_KEYS = ("virtual_distance_m", "real_distance_m", "resets", "min_wall_distance_m",
-                "injected_rotation_deg", "frame_ms_p50", "frame_ms_p99", "faults")
+SUMMARY_KEYS = (
+    "virtual_distance_m",
+    "real_distance_m",
+    "resets",
+    "min_wall_distance_m",
+    "injected_rotation_deg",
+    "frame_ms_p50",
+    "frame_ms_p99",
+    "faults",
+)
 
 
 @pytest.fixture(scope="module")
 def demo_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     out = tmp_path_factory.mktemp("cli") / "run"
-    result = runner.invoke(app, ["demo", "--room", "square-8", "--minutes", "0.3",
-                                 "--mapping-m", "20", "--seed", "2", "--out", str(out),
-                                 "--fault", "laser-unplug@5+2"])
+    result = runner.invoke(
+        app,
+        [
+            "demo",
+            "--room",
+            "square-8",
+            "--minutes",
+            "0.3",
+            "--mapping-m",
+            "20",
+            "--seed",
+            "2",
+            "--out",
+            str(out),
+            "--fault",
+            "laser-unplug@5+2",
+        ],
+    )
     assert result.exit_code == 0, result.output
     return out, result.output
 
 
 def test_demo_writes_every_run_file(demo_run: tuple[Path, str]) -> None:
     out, output = demo_run
-    for name in ("session/metadata.yaml", "map.json", "trajectory_real.tum",
-                 "trajectory_virtual.tum", "trajectory_truth.tum", "paths.png", "summary.json",
-                 "virtual_poses.jsonl"):
+    for name in (
+        "session/metadata.yaml",
+        "map.json",
+        "trajectory_real.tum",
+        "trajectory_virtual.tum",
+        "trajectory_truth.tum",
+        "paths.png",
+        "summary.json",
+        "virtual_poses.jsonl",
+    ):
         assert (out / name).is_file(), name
     summary = json.loads((out / "summary.json").read_text())
     for key in SUMMARY_KEYS:
@@ -60,31 +90,53 @@ def test_replay_command_reports_identical(demo_run: tuple[Path, str]) -> None:
 def test_view_command_screenshot(demo_run: tuple[Path, str], tmp_path: Path) -> None:
     out, _ = demo_run
     shot = tmp_path / "view.png"
-    result = runner.invoke(app, ["view", str(out), "--screenshot", str(shot),
-                                 "--size", "320x240"])
+    result = runner.invoke(app, ["view", str(out), "--screenshot", str(shot), "--size", "320x240"])
     assert result.exit_code == 0, result.output
     assert shot.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_stream_command_replays_to_a_websocket(demo_run: tuple[Path, str],
-                                              tmp_path: Path) -> None:
+def test_stream_command_replays_to_a_websocket(demo_run: tuple[Path, str], tmp_path: Path) -> None:
     out, _ = demo_run
-    result = runner.invoke(app, ["stream", str(out), "--websocket", "127.0.0.1:0",
-                                 "--osc", "127.0.0.1:9", "--fast", "--out",
-                                 str(tmp_path / "s")])
+    result = runner.invoke(
+        app,
+        [
+            "stream",
+            str(out),
+            "--websocket",
+            "127.0.0.1:0",
+            "--osc",
+            "127.0.0.1:9",
+            "--fast",
+            "--out",
+            str(tmp_path / "s"),
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert "osc_sent" in result.output or "osc_dropped" in result.output
 
 
-@pytest.mark.parametrize("args", [["demo", "--room", "no-such-room"],
-                                  ["demo", "--controller", "nope", "--minutes", "0.1"],
-                                  ["demo", "--fault", "laser@1"],
-                                  ["replay", "/nonexistent/run"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["demo", "--room", "no-such-room"],
+        ["demo", "--controller", "nope", "--minutes", "0.1"],
+        ["demo", "--fault", "laser@1"],
+        ["replay", "/nonexistent/run"],
+    ],
+)
 def test_bad_input_exits_2_with_one_line(args: list[str], tmp_path: Path) -> None:
-    proc = subprocess.run([sys.executable, "-c", "from freewalk.cli import main; main()",
-                           *args, *(["--out", str(tmp_path / "x")] if args[0] == "demo"
-                                    else [])],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from freewalk.cli import main; main()",
+            *args,
+            *(["--out", str(tmp_path / "x")] if args[0] == "demo" else []),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("freewalk: error:"), proc.stderr

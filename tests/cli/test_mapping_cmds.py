@@ -33,9 +33,24 @@ def _slice(shared_data: Path, tmp_path: Path, n: int = 60) -> Path:
 
 def test_map_and_localize_sim_square(tmp_path: Path) -> None:
     m, tum, gt, png = (tmp_path / n for n in ("m.json", "t.tum", "gt.tum", "m.png"))
-    res = CliRunner().invoke(app, ["map", "sim:square-10", "--out", str(m), "--separated",
-                                   "--length", "12", "--trajectory", str(tum),
-                                   "--ground-truth", str(gt), "--plot", str(png)])
+    res = CliRunner().invoke(
+        app,
+        [
+            "map",
+            "sim:square-10",
+            "--out",
+            str(m),
+            "--separated",
+            "--length",
+            "12",
+            "--trajectory",
+            str(tum),
+            "--ground-truth",
+            str(gt),
+            "--plot",
+            str(png),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "position error rms m" in res.output and "ms per scan p50" in res.output
     line_map = read_map(m)
@@ -45,8 +60,10 @@ def test_map_and_localize_sim_square(tmp_path: Path) -> None:
     assert np.abs(est.poses[:, :2] - ref.poses[:, :2]).max() < 0.05
     assert png.read_bytes()[:4] == b"\x89PNG"
     loc = tmp_path / "l.tum"
-    res = CliRunner().invoke(app, ["localize", "sim:square-10", "--map", str(m), "--length", "8",
-                                   "--trajectory", str(loc)])
+    res = CliRunner().invoke(
+        app,
+        ["localize", "sim:square-10", "--map", str(m), "--length", "8", "--trajectory", str(loc)],
+    )
     assert res.exit_code == 0, res.output
     assert "escape restarts" in res.output and len(read_tum_2d(loc)) > 100
 
@@ -54,8 +71,9 @@ def test_map_and_localize_sim_square(tmp_path: Path) -> None:
 def test_map_point_mode_and_anchor_merge(tmp_path: Path) -> None:
     for extra in (["--mode", "point"], ["--merge", "anchor"]):
         m = tmp_path / "m.json"
-        res = CliRunner().invoke(app, ["map", "sim:square-10", "--out", str(m), "--length", "4",
-                                       *extra])
+        res = CliRunner().invoke(
+            app, ["map", "sim:square-10", "--out", str(m), "--length", "4", *extra]
+        )
         assert res.exit_code == 0, res.output
         assert len(read_map(m)) >= 3
 
@@ -71,22 +89,28 @@ def test_map_line_mode_on_a_real_log_slice(shared_data: Path, tmp_path: Path) ->
     assert res.exit_code == 0, res.output
 
 
-@pytest.mark.parametrize(("args", "text"), [
-    (["map", "sim:nowhere", "--out", "X"], "nowhere"),
-    (["map", "sim:square-10", "--out", "X", "--mode", "nope"], "--mode must be one of"),
-    (["map", "sim:square-10", "--out", "X", "--walk", "jog"], "--walk must be one of"),
-    (["map", "sim:square-10", "--out", "X", "--merge", "glue"], "--merge must be one of"),
-    (["map", "sim:square-10", "--out", "X", "--mode", "point", "--separated"], "--separated"),
-    (["map", "MISSING.log", "--out", "X"], "no such file"),
-    (["localize", "sim:square-10", "--map", "BAD"], "bad.json"),
-    (["localize", "sim:square-10", "--map", "BAD", "--initial", "1,2"], "--initial"),
-])
-def test_bad_input_exits_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                         args: list[str], text: str) -> None:
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["map", "sim:nowhere", "--out", "X"], "nowhere"),
+        (["map", "sim:square-10", "--out", "X", "--mode", "nope"], "--mode must be one of"),
+        (["map", "sim:square-10", "--out", "X", "--walk", "jog"], "--walk must be one of"),
+        (["map", "sim:square-10", "--out", "X", "--merge", "glue"], "--merge must be one of"),
+        (["map", "sim:square-10", "--out", "X", "--mode", "point", "--separated"], "--separated"),
+        (["map", "MISSING.log", "--out", "X"], "no such file"),
+        (["localize", "sim:square-10", "--map", "BAD"], "bad.json"),
+        (["localize", "sim:square-10", "--map", "BAD", "--initial", "1,2"], "--initial"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], text: str
+) -> None:
     bad = tmp_path / "bad.json"
     bad.write_text('{"format": "freewalk-linemap", "version": 1, "segments": [[1, 2')
-    argv = [str(bad) if a == "BAD" else str(tmp_path / a) if a in ("X", "MISSING.log") else a
-            for a in args]
+    argv = [
+        str(bad) if a == "BAD" else str(tmp_path / a) if a in ("X", "MISSING.log") else a
+        for a in args
+    ]
     with pytest.raises(SystemExit) as info:
         main(argv)
     assert info.value.code == 2

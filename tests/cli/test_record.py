@@ -27,8 +27,20 @@ REPO = Path(__file__).resolve().parents[2]
 def test_record_laser_and_foot_imu_for_two_seconds(tmp_path: Path) -> None:
     out = tmp_path / "run"
     with HokuyoEmulator() as hok, MicrostrainEmulator() as ms:
-        res = runner.invoke(app, ["record", "--laser", hok.path, "--foot-imu", ms.path,
-                                  "--out", str(out), "--duration", "2"])
+        res = runner.invoke(
+            app,
+            [
+                "record",
+                "--laser",
+                hok.path,
+                "--foot-imu",
+                ms.path,
+                "--out",
+                str(out),
+                "--duration",
+                "2",
+            ],
+        )
     assert res.exit_code == 0, res.output
     assert "stopped by" in res.output and "duration" in res.output
     scans = read_bag_scans(out, "/scan").scans
@@ -58,9 +70,19 @@ def test_record_head_isense_with_the_stub(tmp_path: Path, monkeypatch: pytest.Mo
     gcc = shutil.which("gcc") or shutil.which("cc")
     assert gcc is not None
     lib = tmp_path / "libisense.so"
-    subprocess.run([gcc, "-shared", "-fPIC", "-o", str(lib),
-                    str(REPO / "tests" / "sensors" / "isense_stub.c"), "-lm"], check=True,
-                   timeout=60)
+    subprocess.run(
+        [
+            gcc,
+            "-shared",
+            "-fPIC",
+            "-o",
+            str(lib),
+            str(REPO / "tests" / "sensors" / "isense_stub.c"),
+            "-lm",
+        ],
+        check=True,
+        timeout=60,
+    )
     monkeypatch.setenv("FREEWALK_ISENSE_LIB", str(lib))
     result = record(RecordConfig(out=tmp_path / "run", head_imu="isense", duration_s=0.5))
     head = read_bag_imu(tmp_path / "run", "/imu/head").imu
@@ -69,8 +91,10 @@ def test_record_head_isense_with_the_stub(tmp_path: Path, monkeypatch: pytest.Mo
 
 
 def test_record_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    for argv in (["record", "--out", str(tmp_path / "a")],
-                 ["record", "--laser", str(tmp_path / "ttyNONE"), "--out", str(tmp_path / "b")]):
+    for argv in (
+        ["record", "--out", str(tmp_path / "a")],
+        ["record", "--laser", str(tmp_path / "ttyNONE"), "--out", str(tmp_path / "b")],
+    ):
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == 2
@@ -81,8 +105,10 @@ def test_record_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 def test_devices_says_what_answers(tmp_path: Path) -> None:
     with HokuyoEmulator() as hok, MicrostrainEmulator() as ms:
-        res = runner.invoke(app, ["devices", "--port", hok.path, "--port", ms.path,
-                                  "--port", str(tmp_path / "nothing")])
+        res = runner.invoke(
+            app,
+            ["devices", "--port", hok.path, "--port", ms.path, "--port", str(tmp_path / "nothing")],
+        )
     assert res.exit_code == 0, res.output
     text = " ".join(res.output.split())
     assert "hokuyo: SOKUIKI" in text and "microstrain: 3DM-GX3-25" in text
@@ -91,9 +117,19 @@ def test_devices_says_what_answers(tmp_path: Path) -> None:
 
 def test_emulate_prints_the_pty_and_serves(tmp_path: Path) -> None:
     link = tmp_path / "ttyEMU"
-    proc = subprocess.Popen([sys.executable, "-c", "from freewalk.cli import main; main()",
-                             "emulate", "hokuyo", "--link", str(link)],
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "from freewalk.cli import main; main()",
+            "emulate",
+            "hokuyo",
+            "--link",
+            str(link),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert proc.stdout is not None
         assert proc.stdout.readline().strip() == str(link)
@@ -108,9 +144,21 @@ def test_emulate_prints_the_pty_and_serves(tmp_path: Path) -> None:
 def test_ctrl_c_closes_the_bag_cleanly(tmp_path: Path) -> None:
     out = tmp_path / "run"
     with MicrostrainEmulator() as ms:
-        proc = subprocess.Popen([sys.executable, "-c", "from freewalk.cli import main; main()",
-                                 "record", "--foot-imu", ms.path, "--out", str(out)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                "from freewalk.cli import main; main()",
+                "record",
+                "--foot-imu",
+                ms.path,
+                "--out",
+                str(out),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         deadline = time.monotonic() + 20
         while not (out / "run.mcap").exists() and time.monotonic() < deadline:
             time.sleep(0.05)

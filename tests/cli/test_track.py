@@ -14,9 +14,18 @@ from freewalk.logs.tum import read_tum_2d
 
 def test_track_xio_loop_writes_tum_and_plot(shared_data: Path, tmp_path: Path) -> None:
     tum, png = tmp_path / "t.tum", tmp_path / "t.png"
-    res = CliRunner().invoke(app, ["track", str(shared_data / "imu/xio-gait-tracking/"
-                                                "short_walk.csv.gz"), "--loop",
-                                   "--trajectory", str(tum), "--plot", str(png)])
+    res = CliRunner().invoke(
+        app,
+        [
+            "track",
+            str(shared_data / "imu/xio-gait-tracking/short_walk.csv.gz"),
+            "--loop",
+            "--trajectory",
+            str(tum),
+            "--plot",
+            str(png),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "loop_closure_pct" in res.output and "strides" in res.output
     traj = read_tum_2d(tum, frame="odom")
@@ -31,13 +40,17 @@ def test_track_sensorconnect_reports_footprint_error(shared_data: Path) -> None:
     assert "footprint_error_pct" in res.output and "strides_truth" in res.output
 
 
-@pytest.mark.parametrize(("args", "text"), [
-    (["--format", "nope"], "unknown IMU format"),
-    (["--detector", "nope"], "--detector must be one of"),
-    ([], "unknown IMU file format"),
-])
-def test_bad_input_exits_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                         args: list[str], text: str) -> None:
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["--format", "nope"], "unknown IMU format"),
+        (["--detector", "nope"], "--detector must be one of"),
+        ([], "unknown IMU file format"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], text: str
+) -> None:
     bad = tmp_path / "bad.csv"
     bad.write_text("a,b\n1,2\n")
     with pytest.raises(SystemExit) as info:
@@ -65,8 +78,9 @@ def test_track_reads_a_ros2_bag(tmp_path: Path) -> None:
     with BagWriter(bag) as w:
         for s in walk.foot:
             w.write_imu("/foot/imu", s)
-    res = CliRunner().invoke(app, ["track", str(bag), "--format", "rosbag",
-                                   "--imu-topic", "/foot/imu"])
+    res = CliRunner().invoke(
+        app, ["track", str(bag), "--format", "rosbag", "--imu-topic", "/foot/imu"]
+    )
     assert res.exit_code == 0, res.output
     found = re.search(r"\bstrides\W+(\d+)", res.output)
     assert found is not None and int(found.group(1)) == len(walk.steps)

@@ -29,8 +29,9 @@ G = 9.80665
 MAG_REF = np.array([0.0, 0.5, -0.8])
 
 
-def rotating_series(n: int = 2000, fs: float = 200.0, seed: int = 0,
-                    noise: bool = True) -> tuple[ImuSeries, np.ndarray]:
+def rotating_series(
+    n: int = 2000, fs: float = 200.0, seed: int = 0, noise: bool = True
+) -> tuple[ImuSeries, np.ndarray]:
     """A seeded tumbling sensor: truth q (N, 4) and its IMU readings (FLU, +g up)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) / fs

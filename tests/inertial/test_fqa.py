@@ -22,11 +22,14 @@ def measure(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def test_level_sensor_is_identity() -> None:
     # level, field along body +y (north) and down: identity (x east, y north, z up)
-    assert q_angle_between(fqa([0.0, 0.0, G], [0.0, 1.0, -1.0], mag_ref=MAG_REF),
-                           [1.0, 0.0, 0.0, 0.0]) < 1e-9
+    assert (
+        q_angle_between(fqa([0.0, 0.0, G], [0.0, 1.0, -1.0], mag_ref=MAG_REF), [1.0, 0.0, 0.0, 0.0])
+        < 1e-9
+    )
     # field along body +x: the body x axis points north, i.e. yaw +90 deg in ENU
-    assert q_to_euler(fqa([0.0, 0.0, G], [1.0, 0.0, -1.0], mag_ref=MAG_REF))[2] == \
-        pytest.approx(np.pi / 2)
+    assert q_to_euler(fqa([0.0, 0.0, G], [1.0, 0.0, -1.0], mag_ref=MAG_REF))[2] == pytest.approx(
+        np.pi / 2
+    )
 
 
 def test_nose_down_pitch_sign() -> None:
@@ -39,8 +42,9 @@ def test_nose_down_pitch_sign() -> None:
 def test_random_orientations_exact() -> None:
     rng = np.random.default_rng(3)
     for _ in range(500):
-        q = q_from_euler(rng.uniform(-np.pi, np.pi), rng.uniform(-1.5, 1.5),
-                         rng.uniform(-np.pi, np.pi))
+        q = q_from_euler(
+            rng.uniform(-np.pi, np.pi), rng.uniform(-1.5, 1.5), rng.uniform(-np.pi, np.pi)
+        )
         a, m = measure(q)
         assert q_angle_between(fqa(a, m, mag_ref=MAG_REF), q) < 1e-7
 

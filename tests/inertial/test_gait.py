@@ -54,13 +54,20 @@ def test_hysteresis_holds_between_thresholds() -> None:
 def test_accel_gate() -> None:
     acc = np.tile([0.0, 0.0, G], (10, 1))
     acc[5] = [0.0, 0.0, G + 5.0]
-    st = detect_stance(series(np.zeros((10, 3)), acc=acc),
-                       GaitConfig(min_stance_s=0.0, accel_tol_m_s2=2.0))
+    st = detect_stance(
+        series(np.zeros((10, 3)), acc=acc), GaitConfig(min_stance_s=0.0, accel_tol_m_s2=2.0)
+    )
     assert st.tolist() == [True] * 5 + [False] + [True] * 4
 
 
-@pytest.mark.parametrize("cfg", [GaitConfig(), GaitConfig(release_rad_s=0.6, min_stance_s=0.03),
-                                 GaitConfig(min_stance_s=0.0, accel_tol_m_s2=1.5)])
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        GaitConfig(),
+        GaitConfig(release_rad_s=0.6, min_stance_s=0.03),
+        GaitConfig(min_stance_s=0.0, accel_tol_m_s2=1.5),
+    ],
+)
 def test_streaming_equals_batch(cfg: GaitConfig) -> None:
     rng = np.random.default_rng(11)
     n = 3000
@@ -77,8 +84,15 @@ def test_streaming_equals_batch(cfg: GaitConfig) -> None:
     assert not stream[100]
 
 
-@pytest.mark.parametrize("cfg", [GaitConfig(threshold_rad_s=0.0), GaitConfig(release_rad_s=2.0),
-                                 GaitConfig(min_stance_s=-1.0), GaitConfig(accel_tol_m_s2=0.0)])
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        GaitConfig(threshold_rad_s=0.0),
+        GaitConfig(release_rad_s=2.0),
+        GaitConfig(min_stance_s=-1.0),
+        GaitConfig(accel_tol_m_s2=0.0),
+    ],
+)
 def test_invalid_config(cfg: GaitConfig) -> None:
     with pytest.raises(ConfigError):
         GaitPhaseDetector(cfg)

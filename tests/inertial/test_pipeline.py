@@ -27,8 +27,9 @@ from .test_strapdown import strides
 def test_real_walks_find_every_stride(shared_data: Path, walk: int, max_pct: float) -> None:
     log = load_imu_log(shared_data / f"imu/gait-driven/SensorConnectData_{walk}.csv.gz")
     tr = track_foot(log.imu)
-    e = footprint_error(tr, np.asarray(log.meta["footprints_m"]),
-                        np.asarray(log.meta["footprint_strides"]))
+    e = footprint_error(
+        tr, np.asarray(log.meta["footprints_m"]), np.asarray(log.meta["footprint_strides"])
+    )
     assert e["strides_detected"] == e["strides_truth"]
     assert e["mean_error_pct"] < max_pct
     # the GX5 is strapped on backwards: the direction of travel is about 180 deg from x

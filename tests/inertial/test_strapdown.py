@@ -14,13 +14,14 @@ G = 9.80665
 FS = 200.0
 
 
-def strides(n_strides: int = 5, length_m: float = 0.7, yaw: float = 0.4,
-            bias: float = 0.0, seed: int = 0) -> tuple[ImuSeries, np.ndarray, np.ndarray]:
+def strides(
+    n_strides: int = 5, length_m: float = 0.7, yaw: float = 0.4, bias: float = 0.0, seed: int = 0
+) -> tuple[ImuSeries, np.ndarray, np.ndarray]:
     """Stance 0.4 s, swing 0.6 s with a(t) = A sin(2 pi t / T) forward: each swing moves
     the foot A T^2 / (2 pi) along the heading ``yaw``; returns (imu, stance, q)."""
     rng = np.random.default_rng(seed)
     ts, tw = 0.4, 0.6
-    amp = length_m * 2 * np.pi / tw ** 2
+    amp = length_m * 2 * np.pi / tw**2
     acc_w, stance = [], []
     for _ in range(n_strides):
         acc_w += [np.zeros(3)] * int(ts * FS)

@@ -24,13 +24,16 @@ def _stance(s: FootState, yaw: float, n: int = 1, cfg: FootConfig = CFG) -> Foot
     return s
 
 
-@pytest.mark.parametrize(("wx", "wy", "name", "sx", "sy"), [
-    (0.1, 2.0, "forward", 1, 0),     # FLU omega_y > 0: nose down = a forward step
-    (0.1, -2.0, "backward", -1, 0),
-    (2.0, 0.1, "right", 0, -1),      # omega_x > 0: right edge down = a step right (-y)
-    (-2.0, 0.1, "left", 0, 1),
-    (1.5, 2.0, "forward", 1, -1),    # diagonal: both axes constrained
-])
+@pytest.mark.parametrize(
+    ("wx", "wy", "name", "sx", "sy"),
+    [
+        (0.1, 2.0, "forward", 1, 0),  # FLU omega_y > 0: nose down = a forward step
+        (0.1, -2.0, "backward", -1, 0),
+        (2.0, 0.1, "right", 0, -1),  # omega_x > 0: right edge down = a step right (-y)
+        (-2.0, 0.1, "left", 0, 1),
+        (1.5, 2.0, "forward", 1, -1),  # diagonal: both axes constrained
+    ],
+)
 def test_step_direction_signs(wx: float, wy: float, name: str, sx: int, sy: int) -> None:
     got_x, got_y, d = swing_signs(wx, wy, CFG.minor_axis_ratio)
     assert (DIRECTIONS[d], got_x, got_y) == (name, sx, sy)
@@ -38,23 +41,28 @@ def test_step_direction_signs(wx: float, wy: float, name: str, sx: int, sy: int)
 
 def test_stance_yaw_follows_the_foot_ccw() -> None:
     s = _stance(FootState(), 0.0)
-    s = _stance(s, math.radians(1.0), 1)          # within 600 deg/s * 5 ms = 3 deg
+    s = _stance(s, math.radians(1.0), 1)  # within 600 deg/s * 5 ms = 3 deg
     assert math.degrees(s.body_yaw_rad) == pytest.approx(1.0)
 
 
 def test_600_deg_s_clamp_carry_and_drop() -> None:
     s = _stance(FootState(), 0.0)
     s1 = _stance(s, math.radians(90.0), 1)
-    assert math.degrees(s1.body_yaw_rad) == pytest.approx(600.0 * DT)   # clamped to 3 deg
-    s2 = _stance(s1, math.radians(90.0), 40)                            # carry: catches up
+    assert math.degrees(s1.body_yaw_rad) == pytest.approx(600.0 * DT)  # clamped to 3 deg
+    s2 = _stance(s1, math.radians(90.0), 40)  # carry: catches up
     assert math.degrees(s2.body_yaw_rad) == pytest.approx(90.0)
     drop = FootConfig(yaw_clamp="drop")
     d = _stance(_stance(FootState(), 0.0, 1, drop), math.radians(90.0), 40, drop)
-    assert math.degrees(d.body_yaw_rad) == pytest.approx(3.0)           # excess dropped
+    assert math.degrees(d.body_yaw_rad) == pytest.approx(3.0)  # excess dropped
 
 
-def _swing(s: FootState, yaw: float, accels: list[tuple[float, float, float]],
-           gyro: tuple[float, float, float], cfg: FootConfig = CFG) -> FootState:
+def _swing(
+    s: FootState,
+    yaw: float,
+    accels: list[tuple[float, float, float]],
+    gyro: tuple[float, float, float],
+    cfg: FootConfig = CFG,
+) -> FootState:
     for a in accels:
         s = foot_step(s, _qz(yaw), gyro, a, DT, False, cfg)
     return s
@@ -69,8 +77,8 @@ def _pulse(ax: float, ay: float, n: int = 40) -> list[tuple[float, float, float]
 def test_swing_moves_forward_in_the_users_frame() -> None:
     # the foot faces ENU +y (yaw 90 deg); the body faces its initial direction (D = 0)
     s = _stance(FootState(), math.pi / 2)
-    s = _swing(s, math.pi / 2, _pulse(2.0, 0.0), (0.0, 3.0, 0.0))   # body-x accel
-    assert s.x_m == pytest.approx(2.0 * (20 * DT) ** 2, rel=0.05)    # forward = virtual +x
+    s = _swing(s, math.pi / 2, _pulse(2.0, 0.0), (0.0, 3.0, 0.0))  # body-x accel
+    assert s.x_m == pytest.approx(2.0 * (20 * DT) ** 2, rel=0.05)  # forward = virtual +x
     assert abs(s.y_m) < 1e-9
     assert DIRECTIONS[s.direction] == "forward" and s.n_steps == 1
 
@@ -114,12 +122,19 @@ def test_no_stance_yet_means_no_motion_and_gaps_integrate_nothing() -> None:
     s = _swing(FootState(), 0.0, _pulse(2.0, 0.0), (0.0, 3.0, 0.0))
     assert s.x_m == 0.0 and s.n_steps == 0
     s = _stance(FootState(), 0.0)
-    s = foot_step(s, _qz(0.0), (0.0, 3.0, 0.0), (5.0, 0.0, G), 1.0, False, CFG)   # a gap
+    s = foot_step(s, _qz(0.0), (0.0, 3.0, 0.0), (5.0, 0.0, G), 1.0, False, CFG)  # a gap
     assert s.vx == 0.0 and s.x_m == 0.0
 
 
-@pytest.mark.parametrize("bad", [FootConfig(yaw_clamp="x"), FootConfig(swing_yaw="end"),
-                                 FootConfig(yaw_rate_limit_deg_s=0.0), FootConfig(max_dt_s=0)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        FootConfig(yaw_clamp="x"),
+        FootConfig(swing_yaw="end"),
+        FootConfig(yaw_rate_limit_deg_s=0.0),
+        FootConfig(max_dt_s=0),
+    ],
+)
 def test_bad_config(bad: FootConfig) -> None:
     with pytest.raises(ConfigError):
         bad.validated()

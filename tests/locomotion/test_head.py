@@ -19,9 +19,15 @@ def _q(roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> tuple[float, 
     return tuple(q_from_euler(R(roll), R(pitch), R(yaw)).tolist())
 
 
-def _run(s: HeadState, q: tuple[float, ...], n: int = 1, d_body: float = 0.0,
-         foot: float | None = None, stance: bool = False,
-         cfg: HeadConfig = CFG) -> tuple[HeadState, float]:
+def _run(
+    s: HeadState,
+    q: tuple[float, ...],
+    n: int = 1,
+    d_body: float = 0.0,
+    foot: float | None = None,
+    stance: bool = False,
+    cfg: HeadConfig = CFG,
+) -> tuple[HeadState, float]:
     corr = 0.0
     for _ in range(n):
         s, c = head_step(s, q, DT, d_body, foot, stance, cfg)  # type: ignore[arg-type]
@@ -45,15 +51,15 @@ def test_pitch_clamp_120_and_realign_5() -> None:
     s, _ = _run(s, _q(pitch=30.0))
     # 120 deg/s * 10 ms = 1.2 deg through the clamp, then 5 deg/s * 10 ms = 0.05 deg realign
     assert math.degrees(s.pitch_rad) == pytest.approx(1.25)
-    s, _ = _run(s, _q(pitch=30.0), 100)             # 1 s of realignment at 5 deg/s
+    s, _ = _run(s, _q(pitch=30.0), 100)  # 1 s of realignment at 5 deg/s
     assert math.degrees(s.pitch_rad) == pytest.approx(6.25)
     s, _ = _run(s, _q(pitch=30.0), 600)
-    assert math.degrees(s.pitch_rad) == pytest.approx(30.0)   # ... until aligned
+    assert math.degrees(s.pitch_rad) == pytest.approx(30.0)  # ... until aligned
 
 
 def test_slow_pitch_is_followed() -> None:
     s, _ = _run(HeadState(), _q())
-    for k in range(1, 101):                         # 50 deg/s < 120 deg/s
+    for k in range(1, 101):  # 50 deg/s < 120 deg/s
         s, _ = _run(s, _q(pitch=0.5 * k))
     assert math.degrees(s.pitch_rad) == pytest.approx(50.0)
 
@@ -61,7 +67,7 @@ def test_slow_pitch_is_followed() -> None:
 def test_yaw_relative_to_the_body_ccw() -> None:
     s, _ = _run(HeadState(), _q())
     for k in range(1, 21):
-        s, _ = _run(s, _q(yaw=1.0 * k))              # head turns left 20 deg, body still
+        s, _ = _run(s, _q(yaw=1.0 * k))  # head turns left 20 deg, body still
     assert math.degrees(s.yaw_rel_rad) == pytest.approx(20.0)
     # body and head turn together by 10 deg: the relative yaw stays
     for k in range(1, 11):
@@ -72,13 +78,13 @@ def test_yaw_relative_to_the_body_ccw() -> None:
 def test_yaw_clamp_600() -> None:
     s, _ = _run(HeadState(), _q())
     s, _ = _run(s, _q(yaw=90.0))
-    assert math.degrees(s.yaw_rel_rad) == pytest.approx(6.0)   # 600 deg/s * 10 ms
+    assert math.degrees(s.yaw_rel_rad) == pytest.approx(6.0)  # 600 deg/s * 10 ms
 
 
 def test_discrepancy_moves_into_y_and_out_of_the_body() -> None:
     cfg = HeadConfig(boresight=False)
     s, _ = _run(HeadState(), _q(yaw=0.0), cfg=cfg)
-    s = s._replace(yaw_rel_rad=R(10.0))               # virtual says 10 deg, real is 30
+    s = s._replace(yaw_rel_rad=R(10.0))  # virtual says 10 deg, real is 30
     s, corr = _run(s, _q(yaw=30.0), foot=0.0, stance=True, cfg=cfg)
     assert math.degrees(s.yaw_rel_rad) == pytest.approx(30.0)
     # the 6-deg clamped yaw change applied, the rest of the 20 deg discrepancy moved

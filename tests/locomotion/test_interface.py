@@ -50,8 +50,7 @@ def test_virtual_distance_within_3_percent(name: str) -> None:
     assert _distance(fr) == pytest.approx(w.body_path_length_m(), rel=0.03)
 
 
-def test_every_step_is_signed_correctly(mixed: tuple[SyntheticWalk, list[LocomotionFrame]]
-                                        ) -> None:
+def test_every_step_is_signed_correctly(mixed: tuple[SyntheticWalk, list[LocomotionFrame]]) -> None:
     w, fr = mixed
     got = _step_directions(fr)
     want = [s.direction for s in w.steps]
@@ -63,7 +62,8 @@ def test_every_step_is_signed_correctly(mixed: tuple[SyntheticWalk, list[Locomot
 
 
 def test_backward_and_side_moves_go_the_right_way(
-        mixed: tuple[SyntheticWalk, list[LocomotionFrame]]) -> None:
+    mixed: tuple[SyntheticWalk, list[LocomotionFrame]],
+) -> None:
     w, fr = mixed
     t = np.array([f.t_s for f in fr])
     pos = np.array([f.position_xy_m for f in fr])
@@ -141,16 +141,20 @@ def test_without_the_head_the_body_still_walks() -> None:
 
 def test_head_without_its_own_orientation_uses_the_filter() -> None:
     w = simulate_walk("look-around", seed=14)
-    head = ImuSeries(w.head.t_s, w.head.accel_m_s2, w.head.gyro_rad_s, w.head.mag_t, None,
-                     "head_imu")
+    head = ImuSeries(
+        w.head.t_s, w.head.accel_m_s2, w.head.gyro_rad_s, w.head.mag_t, None, "head_imu"
+    )
     fr = run_locomotion(w.foot, head, np.arange(0, w.foot.t_s[-1], 1 / 60))
     y = np.array([f.head_yaw_rel_body_rad for f in fr])
     truth = np.interp([f.t_s for f in fr], w.truth.t_head_s, w.truth.head_yaw_rel_body_rad)
     assert np.sqrt(np.mean(np.degrees(wrap_angle(y - truth))[60:] ** 2)) < 5.0
 
 
-def _sample(t: float, a: tuple[float, float, float] = (0.0, 0.0, 9.81),
-            g: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ImuSample:
+def _sample(
+    t: float,
+    a: tuple[float, float, float] = (0.0, 0.0, 9.81),
+    g: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> ImuSample:
     return ImuSample(t, np.array(a), np.array(g))
 
 
@@ -160,9 +164,10 @@ def test_bad_samples_are_dropped_and_counted() -> None:
         loco.feed_foot(_sample(0.005 * k))
     loco.feed_foot(_sample(float("nan")))
     loco.feed_foot(_sample(0.1, a=(float("nan"), 0.0, 9.81)))
-    loco.feed_foot(_sample(0.05))                     # back in time
-    loco.feed_head(ImuSample(0.02, np.zeros(3), np.zeros(3),
-                             quaternion=np.array([np.nan, 0.0, 0.0, 0.0])))
+    loco.feed_foot(_sample(0.05))  # back in time
+    loco.feed_head(
+        ImuSample(0.02, np.zeros(3), np.zeros(3), quaternion=np.array([np.nan, 0.0, 0.0, 0.0]))
+    )
     f = loco.frame(0.2)
     assert loco.counts["foot_dropped"] == 3 and loco.counts["head_dropped"] == 1
     assert f.delta_world_xy_m == (0.0, 0.0) and f.in_stance
@@ -172,7 +177,7 @@ def test_bad_samples_are_dropped_and_counted() -> None:
 def test_repeated_timestamps_do_not_move_the_body() -> None:
     loco = LocomotionInterface()
     for k in range(40):
-        loco.feed_foot(_sample(0.005 * (k // 2)))     # every time twice
+        loco.feed_foot(_sample(0.005 * (k // 2)))  # every time twice
     assert loco.frame(0.1).delta_world_xy_m == (0.0, 0.0)
 
 
@@ -187,6 +192,7 @@ def test_bad_frame_times() -> None:
 def test_config_is_validated() -> None:
     from freewalk.errors import ConfigError
     from freewalk.locomotion.foot import FootConfig
+
     with pytest.raises(ConfigError):
         LocomotionInterface(LocomotionConfig(foot=FootConfig(yaw_clamp="nope")))
 
@@ -219,14 +225,15 @@ def test_streaming_equals_batch_on_corrupt_input() -> None:
     w = simulate_walk("turns90", seed=15)
     t_s = w.foot.t_s.copy()
     acc = w.foot.accel_m_s2.copy()
-    t_s[500] = np.nan                     # a NaN time
-    t_s[900] = t_s[899]                   # a repeat
-    t_s[1300] = t_s[1200]                 # back in time
-    acc[1700] = np.nan                    # a NaN reading
-    acc[2100:2110] = 1e3                  # saturated junk
+    t_s[500] = np.nan  # a NaN time
+    t_s[900] = t_s[899]  # a repeat
+    t_s[1300] = t_s[1200]  # back in time
+    acc[1700] = np.nan  # a NaN reading
+    acc[2100:2110] = 1e3  # saturated junk
     foot = ImuSeries(t_s, acc, w.foot.gyro_rad_s, w.foot.mag_t, None, "foot_imu")
-    head = ImuSeries(w.head.t_s, w.head.accel_m_s2, w.head.gyro_rad_s, w.head.mag_t, None,
-                     "head_imu")                 # no device orientation: the head filter
+    head = ImuSeries(
+        w.head.t_s, w.head.accel_m_s2, w.head.gyro_rad_s, w.head.mag_t, None, "head_imu"
+    )  # no device orientation: the head filter
     t = np.arange(0.0, 15.0, 1.0 / 60.0)
     assert _stream(foot, head, t) == run_locomotion(foot, head, t)
 
@@ -234,9 +241,15 @@ def test_streaming_equals_batch_on_corrupt_input() -> None:
 def test_foot_mounting_yaw() -> None:
     """A sensor strapped with x to the heel: steps read backward unless the mount is given."""
     w = simulate_walk("straight", seed=16)
-    rev = np.diag([-1.0, -1.0, 1.0])                   # 180 deg about z
-    foot = ImuSeries(w.foot.t_s, w.foot.accel_m_s2 @ rev, w.foot.gyro_rad_s @ rev,
-                     w.foot.mag_t @ rev if w.foot.mag_t is not None else None, None, "foot_imu")
+    rev = np.diag([-1.0, -1.0, 1.0])  # 180 deg about z
+    foot = ImuSeries(
+        w.foot.t_s,
+        w.foot.accel_m_s2 @ rev,
+        w.foot.gyro_rad_s @ rev,
+        w.foot.mag_t @ rev if w.foot.mag_t is not None else None,
+        None,
+        "foot_imu",
+    )
     t = np.arange(0.0, w.foot.t_s[-1], 1 / 60)
     plain = run_locomotion(foot, None, t)
     fixed = run_locomotion(foot, None, t, LocomotionConfig(foot_mount_yaw_deg=180.0))

@@ -13,8 +13,13 @@ from freewalk.logs.carmen import flaser_angles, read_carmen, write_carmen
 from freewalk.logs.sources import load_laser_log
 from freewalk.sensors.messages import LaserScan
 
-LOGS = {"intel": (910, 180), "aces": (440, 180), "csail": (406, 361),
-        "freiburg-079": (4791, 360), "infinite-corridor": (1941, 180)}
+LOGS = {
+    "intel": (910, 180),
+    "aces": (440, 180),
+    "csail": (406, 361),
+    "freiburg-079": (4791, 360),
+    "infinite-corridor": (1941, 180),
+}
 
 
 @pytest.mark.parametrize("name", list(LOGS))
@@ -49,9 +54,15 @@ def test_flaser_angles() -> None:
 
 def _scan(t: float, ranges: list[float]) -> LaserScan:
     a0, da = flaser_angles(len(ranges))
-    return LaserScan(t_s=t, angle_min_rad=a0, angle_increment_rad=da,
-                     ranges_m=np.asarray(ranges, dtype=float), range_min_m=0.0,
-                     range_max_m=50.0, scan_time_s=0.0)
+    return LaserScan(
+        t_s=t,
+        angle_min_rad=a0,
+        angle_increment_rad=da,
+        ranges_m=np.asarray(ranges, dtype=float),
+        range_min_m=0.0,
+        range_max_m=50.0,
+        scan_time_s=0.0,
+    )
 
 
 def test_round_trip(tmp_path: Path) -> None:
@@ -78,8 +89,10 @@ def test_round_trip(tmp_path: Path) -> None:
 
 def test_robotlaser1(tmp_path: Path) -> None:
     ranges = " ".join(["2.0"] * 5)
-    line = (f"ROBOTLASER1 0 -1.5708 3.1416 0.7854 80.0 0.01 0 5 {ranges} 0 "
-            f"1.0 2.0 0.5 0.9 2.0 0.5 0 0 0 0 0 12.5 host 12.5\n")
+    line = (
+        f"ROBOTLASER1 0 -1.5708 3.1416 0.7854 80.0 0.01 0 5 {ranges} 0 "
+        f"1.0 2.0 0.5 0.9 2.0 0.5 0 0 0 0 0 12.5 host 12.5\n"
+    )
     p = tmp_path / "r.log"
     p.write_text(line)
     log = read_carmen(p)
@@ -88,14 +101,17 @@ def test_robotlaser1(tmp_path: Path) -> None:
     assert np.allclose(log.ground_truth.poses[0], [1.0, 2.0, 0.5])
 
 
-@pytest.mark.parametrize("body, match", [
-    ("FLASER 3 1 2 0 0 0 0 0 0 1 h 1\n", ":1: FLASER says 3 beams"),
-    ("FLASER 2 1 2 0 0 0 0 0 0 1 h 1 extra\n", ":1: FLASER says 2 beams"),
-    ("PARAM x 1\nFLASER 3 1 2 abc 0 0 0 0 0 0 1 h 1\n", ":2: FLASER: not a number"),
-    ("FLASER three 1 2 3 0 0 0 0 0 0 1 h 1\n", ":1: FLASER: the beam count"),
-    ("ODOM 0 0 0 0 0 0 1 h 1\n", "no FLASER"),
-    ("", "no FLASER"),
-])
+@pytest.mark.parametrize(
+    "body, match",
+    [
+        ("FLASER 3 1 2 0 0 0 0 0 0 1 h 1\n", ":1: FLASER says 3 beams"),
+        ("FLASER 2 1 2 0 0 0 0 0 0 1 h 1 extra\n", ":1: FLASER says 2 beams"),
+        ("PARAM x 1\nFLASER 3 1 2 abc 0 0 0 0 0 0 1 h 1\n", ":2: FLASER: not a number"),
+        ("FLASER three 1 2 3 0 0 0 0 0 0 1 h 1\n", ":1: FLASER: the beam count"),
+        ("ODOM 0 0 0 0 0 0 1 h 1\n", "no FLASER"),
+        ("", "no FLASER"),
+    ],
+)
 def test_bad_input_names_file_and_line(tmp_path: Path, body: str, match: str) -> None:
     p = tmp_path / "bad.log"
     p.write_text(body)

@@ -17,10 +17,14 @@ from freewalk.logs.imu_xio import sniff as sniff_xio
 from freewalk.logs.sources import detect_imu_format, load_imu_log
 
 G = 9.80665
-SC_HEADER = ("Time,inertial-1.2:scaledAccelX,inertial-1.2:scaledAccelY,inertial-1.2:scaledAccelZ,"
-             "inertial-1.2:scaledGyroX,inertial-1.2:scaledGyroY,inertial-1.2:scaledGyroZ")
-XIO_HEADER = ("Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),"
-              "Accelerometer X (g),Accelerometer Y (g),Accelerometer Z (g)")
+SC_HEADER = (
+    "Time,inertial-1.2:scaledAccelX,inertial-1.2:scaledAccelY,inertial-1.2:scaledAccelZ,"
+    "inertial-1.2:scaledGyroX,inertial-1.2:scaledGyroY,inertial-1.2:scaledGyroZ"
+)
+XIO_HEADER = (
+    "Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),"
+    "Accelerometer X (g),Accelerometer Y (g),Accelerometer Z (g)"
+)
 
 
 def sc_rows(n: int = 50) -> list[str]:
@@ -112,16 +116,23 @@ def test_saturation_is_counted(tmp_path: Path) -> None:
     assert np.allclose(log.imu.gyro_rad_s[5], [np.radians(10.0), 0.0, 0.0])
 
 
-@pytest.mark.parametrize(("header", "rows", "match"), [
-    (SC_HEADER.replace(",inertial-1.2:scaledGyroZ", ""), [r.rsplit(",", 1)[0] for r in sc_rows()],
-     "missing column.*scaledGyroZ"),
-    (SC_HEADER, [*sc_rows(5), "0.1,abc,0,0,0,0,0", *sc_rows(5)], r":7: bad row"),
-    (SC_HEADER, [*sc_rows(5), "0.1,0,0", *sc_rows(5)], r":7: bad row \(3 fields"),
-    (SC_HEADER, [], "no data rows"),
-    (SC_HEADER, [f"{1.0 - i * 0.01:.3f},0,0,-1,0,0,0" for i in range(30)], "backward"),
-])
-def test_bad_files_raise_one_clear_error(tmp_path: Path, header: str, rows: list[str],
-                                         match: str) -> None:
+@pytest.mark.parametrize(
+    ("header", "rows", "match"),
+    [
+        (
+            SC_HEADER.replace(",inertial-1.2:scaledGyroZ", ""),
+            [r.rsplit(",", 1)[0] for r in sc_rows()],
+            "missing column.*scaledGyroZ",
+        ),
+        (SC_HEADER, [*sc_rows(5), "0.1,abc,0,0,0,0,0", *sc_rows(5)], r":7: bad row"),
+        (SC_HEADER, [*sc_rows(5), "0.1,0,0", *sc_rows(5)], r":7: bad row \(3 fields"),
+        (SC_HEADER, [], "no data rows"),
+        (SC_HEADER, [f"{1.0 - i * 0.01:.3f},0,0,-1,0,0,0" for i in range(30)], "backward"),
+    ],
+)
+def test_bad_files_raise_one_clear_error(
+    tmp_path: Path, header: str, rows: list[str], match: str
+) -> None:
     with pytest.raises(FormatError, match=match) as info:
         read_sensorconnect(write(tmp_path, "bad.csv", header, rows))
     assert "bad.csv" in str(info.value)
@@ -143,8 +154,9 @@ def test_round_trip_through_own_csv_writer(tmp_path: Path) -> None:
     t = np.arange(40) * 0.0025
     g = rng.normal(0.0, 50.0, (40, 3))
     a = rng.normal(0.0, 1.0, (40, 3))
-    rows = [",".join(f"{v:.9g}" for v in (ti, *gi, *ai))
-            for ti, gi, ai in zip(t, g, a, strict=True)]
+    rows = [
+        ",".join(f"{v:.9g}" for v in (ti, *gi, *ai)) for ti, gi, ai in zip(t, g, a, strict=True)
+    ]
     log = read_xio(write(tmp_path, "r.csv", XIO_HEADER, rows))
     assert np.allclose(log.imu.gyro_rad_s, np.radians(g), rtol=1e-8)
     assert np.allclose(log.imu.accel_m_s2, a * G, rtol=1e-8)

@@ -12,9 +12,15 @@ from freewalk.mapping.linemap import LineMap
 
 def _map() -> LineMap:
     rng = np.random.default_rng(0)
-    return LineMap(segments=rng.uniform(-20, 20, (7, 4)), points=rng.uniform(-5, 5, (30, 2)),
-                   provenance={"builder": "separated", "scans": np.int64(12),
-                               "T_world_map": np.array([1.0, 2.0, 0.5])})
+    return LineMap(
+        segments=rng.uniform(-20, 20, (7, 4)),
+        points=rng.uniform(-5, 5, (30, 2)),
+        provenance={
+            "builder": "separated",
+            "scans": np.int64(12),
+            "T_world_map": np.array([1.0, 2.0, 0.5]),
+        },
+    )
 
 
 def test_round_trip(tmp_path: Path) -> None:

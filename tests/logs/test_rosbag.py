@@ -39,11 +39,19 @@ def _scans(n: int, seed: int = 0) -> list[LaserScan]:
         r = rng.uniform(0.1, 30.0, 1081).astype(np.float32).astype(np.float64)
         r[::97] = np.inf  # no return
         r[5] = np.nan  # invalid
-        out.append(LaserScan(t_s=_ns(1.5 + i * 0.025), angle_min_rad=float(np.float32(-2.356194)),
-                             angle_increment_rad=float(np.float32(np.deg2rad(0.25))),
-                             ranges_m=r, range_min_m=float(np.float32(0.1)), range_max_m=30.0,
-                             time_increment_s=float(np.float32(1 / 57600)),
-                             scan_time_s=float(np.float32(0.025)), frame_id="laser"))
+        out.append(
+            LaserScan(
+                t_s=_ns(1.5 + i * 0.025),
+                angle_min_rad=float(np.float32(-2.356194)),
+                angle_increment_rad=float(np.float32(np.deg2rad(0.25))),
+                ranges_m=r,
+                range_min_m=float(np.float32(0.1)),
+                range_max_m=30.0,
+                time_increment_s=float(np.float32(1 / 57600)),
+                scan_time_s=float(np.float32(0.025)),
+                frame_id="laser",
+            )
+        )
     return out
 
 
@@ -52,11 +60,16 @@ def _imus(n: int, seed: int = 1, mag: bool = True, quat: bool = False) -> list[I
     out = []
     for i in range(n):
         q = rng.normal(size=4)
-        out.append(ImuSample(t_s=_ns(2.0 + i * 0.001), accel_m_s2=rng.normal(size=3),
-                             gyro_rad_s=rng.normal(size=3),
-                             mag_t=rng.normal(size=3) * 1e-5 if mag else None,
-                             quaternion=q / np.linalg.norm(q) if quat else None,
-                             frame_id="foot_imu"))
+        out.append(
+            ImuSample(
+                t_s=_ns(2.0 + i * 0.001),
+                accel_m_s2=rng.normal(size=3),
+                gyro_rad_s=rng.normal(size=3),
+                mag_t=rng.normal(size=3) * 1e-5 if mag else None,
+                quaternion=q / np.linalg.norm(q) if quat else None,
+                frame_id="foot_imu",
+            )
+        )
     return out
 
 
@@ -109,8 +122,9 @@ def test_sources_layer_takes_bags_and_topics(tmp_path: Path) -> None:
 
 def test_ros1_round_trip(tmp_path: Path) -> None:
     scans, imus = _scans(10), _imus(30)
-    bag = write_ros1_bag(tmp_path / "a.bag",
-                         [("/scan", s) for s in scans] + [("/imu", s) for s in imus])
+    bag = write_ros1_bag(
+        tmp_path / "a.bag", [("/scan", s) for s in scans] + [("/imu", s) for s in imus]
+    )
     assert read_bag_scans(bag).scans == scans
     assert list(read_bag_imu(bag).imu) == imus
     assert load_laser_log(bag).meta["reader"] == "rosbags"
@@ -160,8 +174,12 @@ while True:
 
 def test_sigkilled_recording_is_readable_to_the_last_flush(tmp_path: Path) -> None:
     bag = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", _WRITER, str(bag)], stdout=subprocess.PIPE,
-                            env={**os.environ, "PYTHONPATH": str(REPO / "src")}, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _WRITER, str(bag)],
+        stdout=subprocess.PIPE,
+        env={**os.environ, "PYTHONPATH": str(REPO / "src")},
+        text=True,
+    )
     assert proc.stdout is not None
     written = 0
     deadline = time.monotonic() + 20
@@ -191,8 +209,11 @@ def test_ros2_sqlite3_bag_is_read(tmp_path: Path) -> None:
         c_scan = w.add_connection("/base_scan", codec.SCAN_TYPE, typestore=ts)
         c_imu = w.add_connection("/imu/data", codec.IMU_TYPE, typestore=ts)
         for s in scans:
-            w.write(c_scan, codec.stamp_ns(s.t_s),
-                    ts.serialize_cdr(codec.scan_to_msg(ts, s), codec.SCAN_TYPE))
+            w.write(
+                c_scan,
+                codec.stamp_ns(s.t_s),
+                ts.serialize_cdr(codec.scan_to_msg(ts, s), codec.SCAN_TYPE),
+            )
         for m in imus:
             imu, _ = codec.imu_to_msgs(ts, m)
             w.write(c_imu, codec.stamp_ns(m.t_s), ts.serialize_cdr(imu, codec.IMU_TYPE))

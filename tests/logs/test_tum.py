@@ -19,8 +19,13 @@ from freewalk.logs.tum import read_tum, read_tum_2d, write_tum, write_tum_2d
 @settings(max_examples=25, deadline=None)
 def test_round_trip_2d(tmp_path_factory: pytest.TempPathFactory, seed: int, n: int) -> None:
     rng = np.random.default_rng(seed)
-    poses = np.column_stack([rng.normal(size=n) * 10, rng.normal(size=n) * 10,
-                             rng.uniform(-np.pi + 1e-6, np.pi - 1e-6, n)])
+    poses = np.column_stack(
+        [
+            rng.normal(size=n) * 10,
+            rng.normal(size=n) * 10,
+            rng.uniform(-np.pi + 1e-6, np.pi - 1e-6, n),
+        ]
+    )
     traj = Trajectory2D(t_s=np.sort(rng.uniform(0, 100, n)), poses=poses)
     path = tmp_path_factory.mktemp("tum") / "traj.tum"
     write_tum_2d(path, traj)
@@ -39,13 +44,16 @@ def test_round_trip_3d(tmp_path: Path) -> None:
     assert not list(tmp_path.glob("*.tmp*"))
 
 
-@pytest.mark.parametrize("body, where", [
-    ("0 1 2 3 0 0 0 1\n1 2 3 0 0 0 1\n", ":2"),
-    ("0 1 2 3 0 0 0 1\n1 x 3 0 0 0 0 1\n", ":2"),
-    ("# c\n0 1 2 3 0 0 0 2\n", ":2"),
-    ("0 1 nan 3 0 0 0 1\n", ":1"),
-    ("# only a comment\n", "no poses"),
-])
+@pytest.mark.parametrize(
+    "body, where",
+    [
+        ("0 1 2 3 0 0 0 1\n1 2 3 0 0 0 1\n", ":2"),
+        ("0 1 2 3 0 0 0 1\n1 x 3 0 0 0 0 1\n", ":2"),
+        ("# c\n0 1 2 3 0 0 0 2\n", ":2"),
+        ("0 1 nan 3 0 0 0 1\n", ":1"),
+        ("# only a comment\n", "no poses"),
+    ],
+)
 def test_bad_input_names_the_line(tmp_path: Path, body: str, where: str) -> None:
     p = tmp_path / "bad.tum"
     p.write_text(body)

@@ -13,10 +13,14 @@ from freewalk.mapping.correction import (
 from freewalk.mapping.linemap import transform_segments
 
 # Two walls of a room corner and a third, in the scanner frame (metres).
-Y = np.array([[3.0, -4.0, 3.0, 4.0],     # wall ahead, r = 3, theta = 0
-              [-4.0, 2.5, 2.5, 2.5],     # wall to the left, r = 2.5, theta = pi/2
-              [-3.0, -3.0, 1.0, -3.0],   # wall to the right
-              [1.0, 1.0, 1.5, 1.0]])     # short: never paired
+Y = np.array(
+    [
+        [3.0, -4.0, 3.0, 4.0],  # wall ahead, r = 3, theta = 0
+        [-4.0, 2.5, 2.5, 2.5],  # wall to the left, r = 2.5, theta = pi/2
+        [-3.0, -3.0, 1.0, -3.0],  # wall to the right
+        [1.0, 1.0, 1.5, 1.0],
+    ]
+)  # short: never paired
 
 
 def test_single_pair_is_eq_3_16_and_3_17() -> None:

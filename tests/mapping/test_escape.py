@@ -19,8 +19,14 @@ ICP_ALL = IcpConfig(reject_outside_view=False, downsample_step=1)
 
 def _l_room() -> np.ndarray:
     """Points along an L-shaped room's walls, seen all around (a 360-degree outline)."""
-    walls = [((0, 0), (10, 0)), ((10, 0), (10, 4)), ((10, 4), (4, 4)), ((4, 4), (4, 10)),
-             ((4, 10), (0, 10)), ((0, 10), (0, 0))]
+    walls = [
+        ((0, 0), (10, 0)),
+        ((10, 0), (10, 4)),
+        ((10, 4), (4, 4)),
+        ((4, 4), (4, 10)),
+        ((4, 10), (0, 10)),
+        ((0, 10), (0, 0)),
+    ]
     pts = []
     for a, b in walls:
         n = int(np.hypot(b[0] - a[0], b[1] - a[1]) * 20)
@@ -37,8 +43,9 @@ def test_escape_leaves_a_constructed_local_minimum() -> None:
     plain = icp_point_to_point(src, tgt, np.zeros(3), ICP_ALL)
     assert plain.ok and abs(plain.T_target_source[2] - T_true[2]) > np.deg2rad(20)
     # the escape kicks it out of the minimum (user-specified 20-degree rotation)
-    res, fit, restarts = icp_with_escape(src, tgt, np.zeros(3), ICP_ALL,
-                                         EscapeConfig(kick_rad=np.deg2rad(20), max_restarts=6))
+    res, fit, restarts = icp_with_escape(
+        src, tgt, np.zeros(3), ICP_ALL, EscapeConfig(kick_rad=np.deg2rad(20), max_restarts=6)
+    )
     assert restarts >= 1
     assert np.linalg.norm(res.T_target_source[:2] - T_true[:2]) < 0.05
     assert abs(res.T_target_source[2] - T_true[2]) < np.deg2rad(1.0)
@@ -73,6 +80,7 @@ def test_coarse_search_finds_a_large_motion_without_prior() -> None:
     for T, _ in cands:
         r = icp_point_to_point(a, b, T)
         from scipy.spatial import cKDTree
+
         q = fit_quality(a, cKDTree(b), r.T_target_source, view, free_space=free)
         if best is None or q.score_m < best[1]:
             best = (r, q.score_m)
@@ -99,6 +107,7 @@ def test_point_to_line_removes_along_wall_bias() -> None:
     assert np.linalg.norm(pl.T_target_source[:2] - truth[:2]) < 0.005
     # the two normal estimates agree on a straight wall
     from scipy.spatial import cKDTree
+
     wall = np.column_stack([np.linspace(0, 5, 50), np.full(50, 2.0)])
     n1 = scan_normals(wall)
     n2, planarity = target_normals(cKDTree(wall))
@@ -109,12 +118,14 @@ def test_point_to_line_removes_along_wall_bias() -> None:
 def test_point_to_line_keeps_the_guess_along_an_unobserved_direction() -> None:
     # two parallel walls: motion along them (x) is not observed
     x = np.linspace(-10, 10, 200)
-    walls = np.vstack([np.column_stack([x, np.full(200, 1.5)]),
-                       np.column_stack([x + 0.05, np.full(200, -1.5)])])
+    walls = np.vstack(
+        [np.column_stack([x, np.full(200, 1.5)]), np.column_stack([x + 0.05, np.full(200, -1.5)])]
+    )
     target = walls + np.array([0.0, 0.1])
     guess = np.array([0.3, 0.0, 0.0])
-    res = icp_point_to_line(walls, target, guess, IcpConfig(reject_outside_view=False),
-                            degeneracy_ratio=0.01)
+    res = icp_point_to_line(
+        walls, target, guess, IcpConfig(reject_outside_view=False), degeneracy_ratio=0.01
+    )
     assert res.ok
     assert abs(res.T_target_source[0] - 0.3) < 1e-6  # along the walls: the guess is kept
     assert abs(res.T_target_source[1] - 0.1) < 1e-3  # across: solved

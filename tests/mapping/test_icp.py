@@ -20,17 +20,22 @@ from freewalk.sim.rooms import load_room
 
 def _room_points(rng: np.random.Generator, n: int = 400) -> np.ndarray:
     """Points on the walls of an irregular room (a rectangle and a box)."""
-    walls = [((0, 0), (8, 0)), ((8, 0), (8, 5)), ((8, 5), (0, 5)), ((0, 5), (0, 0)),
-             ((3, 2), (4, 2)), ((4, 2), (4, 3.5))]
+    walls = [
+        ((0, 0), (8, 0)),
+        ((8, 0), (8, 5)),
+        ((8, 5), (0, 5)),
+        ((0, 5), (0, 0)),
+        ((3, 2), (4, 2)),
+        ((4, 2), (4, 3.5)),
+    ]
     pts = []
-    for (a, b) in walls:
+    for a, b in walls:
         t = rng.random(n // len(walls))[:, None]
         pts.append(np.asarray(a) + t * (np.asarray(b) - np.asarray(a)))
     return np.vstack(pts) - np.array([4.0, 2.5])
 
 
-@given(x=st.floats(-2, 2), y=st.floats(-2, 2), yaw=st.floats(-3.1, 3.1),
-       seed=st.integers(0, 1000))
+@given(x=st.floats(-2, 2), y=st.floats(-2, 2), yaw=st.floats(-3.1, 3.1), seed=st.integers(0, 1000))
 @settings(max_examples=60, deadline=None)
 def test_horn_is_exact_for_noise_free_pairs(x: float, y: float, yaw: float, seed: int) -> None:
     rng = np.random.default_rng(seed)
@@ -46,6 +51,7 @@ def test_horn_3d_quaternion_and_weights() -> None:
     a = rng.normal(size=(20, 3))
     q_true = np.array([np.cos(0.3), np.sin(0.3) * 0.6, 0.0, np.sin(0.3) * 0.8])
     from freewalk.geometry.quaternion import q_rotate
+
     b = np.array([q_rotate(q_true, p) for p in a]) + np.array([1.0, -2.0, 0.5])
     q, d = horn_quaternion(a, b)
     assert np.allclose(q, q_true, atol=1e-9) and np.allclose(d, [1.0, -2.0, 0.5], atol=1e-9)
@@ -73,7 +79,12 @@ def test_viewing_range_rejects_points_behind() -> None:
     # a full circle rejects nothing; a view across +-pi works
     assert in_viewing_range(pts, (-np.pi, np.pi)).all()
     assert in_viewing_range(pts, (np.deg2rad(150), np.deg2rad(210))).tolist() == [
-        False, False, True, False, True]
+        False,
+        False,
+        True,
+        False,
+        True,
+    ]
 
 
 def test_kdtree_equals_brute_force() -> None:
@@ -97,8 +108,13 @@ def test_icp_recovers_known_transform_exactly(correspondence: str) -> None:
     src = _room_points(rng)
     T_true = np.array([0.3, -0.2, np.deg2rad(8.0)])
     tgt = se2_apply(T_true, src)
-    cfg = IcpConfig(correspondence=correspondence, downsample_step=1,
-                    reject_outside_view=False, mse_improvement_m2=0.0, max_iterations=100)
+    cfg = IcpConfig(
+        correspondence=correspondence,
+        downsample_step=1,
+        reject_outside_view=False,
+        mse_improvement_m2=0.0,
+        max_iterations=100,
+    )
     res = icp_point_to_point(src, tgt, np.zeros(3), cfg)
     assert res.ok
     assert np.allclose(res.T_target_source, T_true, atol=1e-6)
@@ -133,8 +149,7 @@ def test_icp_reports_too_few_points() -> None:
 def test_icp_reports_no_pairs_when_far_apart() -> None:
     rng = np.random.default_rng(5)
     src = _room_points(rng)
-    res = icp_point_to_point(src, src + 50.0, np.zeros(3),
-                             IcpConfig(reject_outside_view=False))
+    res = icp_point_to_point(src, src + 50.0, np.zeros(3), IcpConfig(reject_outside_view=False))
     assert not res.ok and "pairs" in res.reason
 
 

@@ -21,8 +21,9 @@ def test_recovers_a_known_pose_exactly_without_noise() -> None:
     T = np.array([3.0, 2.5, 0.4])
     pts = SimulatedLaser(plan, EXACT).scan(0.0, T).points_xy()
     no_prior = LineIcpConfig(prior_sigma_m=1e9, prior_sigma_rad=1e9)
-    res = match_line_map(pts, SegmentIndex(plan.segments), T + np.array([0.1, -0.1, 0.03]),
-                         no_prior)
+    res = match_line_map(
+        pts, SegmentIndex(plan.segments), T + np.array([0.1, -0.1, 0.03]), no_prior
+    )
     assert res.ok and res.converged
     np.testing.assert_allclose(res.T_target_source, T, atol=1e-6)
     # the weak prior on the guess pulls by a negligible amount where the map constrains
@@ -58,8 +59,9 @@ def test_noisy_pose_within_millimetres() -> None:
 
 def test_too_few_points_is_a_failed_match_not_garbage() -> None:
     plan = load_room("square-10")
-    res = match_line_map(np.array([[1.0, 1.0], [2.0, 2.0]]), SegmentIndex(plan.segments),
-                         [5.0, 5.0, 0.0])
+    res = match_line_map(
+        np.array([[1.0, 1.0], [2.0, 2.0]]), SegmentIndex(plan.segments), [5.0, 5.0, 0.0]
+    )
     assert not res.ok and "too few" in res.reason
     np.testing.assert_allclose(res.T_target_source, [5.0, 5.0, 0.0])
     empty = match_line_map(np.ones((50, 2)), SegmentIndex(np.empty((0, 4))), [0, 0, 0])
@@ -73,9 +75,12 @@ def test_escape_leaves_a_rotational_local_minimum() -> None:
     idx = SegmentIndex(plan.segments)
     start = T + np.array([0.0, 0.0, np.deg2rad(40.0)])  # rotated far: plain ICP settles wrong
     plain = match_line_map(pts, idx, start)
-    best, restarts = match_with_escape(pts, idx, start,
-                                       escape=EscapeConfig(rotation_rad=np.deg2rad(20.0)))
+    best, restarts = match_with_escape(
+        pts, idx, start, escape=EscapeConfig(rotation_rad=np.deg2rad(20.0))
+    )
     assert restarts >= 1
-    assert residual_at(pts, idx, best.T_target_source).mean_distance_m <= \
-        residual_at(pts, idx, plain.T_target_source).mean_distance_m
+    assert (
+        residual_at(pts, idx, best.T_target_source).mean_distance_m
+        <= residual_at(pts, idx, plain.T_target_source).mean_distance_m
+    )
     np.testing.assert_allclose(best.T_target_source, T, atol=1e-3)

@@ -24,8 +24,9 @@ def test_localises_a_walk_against_the_true_plan() -> None:
 def test_empty_scan_keeps_the_prediction_and_flags_it() -> None:
     plan = load_room("square-10")
     loc = Localizer(LineMap(plan.segments), T_init=[5.0, 5.0, 0.0])
-    empty = LaserScan(t_s=1.0, angle_min_rad=-1.0, angle_increment_rad=0.01,
-                      ranges_m=np.full(200, np.inf))
+    empty = LaserScan(
+        t_s=1.0, angle_min_rad=-1.0, angle_increment_rad=0.01, ranges_m=np.full(200, np.inf)
+    )
     res = loc.update(empty)
     assert not res.ok and "too few" in res.reason
     np.testing.assert_allclose(res.T_map_laser, [5.0, 5.0, 0.0])

@@ -24,8 +24,10 @@ def test_map_of_the_hive_lies_on_its_walls_and_localises() -> None:
     assert line_map.provenance["builder"] == "separated"
     assert 5 <= int(line_map.provenance["merged"]) <= 8  # type: ignore[call-overload]
     T_world_map = log.ground_truth.poses[0]
-    ends = se2_compose(T_world_map, np.column_stack([line_map.segments.reshape(-1, 2),
-                                                     np.zeros(2 * len(line_map))]))
+    ends = se2_compose(
+        T_world_map,
+        np.column_stack([line_map.segments.reshape(-1, 2), np.zeros(2 * len(line_map))]),
+    )
     assert np.percentile(distance_to_segments(ends[:, :2], plan.segments), 95) < 0.03
     walk = simulate_walk(plan, "random", 10.0, seed=7)
     assert walk.ground_truth is not None

@@ -36,18 +36,20 @@ def test_rules_follow_the_new_pose_and_options() -> None:
     assert merged.tolist() == [[-2.0, 0.0]]
 
 
-@given(seq=st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-0.6, 0.6)),
-                    min_size=1, max_size=15))
+@given(
+    seq=st.lists(
+        st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-0.6, 0.6)), min_size=1, max_size=15
+    )
+)
 @settings(max_examples=40, deadline=None)
-def test_eq_3_10_quaternion_chain_equals_se2_chain(
-        seq: list[tuple[float, float, float]]) -> None:
+def test_eq_3_10_quaternion_chain_equals_se2_chain(seq: list[tuple[float, float, float]]) -> None:
     Q, D = Q0.copy(), D0.copy()
     T = np.zeros(3)
     T_true = np.zeros(3)
     for step in seq:
-        T_prev_new = np.array(step)            # the true sensor motion
+        T_prev_new = np.array(step)  # the true sensor motion
         T_true = se2_compose(T_true, T_prev_new)
-        T_new_prev = se2_inverse(T_prev_new)   # what the match returns: old -> new frame
+        T_new_prev = se2_inverse(T_prev_new)  # what the match returns: old -> new frame
         q_k = q_from_euler(0.0, 0.0, float(T_new_prev[2]))
         d_k = np.array([T_new_prev[0], T_new_prev[1], 0.0])
         Q, D = chain_quaternion(Q, D, q_k, d_k)

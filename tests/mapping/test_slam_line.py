@@ -36,9 +36,12 @@ def test_empty_scan_keeps_the_motion_prior_and_is_flagged() -> None:
     log = simulate_walk(load_room("square-10"), "loop", 4.0, seed=3)
     s = log.scans[40]
     scans = list(log.scans)
-    scans[40] = LaserScan(t_s=s.t_s, angle_min_rad=s.angle_min_rad,
-                          angle_increment_rad=s.angle_increment_rad,
-                          ranges_m=np.full(s.n_beams, np.nan))
+    scans[40] = LaserScan(
+        t_s=s.t_s,
+        angle_min_rad=s.angle_min_rad,
+        angle_increment_rad=s.angle_increment_rad,
+        ranges_m=np.full(s.n_beams, np.nan),
+    )
     slam = LineSlam()
     steps = [slam.update(sc) for sc in scans]
     assert not steps[40].ok and "too few valid points" in steps[40].reason

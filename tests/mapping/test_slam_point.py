@@ -48,9 +48,12 @@ def test_simulated_walk_is_tracked() -> None:
 
 def test_empty_scan_is_flagged_and_the_prior_kept() -> None:
     scans, gt = _walk(30)
-    empty = LaserScan(t_s=scans[10].t_s, angle_min_rad=scans[10].angle_min_rad,
-                      angle_increment_rad=scans[10].angle_increment_rad,
-                      ranges_m=np.full(scans[10].n_beams, np.inf))
+    empty = LaserScan(
+        t_s=scans[10].t_s,
+        angle_min_rad=scans[10].angle_min_rad,
+        angle_increment_rad=scans[10].angle_increment_rad,
+        ranges_m=np.full(scans[10].n_beams, np.inf),
+    )
     scans[10] = empty
     slam = PointSlam()
     steps = [slam.update(s) for s in scans]
@@ -65,8 +68,9 @@ def test_empty_scan_is_flagged_and_the_prior_kept() -> None:
 
 def test_first_scan_empty_then_start() -> None:
     scans, _ = _walk(5)
-    empty = LaserScan(t_s=0.0, angle_min_rad=-1.0, angle_increment_rad=0.01,
-                      ranges_m=np.full(200, np.nan))
+    empty = LaserScan(
+        t_s=0.0, angle_min_rad=-1.0, angle_increment_rad=0.01, ranges_m=np.full(200, np.nan)
+    )
     slam = PointSlam()
     assert not slam.update(empty).ok
     assert slam.update(scans[0]).ok and len(slam.map_xy) > 0

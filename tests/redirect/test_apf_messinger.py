@@ -46,8 +46,9 @@ def test_proximity_scaling_raises_the_rate_near_walls() -> None:
     r = 180 / math.pi / 7.5
     t_near, t_far = 1 - 1.0 / 7.5, 1 - 7.0 / 7.5
     assert abs(deg(near.injected_yaw_rate_rad_s)) == pytest.approx((1 - t_near) * r + t_near * 15)
-    assert abs(deg(far.injected_yaw_rate_rad_s)) == pytest.approx((1 - t_far) * r + t_far * 15,
-                                                                  rel=1e-3)
+    assert abs(deg(far.injected_yaw_rate_rad_s)) == pytest.approx(
+        (1 - t_far) * r + t_far * 15, rel=1e-3
+    )
     assert near.injected_yaw_rate_rad_s < 0  # wall on the left: steer right
 
 

@@ -31,8 +31,12 @@ def test_gradient_matches_finite_differences() -> None:
     ng, dist, q = push_gradient(xy, ROOM.segments)
     h = 1e-6
     ex, ey = np.array([h, 0.0]), np.array([0.0, h])
-    grad = np.array([(potential(xy + ex) - potential(xy - ex)) / (2 * h),
-                     (potential(xy + ey) - potential(xy - ey)) / (2 * h)])
+    grad = np.array(
+        [
+            (potential(xy + ex) - potential(xy - ex)) / (2 * h),
+            (potential(xy + ey) - potential(xy - ey)) / (2 * h),
+        ]
+    )
     assert ng == pytest.approx(-grad / np.linalg.norm(grad), abs=1e-6)
     assert dist == pytest.approx(2.0)
     assert q == pytest.approx([0.0, 3.5])

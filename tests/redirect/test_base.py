@@ -21,8 +21,10 @@ from .helpers import motion, scan_from
 def test_every_controller_builds_and_steps(name: str, limits: str) -> None:
     c = make_controller(name, limits, load_room("square-10"))
     assert isinstance(c, Controller)
-    s = c.step(motion(1.0), Observation(scan=scan_from([0.0, 90.0], [5.0, 4.5]),
-                                        T_map_base=np.array([5.0, 3.0, 0.2])))
+    s = c.step(
+        motion(1.0),
+        Observation(scan=scan_from([0.0, 90.0], [5.0, 4.5]), T_map_base=np.array([5.0, 3.0, 0.2])),
+    )
     assert math.isfinite(s.injected_yaw_rate_rad_s)
     c.reset_state()
 

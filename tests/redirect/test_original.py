@@ -16,8 +16,13 @@ from .helpers import deg, motion
 ROOM = load_room("square-20")  # centre (10, 10)
 
 
-def steer(pose: list[float], v: float = 1.0, w: float = 0.0, name: str = "original",
-          limits: str = "dissertation") -> float:
+def steer(
+    pose: list[float],
+    v: float = 1.0,
+    w: float = 0.0,
+    name: str = "original",
+    limits: str = "dissertation",
+) -> float:
     c = make_controller(name, limits, ROOM)
     s = c.step(motion(v, w), Observation(T_map_base=np.array(pose)))
     return deg(s.injected_yaw_rate_rad_s)

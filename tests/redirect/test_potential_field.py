@@ -14,8 +14,13 @@ from freewalk.sensors.messages import LaserScan
 from .helpers import deg, motion, scan_from
 
 
-def step(scan: LaserScan, v: float = 1.0, w: float = 0.0, limits: str = "dissertation",
-         ctrl: Controller | None = None) -> tuple[Steering, Controller]:
+def step(
+    scan: LaserScan,
+    v: float = 1.0,
+    w: float = 0.0,
+    limits: str = "dissertation",
+    ctrl: Controller | None = None,
+) -> tuple[Steering, Controller]:
     c = ctrl or make_controller("potential-field", limits)
     return c.step(motion(v, w), Observation(scan=scan)), c
 
@@ -87,12 +92,17 @@ def test_no_return_counts_as_max_range() -> None:
     assert a == pytest.approx(b)
 
 
-@pytest.mark.parametrize(("value", "fault"), [(np.inf, "scan-no-returns"),
-                                              (np.nan, "scan-invalid")])
+@pytest.mark.parametrize(
+    ("value", "fault"), [(np.inf, "scan-no-returns"), (np.nan, "scan-invalid")]
+)
 def test_bad_scans_give_the_baseline_and_a_fault(value: float, fault: str) -> None:
     r = np.full(1081, value)
-    scan = LaserScan(t_s=0.0, angle_min_rad=math.radians(-135),
-                     angle_increment_rad=math.radians(0.25), ranges_m=r)
+    scan = LaserScan(
+        t_s=0.0,
+        angle_min_rad=math.radians(-135),
+        angle_increment_rad=math.radians(0.25),
+        ranges_m=r,
+    )
     s, _ = step(scan, v=1.0, w=50.0)
     assert s.fault == fault
     assert abs(deg(s.injected_yaw_rate_rad_s)) == pytest.approx(1.0)

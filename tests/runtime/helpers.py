@@ -11,8 +11,14 @@ from freewalk.runtime.pose import ResetState, VirtualPose
 def make_pose(frame: int = 0, yaw_rad: float = 0.3) -> VirtualPose:
     """A pose with every field set to something recognisable."""
     return VirtualPose(
-        t_s=frame / 60.0, frame=frame, position_m=np.array([1.0 + frame, 2.0, 0.0]),
-        yaw_rad=yaw_rad, head_q=q_from_euler(0.05, -0.1, yaw_rad + 0.2),
-        injected_yaw_rate_rad_s=0.01, injected_yaw_total_rad=0.5,
+        t_s=frame / 60.0,
+        frame=frame,
+        position_m=np.array([1.0 + frame, 2.0, 0.0]),
+        yaw_rad=yaw_rad,
+        head_q=q_from_euler(0.05, -0.1, yaw_rad + 0.2),
+        injected_yaw_rate_rad_s=0.01,
+        injected_yaw_total_rad=0.5,
         reset=ResetState(active=False, kind="", count=2, remaining_rad=0.0),
-        T_virtual_world_map=np.array([0.5, -0.25, 0.5]), T_map_base=np.array([3.0, 4.0, -0.2]))
+        T_virtual_world_map=np.array([0.5, -0.25, 0.5]),
+        T_map_base=np.array([3.0, 4.0, -0.2]),
+    )

@@ -25,10 +25,14 @@ PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)
 
 
-def _run(faults: list[Fault], seconds: float = 8.0, sinks: list | None = None
-         ) -> tuple[Session, list[VirtualPose], FaultInjectingSource]:
-    session = Session(make_controller("potential-field"),
-                      config=SessionConfig(start_pose=START), sinks=sinks or [])
+def _run(
+    faults: list[Fault], seconds: float = 8.0, sinks: list | None = None
+) -> tuple[Session, list[VirtualPose], FaultInjectingSource]:
+    session = Session(
+        make_controller("potential-field"),
+        config=SessionConfig(start_pose=START),
+        sinks=sinks or [],
+    )
     source = FaultInjectingSource(ClosedLoopSource(PLAN, START, seconds, seed=5), faults, seed=5)
     poses = session.run(source, seconds)
     session.close()
@@ -43,8 +47,9 @@ def test_laser_unplugged_for_5_s_falls_back_to_the_baseline() -> None:
     during = [p for p in poses if 2.0 <= p.t_s <= 6.3]
     assert during and not any(p.steering_ok for p in during)
     baseline = math.radians(1.0)
-    assert all(abs(abs(p.injected_yaw_rate_rad_s) - baseline) < 1e-12 for p in during
-               if not p.reset.active)
+    assert all(
+        abs(abs(p.injected_yaw_rate_rad_s) - baseline) < 1e-12 for p in during if not p.reset.active
+    )
     after = [p for p in poses if p.t_s > 7.0]
     assert all(p.steering_ok for p in after)  # it came back
 
@@ -93,8 +98,9 @@ def test_a_client_that_disconnects_does_not_stop_the_session() -> None:
 
     stream = PoseStream(StreamConfig(websocket=("127.0.0.1", 0)))
     # max_queue=None: the client buffers what it does not read, so its close is prompt.
-    client = connect(f"ws://127.0.0.1:{stream.websocket_port}", open_timeout=5,
-                     max_queue=None).__enter__()
+    client = connect(
+        f"ws://127.0.0.1:{stream.websocket_port}", open_timeout=5, max_queue=None
+    ).__enter__()
     client.recv(timeout=5)
 
     class _Leaver:
@@ -125,16 +131,23 @@ def test_recording_survives_sigkill(tmp_path: Path) -> None:
     from freewalk.logs.rosbag import iter_bag
 
     out = tmp_path / "run"
-    code = ("from freewalk.runtime.demo import DemoConfig, run_demo\n"
-            f"run_demo(DemoConfig(room='square-10', minutes=5, mapping_length_m=15, "
-            f"localize_every_n_scans=1000000), {str(out)!r})\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    code = (
+        "from freewalk.runtime.demo import DemoConfig, run_demo\n"
+        f"run_demo(DemoConfig(room='square-10', minutes=5, mapping_length_m=15, "
+        f"localize_every_n_scans=1000000), {str(out)!r})\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.monotonic() + 40.0
         mcap = out / "session" / "session.mcap"
-        while time.monotonic() < deadline and not (mcap.exists() and
-                                                    mcap.stat().st_size > 2_000_000):
+        while time.monotonic() < deadline and not (
+            mcap.exists() and mcap.stat().st_size > 2_000_000
+        ):
             time.sleep(0.2)
         assert proc.poll() is None, "the demo ended before it could be killed"
         os.killpg(proc.pid, signal.SIGKILL)  # the whole group: no clean close anywhere

@@ -34,7 +34,7 @@ class _FakeDriver:
         if self.unplug_s is not None and self.clock >= self.unplug_s:
             raise DeviceError("no answer from the device (unplugged?)")
         out = [m for m in self.messages if m.t_s <= self.clock + 0.05]  # up to 50 ms early
-        self.messages = self.messages[len(out):]
+        self.messages = self.messages[len(out) :]
         return out
 
     def poll(self, timeout_s: float = 0.0) -> list:
@@ -58,8 +58,11 @@ def test_device_source_drives_the_session_and_survives_an_unplug() -> None:
     for k in range(6 * 60 + 1):
         events.extend(sim.poll(k / 60.0))
     by = {s: [m for st, m in events if st == s] for s in ("foot", "head", "laser")}
-    drivers = {"foot": _FakeDriver(by["foot"]), "head": _FakeDriver(by["head"], polled=True),
-               "laser": _FakeDriver(by["laser"], unplug_s=3.0)}
+    drivers = {
+        "foot": _FakeDriver(by["foot"]),
+        "head": _FakeDriver(by["head"], polled=True),
+        "laser": _FakeDriver(by["laser"], unplug_s=3.0),
+    }
     source = DeviceSource(drivers)
 
     class _Clock:
@@ -73,8 +76,9 @@ def test_device_source_drives_the_session_and_survives_an_unplug() -> None:
         def close(self) -> None:
             pass
 
-    session = Session(make_controller("potential-field"),
-                      config=SessionConfig(start_pose=START), sinks=[_Clock()])
+    session = Session(
+        make_controller("potential-field"), config=SessionConfig(start_pose=START), sinks=[_Clock()]
+    )
     poses = session.run(source, 6.0)
     session.close()
     assert len(poses) == 6 * 60 + 1
@@ -102,10 +106,24 @@ def test_live_session_on_the_device_emulators(tmp_path: Path) -> None:
     write_map(tmp_path / "map.json", LineMap(segments=polygon_edges(hive.walls)))
     out = tmp_path / "run"
     with HokuyoEmulator() as hok, MicrostrainEmulator() as ms:
-        result = CliRunner().invoke(app, [
-            "live", "--laser", hok.path, "--foot-imu", ms.path, "--map",
-            str(tmp_path / "map.json"), "--start", "10,7,0", "--minutes", "0.05",
-            "--out", str(out)])
+        result = CliRunner().invoke(
+            app,
+            [
+                "live",
+                "--laser",
+                hok.path,
+                "--foot-imu",
+                ms.path,
+                "--map",
+                str(tmp_path / "map.json"),
+                "--start",
+                "10,7,0",
+                "--minutes",
+                "0.05",
+                "--out",
+                str(out),
+            ],
+        )
     assert result.exit_code == 0, result.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["frames"] >= 100

@@ -18,16 +18,20 @@ from freewalk.runtime.replay import read_session_bag, replay
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("replay") / "run"
-    cfg = DemoConfig(room="square-10", minutes=0.25, mapping_length_m=20, seed=3,
-                     faults=(Fault("laser-unplug", 5.0, 1.0), Fault("corrupt-foot", 2, 3, 0.05)))
+    cfg = DemoConfig(
+        room="square-10",
+        minutes=0.25,
+        mapping_length_m=20,
+        seed=3,
+        faults=(Fault("laser-unplug", 5.0, 1.0), Fault("corrupt-foot", 2, 3, 0.05)),
+    )
     run_demo(cfg, out)
     return out
 
 
 def test_replay_reproduces_the_trajectories_bit_for_bit(run_dir: Path) -> None:
     summary = replay(run_dir)
-    assert summary["identical"] == {"trajectory_virtual.tum": True,
-                                    "trajectory_real.tum": True}
+    assert summary["identical"] == {"trajectory_virtual.tum": True, "trajectory_real.tum": True}
     for name in ("trajectory_virtual.tum", "trajectory_real.tum"):
         _, a, _ = read_tum(run_dir / name)
         _, b, _ = read_tum(run_dir / "replay" / name)

@@ -25,10 +25,13 @@ PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)
 
 
-def _run(seconds: float, seed: int = 1, controller: str = "potential-field",
-         rate_hz: float = 60.0) -> tuple[Session, list[VirtualPose], ClosedLoopSource]:
-    session = Session(make_controller(controller, room=PLAN),
-                      config=SessionConfig(display_rate_hz=rate_hz, start_pose=START))
+def _run(
+    seconds: float, seed: int = 1, controller: str = "potential-field", rate_hz: float = 60.0
+) -> tuple[Session, list[VirtualPose], ClosedLoopSource]:
+    session = Session(
+        make_controller(controller, room=PLAN),
+        config=SessionConfig(display_rate_hz=rate_hz, start_pose=START),
+    )
     source = ClosedLoopSource(PLAN, START, seconds, seed=seed)
     poses = session.run(source, seconds)
     session.close()
@@ -76,8 +79,9 @@ def test_world_transform_matches_the_injected_rotation(run_a: tuple) -> None:
     for p in poses[::37]:
         # No localiser: map = odom, so T_virtual_world_map turns by exactly the injection.
         theta = p.T_virtual_world_map[2]
-        assert math.remainder(theta + p.injected_yaw_total_rad, 2 * math.pi) == \
-            pytest.approx(0.0, abs=1e-9)
+        assert math.remainder(theta + p.injected_yaw_total_rad, 2 * math.pi) == pytest.approx(
+            0.0, abs=1e-9
+        )
         # And the virtual pose is that transform applied to the real pose.
         assert p.T_map_base is not None
         T = compose(tuple(p.T_virtual_world_map), tuple(p.T_map_base))
@@ -125,8 +129,7 @@ def test_injected_total_integrates_the_rate() -> None:
     # Scans arrive from frame 0, so the controller steers from the first frame on.
     steered = [p for p in poses if p.steering_ok]
     assert len(steered) > 200
-    assert poses[-1].injected_yaw_total_rad == pytest.approx(rate * len(steered) / 60.0,
-                                                             rel=1e-6)
+    assert poses[-1].injected_yaw_total_rad == pytest.approx(rate * len(steered) / 60.0, rel=1e-6)
 
 
 def test_canonical_scan_is_float32_exact() -> None:
@@ -135,6 +138,7 @@ def test_canonical_scan_is_float32_exact() -> None:
     scan = SimulatedLaser(PLAN, seed=0).scan(0.123456789123, [5.0, 5.0, 0.0])
     c = canonical_scan(scan)
     assert c.t_s == round(0.123456789123 * 1e9) / 1e9
-    assert np.array_equal(c.ranges_m, c.ranges_m.astype(np.float32).astype(np.float64),
-                          equal_nan=True)
+    assert np.array_equal(
+        c.ranges_m, c.ranges_m.astype(np.float32).astype(np.float64), equal_nan=True
+    )
     assert canonical_scan(c) == c

@@ -59,18 +59,22 @@ def test_streaming_scans_in_the_laser_frame(emulator: HokuyoEmulator) -> None:
 
 
 def test_timestamp_wrap_keeps_time_monotonic() -> None:
-    with HokuyoEmulator(clock_start_ms=(1 << 24) - 300) as em, \
-            HokuyoDriver(HokuyoConfig(port=em.path)) as d:
+    with (
+        HokuyoEmulator(clock_start_ms=(1 << 24) - 300) as em,
+        HokuyoDriver(HokuyoConfig(port=em.path)) as d,
+    ):
         scans = _collect(d, 25)
         assert d._unwrap.wraps == 1
     dt = np.diff([x.t_s for x in scans])
     assert np.all(dt > 0) and np.max(dt) < 0.1
 
 
-@pytest.mark.parametrize("kind, counter", [("checksum", "checksum_errors"),
-                                           ("truncate", "truncated")])
-def test_corrupt_scans_are_dropped_and_counted(emulator: HokuyoEmulator, kind: str,
-                                               counter: str) -> None:
+@pytest.mark.parametrize(
+    "kind, counter", [("checksum", "checksum_errors"), ("truncate", "truncated")]
+)
+def test_corrupt_scans_are_dropped_and_counted(
+    emulator: HokuyoEmulator, kind: str, counter: str
+) -> None:
     with HokuyoDriver(HokuyoConfig(port=emulator.path)) as d:
         _collect(d, 2)
         for _ in range(3):
@@ -111,8 +115,10 @@ def test_nothing_on_the_port(tmp_path: Path) -> None:
 
 def test_unplug_mid_stream_then_reconnect(tmp_path: Path) -> None:
     link = tmp_path / "ttyACM0"
-    with HokuyoEmulator(link=link) as em, \
-            HokuyoDriver(HokuyoConfig(port=str(link), reconnect_timeout_s=5.0)) as d:
+    with (
+        HokuyoEmulator(link=link) as em,
+        HokuyoDriver(HokuyoConfig(port=str(link), reconnect_timeout_s=5.0)) as d,
+    ):
         before = _collect(d, 4)
         em.unplug()
         threading.Timer(0.4, em.replug).start()

@@ -23,8 +23,9 @@ def stub_lib(tmp_path_factory: pytest.TempPathFactory) -> str:
     gcc = shutil.which("gcc") or shutil.which("cc")
     assert gcc is not None, "a C compiler is needed to build the isense stand-in"
     out = tmp_path_factory.mktemp("isense") / "libisense.so"
-    subprocess.run([gcc, "-shared", "-fPIC", "-O1", "-o", str(out), str(STUB), "-lm"],
-                   check=True, timeout=60)
+    subprocess.run(
+        [gcc, "-shared", "-fPIC", "-O1", "-o", str(out), str(STUB), "-lm"], check=True, timeout=60
+    )
     return str(out)
 
 
@@ -32,10 +33,14 @@ def test_struct_layout_matches_the_c_declarations(stub_lib: str) -> None:
     lib = ctypes.CDLL(stub_lib)
     out = (ctypes.c_int * 6)()
     lib.stub_layout(out)
-    assert list(out) == [ctypes.sizeof(isense.StationState), isense.StationState.TimeStamp.offset,
-                         isense.StationState.StillTime.offset, ctypes.sizeof(isense.StationInfo),
-                         isense.StationInfo.AngleFormat.offset,
-                         ctypes.sizeof(isense.TrackingData)]
+    assert list(out) == [
+        ctypes.sizeof(isense.StationState),
+        isense.StationState.TimeStamp.offset,
+        isense.StationState.StillTime.offset,
+        ctypes.sizeof(isense.StationInfo),
+        isense.StationInfo.AngleFormat.offset,
+        ctypes.sizeof(isense.TrackingData),
+    ]
 
 
 def test_quaternion_output_converted_to_enu_flu(stub_lib: str) -> None:
@@ -77,8 +82,9 @@ def test_unplugged_tracker(stub_lib: str) -> None:
     trk.close()
 
 
-def test_missing_library_names_what_to_install(tmp_path: Path,
-                                               monkeypatch: pytest.MonkeyPatch) -> None:
+def test_missing_library_names_what_to_install(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.delenv("FREEWALK_ISENSE_LIB", raising=False)
     monkeypatch.setattr(isense.ctypes.util, "find_library", lambda name: None)
     with pytest.raises(DependencyError, match="InterSense SDK"):

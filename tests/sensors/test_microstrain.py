@@ -63,24 +63,30 @@ def test_orientation_mode_quaternion_agrees_with_gravity(emulator: MicrostrainEm
         assert s.quaternion is not None
         assert np.linalg.norm(s.quaternion) == pytest.approx(1.0, abs=1e-6)
     # in stance (first 0.6 s) the specific force rotated into ENU points up
-    up = np.mean([q_rotate(s.quaternion, s.accel_m_s2) for s in samples[:500]
-                  if s.quaternion is not None], axis=0)
+    up = np.mean(
+        [q_rotate(s.quaternion, s.accel_m_s2) for s in samples[:500] if s.quaternion is not None],
+        axis=0,
+    )
     np.testing.assert_allclose(up, [0, 0, 9.80665], atol=0.05)
 
 
 def test_timer_wrap() -> None:
-    with MicrostrainEmulator(timer_start_ticks=(1 << 32) - 10_000) as em, \
-            MicrostrainDriver(MicrostrainConfig(port=em.path)) as d:
+    with (
+        MicrostrainEmulator(timer_start_ticks=(1 << 32) - 10_000) as em,
+        MicrostrainDriver(MicrostrainConfig(port=em.path)) as d,
+    ):
         samples = _collect(d, 400)
         assert d._unwrap.wraps == 1
     assert np.all(np.diff([s.t_s for s in samples]) > 0)
 
 
-@pytest.mark.parametrize("kind, counter", [("checksum", "checksum_errors"),
-                                           ("truncate", "truncated"),
-                                           ("garbage", "garbage_bytes")])
-def test_faults_are_dropped_counted_and_the_stream_resyncs(emulator: MicrostrainEmulator,
-                                                           kind: str, counter: str) -> None:
+@pytest.mark.parametrize(
+    "kind, counter",
+    [("checksum", "checksum_errors"), ("truncate", "truncated"), ("garbage", "garbage_bytes")],
+)
+def test_faults_are_dropped_counted_and_the_stream_resyncs(
+    emulator: MicrostrainEmulator, kind: str, counter: str
+) -> None:
     with MicrostrainDriver(MicrostrainConfig(port=emulator.path)) as d:
         _collect(d, 50)
         for _ in range(3):  # isolated faults, 20 good packets apart
@@ -115,8 +121,10 @@ def test_rate_must_be_1000_over_an_integer() -> None:
 
 def test_unplug_mid_stream_then_reconnect(tmp_path: Path) -> None:
     link = tmp_path / "ttyUSB0"
-    with MicrostrainEmulator(link=link) as em, \
-            MicrostrainDriver(MicrostrainConfig(port=str(link))) as d:
+    with (
+        MicrostrainEmulator(link=link) as em,
+        MicrostrainDriver(MicrostrainConfig(port=str(link))) as d,
+    ):
         before = _collect(d, 100)
         em.unplug()
         threading.Timer(0.4, em.replug).start()
@@ -126,8 +134,10 @@ def test_unplug_mid_stream_then_reconnect(tmp_path: Path) -> None:
 
 
 def test_the_simulated_walker_feeds_the_stream() -> None:
-    with MicrostrainEmulator(walker="sim", seed=3) as em, \
-            MicrostrainDriver(MicrostrainConfig(port=em.path, rate_hz=200.0)) as d:
+    with (
+        MicrostrainEmulator(walker="sim", seed=3) as em,
+        MicrostrainDriver(MicrostrainConfig(port=em.path, rate_hz=200.0)) as d,
+    ):
         samples = _collect(d, 300)
         assert d.stats.checksum_errors == d.stats.truncated == d.stats.garbage_bytes == 0
     acc = np.array([s.accel_m_s2 for s in samples])

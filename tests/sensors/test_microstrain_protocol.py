@@ -15,8 +15,7 @@ from freewalk.sensors.serial_link import LinkStats
 
 def _cb(i: int = 0) -> bytes:
     # the cgsn-parsers style test vector: struct.pack('>B9fI', ...) + the 16-bit sum
-    body = struct.pack(">B9fI", 0xCB, 0.01, -0.02, -1.0, 0.1, -0.2, 0.3, 0.2, 0.0, 0.45,
-                       1000 + i)
+    body = struct.pack(">B9fI", 0xCB, 0.01, -0.02, -1.0, 0.1, -0.2, 0.3, 0.2, 0.0, 0.45, 1000 + i)
     return body + struct.pack(">H", sum(body) & 0xFFFF)
 
 
@@ -79,11 +78,12 @@ def test_stream_resynchronises_and_counts_each_fault() -> None:
     s = mp.PacketStream(0xCB, stats)
     corrupt = bytearray(_cb(2))
     corrupt[20] ^= 0x10
-    data = (_cb(0) + _cb(1) + bytes(corrupt) + _cb(3) + _cb(4)[:20] + _cb(5)
-            + b"\x01\xcbjunk" + _cb(6))
+    data = (
+        _cb(0) + _cb(1) + bytes(corrupt) + _cb(3) + _cb(4)[:20] + _cb(5) + b"\x01\xcbjunk" + _cb(6)
+    )
     got: list[bytes] = []
     for i in range(0, len(data), 7):  # arbitrary read boundaries
-        got += s.feed(data[i:i + 7])
+        got += s.feed(data[i : i + 7])
     ticks = [mp.parse_packet(p).timer_ticks - 1000 for p in got]
     assert ticks == [0, 1, 3, 5, 6]
     assert (stats.checksum_errors, stats.truncated, stats.garbage_bytes) == (1, 1, 6)
@@ -96,9 +96,18 @@ def test_batch_decoding_equals_the_per_packet_path(cmd: int) -> None:
     for i in range(20):
         q = rng.normal(size=4)
         M = q_to_matrix(q / np.linalg.norm(q)).T
-        packets.append(mp.pack_packet(mp.RawPacket(cmd, rng.normal(size=3), rng.normal(size=3),
-                                                   rng.normal(size=3), 7 * i,
-                                                   M if cmd == 0xCC else None)))
+        packets.append(
+            mp.pack_packet(
+                mp.RawPacket(
+                    cmd,
+                    rng.normal(size=3),
+                    rng.normal(size=3),
+                    rng.normal(size=3),
+                    7 * i,
+                    M if cmd == 0xCC else None,
+                )
+            )
+        )
     rows = np.frombuffer(b"".join(packets), dtype=np.uint8).reshape(20, -1)
     b = mp.decode_batch(rows)
     for i, p in enumerate(packets):

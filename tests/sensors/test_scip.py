@@ -13,8 +13,16 @@ from freewalk.errors import ProtocolError
 from freewalk.sensors import scip
 
 
-@pytest.mark.parametrize("payload, char", [(b"00", "P"), (b"99", "b"), (b"DMIN:23", "7"),
-                                           (b"SCAN:2400", "U"), (b"MODL:UTM-30LX-EW", "I")])
+@pytest.mark.parametrize(
+    "payload, char",
+    [
+        (b"00", "P"),
+        (b"99", "b"),
+        (b"DMIN:23", "7"),
+        (b"SCAN:2400", "U"),
+        (b"MODL:UTM-30LX-EW", "I"),
+    ],
+)
 def test_checksum_matches_real_replies(payload: bytes, char: str) -> None:
     assert chr(scip.checksum(payload)) == char
 
@@ -72,8 +80,17 @@ def test_md_command_format() -> None:
 
 
 def test_geometry_from_pp_and_angles() -> None:
-    g = scip.ScanGeometry.from_pp({"DMIN": "23", "DMAX": "60000", "ARES": "1440", "AMIN": "0",
-                                   "AMAX": "1080", "AFRT": "540", "SCAN": "2400"})
+    g = scip.ScanGeometry.from_pp(
+        {
+            "DMIN": "23",
+            "DMAX": "60000",
+            "ARES": "1440",
+            "AMIN": "0",
+            "AMAX": "1080",
+            "AFRT": "540",
+            "SCAN": "2400",
+        }
+    )
     assert g.step_angle_rad(540) == 0.0
     assert g.step_angle_rad(0) == pytest.approx(-math.radians(135))
     assert g.step_angle_rad(1080) == pytest.approx(math.radians(135))

@@ -18,8 +18,9 @@ def test_court_loop_is_100_m_and_inside() -> None:
     assert np.hypot(*(xy[0] - xy[-1])) < 1e-6  # one closed lap
 
 
-@pytest.mark.parametrize(("room", "kind"), [("hive", "loop"), ("office", "random"),
-                                            ("l-shaped", "random")])
+@pytest.mark.parametrize(
+    ("room", "kind"), [("hive", "loop"), ("office", "random"), ("l-shaped", "random")]
+)
 def test_walk_has_truth_and_scans_at_40_hz(room: str, kind: str) -> None:
     plan = load_room(room)
     log = simulate_walk(plan, kind, 10.0, seed=1)

@@ -22,7 +22,7 @@ def mixed_clean() -> SyntheticWalk:
 
 
 def test_at_rest_accel_is_plus_g_up(mixed_clean: SyntheticWalk) -> None:
-    a = mixed_clean.foot.accel_m_s2[:100]          # the script starts standing
+    a = mixed_clean.foot.accel_m_s2[:100]  # the script starts standing
     np.testing.assert_allclose(a, np.tile([0.0, 0.0, G_M_S2], (100, 1)), atol=1e-9)
     h = mixed_clean.head.accel_m_s2[:50]
     np.testing.assert_allclose(h[:, 2], G_M_S2, atol=1e-6)
@@ -34,8 +34,11 @@ def test_integrating_the_gyro_reproduces_the_truth(mixed_clean: SyntheticWalk) -
     out = [q]
     for om in w.foot.gyro_rad_s[1:]:
         n = float(np.linalg.norm(om))
-        dq = np.r_[1.0, 0, 0, 0] if n < 1e-15 else np.r_[math.cos(n * DT / 2),
-                                                         math.sin(n * DT / 2) * om / n]
+        dq = (
+            np.r_[1.0, 0, 0, 0]
+            if n < 1e-15
+            else np.r_[math.cos(n * DT / 2), math.sin(n * DT / 2) * om / n]
+        )
         q = q_normalize(q_mul(q, dq))
         out.append(q)
     assert float(np.max(q_angle_between(np.array(out), w.truth.foot_q))) < 1e-7
@@ -64,7 +67,7 @@ def test_swing_accel_integrates_to_the_step(mixed_clean: SyntheticWalk) -> None:
     for step in w.steps:
         i0 = round(step.t_start_s / DT) - 2
         i1 = round(step.t_end_s / DT) + 3
-        v = np.cumsum(0.5 * (R_f[i0:i1 - 1] + R_f[i0 + 1:i1]) * DT, axis=0)
+        v = np.cumsum(0.5 * (R_f[i0 : i1 - 1] + R_f[i0 + 1 : i1]) * DT, axis=0)
         p = np.sum(v * DT, axis=0)
         true = np.subtract(step.end_xy_m, step.start_xy_m)
         assert np.linalg.norm(p[:2] - true) < 0.01 * max(1.0, np.linalg.norm(true))
@@ -82,8 +85,13 @@ def test_gyro_sign_at_swing_start_matches_the_step(mixed_clean: SyntheticWalk) -
         while math.hypot(g[i, 0], g[i, 1]) < 1.0:
             i += 1
         wx, wy = g[i, 0], g[i, 1]
-        expect = {"forward": wy > 0, "backward": wy < 0, "right": wx > 0, "left": wx < 0,
-                  "in_place": wy > 0}[s.direction]
+        expect = {
+            "forward": wy > 0,
+            "backward": wy < 0,
+            "right": wx > 0,
+            "left": wx < 0,
+            "in_place": wy > 0,
+        }[s.direction]
         assert expect, (s, wx, wy)
 
 
@@ -91,9 +99,9 @@ def test_step_lengths_cadence_and_distance() -> None:
     w = simulate_walk("straight", seed=5)
     fwd = [s for s in w.steps if s.direction == "forward"][1:-1]
     stride = np.array([s.length_m for s in fwd])
-    assert np.all((stride > 2 * 0.5) & (stride < 2 * 0.8))   # one stride = two steps
+    assert np.all((stride > 2 * 0.5) & (stride < 2 * 0.8))  # one stride = two steps
     period = np.diff([s.t_start_s for s in fwd])
-    assert abs(2.0 / np.median(period) - 1.8) < 0.1           # ~1.8 steps/s
+    assert abs(2.0 / np.median(period) - 1.8) < 0.1  # ~1.8 steps/s
     assert abs(w.footprint_length_m() - w.body_path_length_m()) < 0.2
 
 
@@ -125,16 +133,16 @@ def test_unknown_script_is_a_config_error() -> None:
 def test_closed_loop_person() -> None:
     p = WalkingPerson(seed=1, foot_rate_hz=200, head_rate_hz=100, start_pose=(1.0, 2.0, 0.5))
     nf = nh = 0
-    for _ in range(600):                                      # 10 s at 60 Hz
+    for _ in range(600):  # 10 s at 60 Hz
         st = p.advance(1 / 60, 1.0, 0.0, head_yaw_rate_rad_s=0.05)
         nf += len(st.foot)
         nh += len(st.head)
         assert all(a.t_s < b.t_s for a, b in zip(st.foot, st.foot[1:], strict=False))
     assert (nf, nh) == (2000, 1000)
     moved = np.hypot(st.T_map_base[0] - 1.0, st.T_map_base[1] - 2.0)
-    assert 8.5 < moved < 10.0                                 # 1 m/s after a 0.3 s lag
+    assert 8.5 < moved < 10.0  # 1 m/s after a 0.3 s lag
     assert abs(st.T_map_base[2] - 0.5) < 1e-9
-    assert abs(st.head_yaw_rel_body_rad - 0.5) < 1e-6        # 0.05 rad/s for 10 s
+    assert abs(st.head_yaw_rel_body_rad - 0.5) < 1e-6  # 0.05 rad/s for 10 s
     assert len(p.steps) >= 8
 
 
@@ -142,7 +150,7 @@ def test_closed_loop_turn_in_place_and_bad_commands() -> None:
     p = WalkingPerson(seed=2)
     for _ in range(120):
         st = p.advance(1 / 60, 0.0, math.pi / 4)
-    assert abs(st.T_map_base[2] - (math.pi / 2 - 0.2 * math.pi / 4)) < 0.02   # 0.2 s lag
+    assert abs(st.T_map_base[2] - (math.pi / 2 - 0.2 * math.pi / 4)) < 0.02  # 0.2 s lag
     assert np.hypot(*st.T_map_base[:2]) < 1e-9
     assert any(s.direction == "in_place" for s in p.steps)
     with pytest.raises(InputError):
@@ -166,11 +174,16 @@ def test_closed_loop_survives_erratic_commands() -> None:
     rng = np.random.default_rng(7)
     p = WalkingPerson(seed=7)
     n_foot = 0
-    for k in range(1200):                                     # 20 s at 60 Hz
+    for k in range(1200):  # 20 s at 60 Hz
         speed = float(rng.choice([0.0, 0.5, 1.4, 2.0, -0.5]))
         turn = float(rng.uniform(-3.0, 3.0)) if k % 120 < 60 else 0.0
-        st = p.advance(float(rng.uniform(0.005, 0.03)), speed, turn,
-                       float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-math.pi, math.pi)))
+        st = p.advance(
+            float(rng.uniform(0.005, 0.03)),
+            speed,
+            turn,
+            float(rng.uniform(-2.0, 2.0)),
+            float(rng.uniform(-math.pi, math.pi)),
+        )
         n_foot += len(st.foot)
         for s in st.foot + st.head:
             assert np.all(np.isfinite(s.accel_m_s2)) and np.all(np.isfinite(s.gyro_rad_s))

@@ -18,12 +18,18 @@ from freewalk.sim.imu import (
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 
 
-def _still(synth: ImuSynth, n: int, q: tuple[float, float, float, float] = LEVEL
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    s = [synth.sample(k / synth.rate_hz, q, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0))
-         for k in range(n)]
-    return (np.array([x.accel_m_s2 for x in s]), np.array([x.gyro_rad_s for x in s]),
-            np.array([x.mag_t for x in s]))
+def _still(
+    synth: ImuSynth, n: int, q: tuple[float, float, float, float] = LEVEL
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s = [
+        synth.sample(k / synth.rate_hz, q, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0))
+        for k in range(n)
+    ]
+    return (
+        np.array([x.accel_m_s2 for x in s]),
+        np.array([x.gyro_rad_s for x in s]),
+        np.array([x.mag_t for x in s]),
+    )
 
 
 def test_noise_matches_the_datasheet_density() -> None:
@@ -57,8 +63,7 @@ def test_range_clips() -> None:
 
 def test_magnetic_disturbance_is_local() -> None:
     d = MagneticDisturbance((5.0, 0.0), 1.0, (30e-6, 0.0, 0.0))
-    synth = ImuSynth(GX3_25, 100.0, seed=0, frame_id="foot_imu", disturbances=(d,),
-                     noise=False)
+    synth = ImuSynth(GX3_25, 100.0, seed=0, frame_id="foot_imu", disturbances=(d,), noise=False)
     near = synth.field_enu_t(5.0, 0.0)
     far = synth.field_enu_t(-5.0, 0.0)
     assert near[0] == 30e-6 and abs(far[0]) < 1e-15
@@ -66,8 +71,10 @@ def test_magnetic_disturbance_is_local() -> None:
 
 def test_head_unit_reports_its_own_orientation_with_small_error() -> None:
     synth = ImuSynth(INERTIACUBE2_PLUS, 100.0, seed=2, frame_id="head_imu")
-    s = [synth.sample(k / 100.0, LEVEL, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0))
-         for k in range(500)]
+    s = [
+        synth.sample(k / 100.0, LEVEL, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0))
+        for k in range(500)
+    ]
     q = np.array([x.quaternion for x in s])
     ang = np.degrees(2 * np.arccos(np.clip(np.abs(q[:, 0]), 0, 1)))
     assert np.max(ang) < 5.0 and np.max(ang) > 0.0

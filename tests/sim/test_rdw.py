@@ -18,8 +18,12 @@ def test_straight_walk_with_no_redirection_and_one_reset() -> None:
     # A 20 x 4 m room, start at x = 2 facing +x, 30 m straight: the walker meets the
     # 0.5 m buffer at x = 19.5 (17.5 m), turns 2:1, then walks 12.5 m back.
     plan = load_room("rect-20x4")
-    r = simulate_run(plan, make_controller("none", "dissertation", plan), straight(30.0, 30.0),
-                     start=np.array([2.0, 2.0, 0.0]))
+    r = simulate_run(
+        plan,
+        make_controller("none", "dissertation", plan),
+        straight(30.0, 30.0),
+        start=np.array([2.0, 2.0, 0.0]),
+    )
     m = r.metrics
     assert m["completed"]
     assert m["resets"] == 1 and m["forced_resets"] == 0
@@ -37,8 +41,12 @@ def test_straight_walk_with_no_redirection_and_one_reset() -> None:
 
 def test_redirection_bends_the_real_path_toward_the_centre() -> None:
     plan = load_room("square-20")
-    r = simulate_run(plan, make_controller("original", "dissertation", plan), straight(12.0),
-                     start=np.array([10.0, 3.0, 0.0]))
+    r = simulate_run(
+        plan,
+        make_controller("original", "dissertation", plan),
+        straight(12.0),
+        start=np.array([10.0, 3.0, 0.0]),
+    )
     assert r.real_xy[-1, 1] > 6.0  # steered left, toward the centre
     assert abs(r.virtual_xy[-1, 1] - 3.0) < 0.2  # the virtual path stays straight
     assert r.metrics["injected_rotation_deg"] > 30.0
@@ -48,34 +56,56 @@ def test_redirection_bends_the_real_path_toward_the_centre() -> None:
 def test_potential_field_through_the_simulated_laser() -> None:
     plan = load_room("rect-40x10")
     ctrl = make_controller("potential-field", "dissertation", plan)
-    r = simulate_run(plan, ctrl, straight(10.0), start=np.array([5.0, 1.5, 0.0]),
-                     config=SimConfig(laser_beams=271))
+    r = simulate_run(
+        plan,
+        ctrl,
+        straight(10.0),
+        start=np.array([5.0, 1.5, 0.0]),
+        config=SimConfig(laser_beams=271),
+    )
     assert r.metrics["faults"] == {}
     assert r.real_xy[-1, 1] > 3.0  # wall on the right at 1.5 m: steered left
 
 
 def test_runs_are_deterministic() -> None:
     plan = load_room("square-10")
-    a = simulate_run(plan, make_controller("s2c", "imperceptible", plan),
-                     make_path("random", 60.0, seed=3))
-    b = simulate_run(plan, make_controller("s2c", "imperceptible", plan),
-                     make_path("random", 60.0, seed=3))
+    a = simulate_run(
+        plan, make_controller("s2c", "imperceptible", plan), make_path("random", 60.0, seed=3)
+    )
+    b = simulate_run(
+        plan, make_controller("s2c", "imperceptible", plan), make_path("random", 60.0, seed=3)
+    )
     assert a.metrics == b.metrics
 
 
 def test_start_outside_the_room_is_an_error() -> None:
     plan = load_room("l-shaped")
     with pytest.raises(RoomError, match="outside the walkable area"):
-        simulate_run(plan, make_controller("s2c", "imperceptible", plan), straight(5.0),
-                     start=np.array([15.0, 15.0, 0.0]))
+        simulate_run(
+            plan,
+            make_controller("s2c", "imperceptible", plan),
+            straight(5.0),
+            start=np.array([15.0, 15.0, 0.0]),
+        )
 
 
 def test_summary_and_interval() -> None:
-    runs = [{"virtual_distance_m": v, "real_distance_m": v, "resets": k, "resets_per_100m": k,
-             "mean_virtual_distance_between_resets_m": v / (k + 1), "min_wall_distance_m": w,
-             "mean_wall_distance_m": 1.0, "injected_rotation_deg": 0.0,
-             "peak_injected_rate_deg_s": 0.0, "time_in_resets_s": 0.0, "forced_resets": 0}
-            for v, k, w in ((100.0, 1, 0.5), (100.0, 3, 0.4))]
+    runs = [
+        {
+            "virtual_distance_m": v,
+            "real_distance_m": v,
+            "resets": k,
+            "resets_per_100m": k,
+            "mean_virtual_distance_between_resets_m": v / (k + 1),
+            "min_wall_distance_m": w,
+            "mean_wall_distance_m": 1.0,
+            "injected_rotation_deg": 0.0,
+            "peak_injected_rate_deg_s": 0.0,
+            "time_in_resets_s": 0.0,
+            "forced_resets": 0,
+        }
+        for v, k, w in ((100.0, 1, 0.5), (100.0, 3, 0.4))
+    ]
     s = summarize(runs)
     assert s["resets"] == 2.0 and s["min_wall_distance_m"] == 0.4
     assert s["resets_ci95"] == pytest.approx(12.706 * 1.0, rel=1e-3)  # t(0.975, 1) x s / sqrt 2

@@ -43,15 +43,18 @@ def test_distance_to_boundary() -> None:
     assert np.allclose(sq.distance_to_boundary([[5, 5], [1, 5], [9.5, 9.5]]), [5, 1, 0.5])
 
 
-@pytest.mark.parametrize("text, fragment", [
-    ("not json", "not valid JSON"),
-    ('{"name": "x"}', "'walls'"),
-    ('{"walls": []}', "at least 3"),
-    ('{"walls": [[0,0],[1,1],[2,2]]}', "zero area"),
-    ('{"walls": [[0,0],[2,2],[2,0],[0,2]]}', "intersects itself"),
-    ('{"walls": [[0,0],[1,0],[1,"a"]]}', "not a list of"),
-    ('{"walls": [[0,0],[1,0],[1,1]], "units": "ft"}', "units"),
-])
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("not json", "not valid JSON"),
+        ('{"name": "x"}', "'walls'"),
+        ('{"walls": []}', "at least 3"),
+        ('{"walls": [[0,0],[1,1],[2,2]]}', "zero area"),
+        ('{"walls": [[0,0],[2,2],[2,0],[0,2]]}', "intersects itself"),
+        ('{"walls": [[0,0],[1,0],[1,"a"]]}', "not a list of"),
+        ('{"walls": [[0,0],[1,0],[1,1]], "units": "ft"}', "units"),
+    ],
+)
 def test_bad_room_files(tmp_path: Path, text: str, fragment: str) -> None:
     f = tmp_path / "room.json"
     f.write_text(text)

@@ -15,10 +15,18 @@ pytest.importorskip("panda3d")
 
 
 def _pose(yaw: float = 0.3, pitch: float = 0.0) -> VirtualPose:
-    return VirtualPose(t_s=1.0, frame=60, position_m=np.array([2.0, -3.0, 0.0]), yaw_rad=yaw,
-                       head_q=q_from_euler(0.0, pitch, yaw), injected_yaw_rate_rad_s=0.0,
-                       injected_yaw_total_rad=0.0, reset=ResetState(),
-                       T_virtual_world_map=np.zeros(3), T_map_base=np.array([5.0, 5.0, 0.0]))
+    return VirtualPose(
+        t_s=1.0,
+        frame=60,
+        position_m=np.array([2.0, -3.0, 0.0]),
+        yaw_rad=yaw,
+        head_q=q_from_euler(0.0, pitch, yaw),
+        injected_yaw_rate_rad_s=0.0,
+        injected_yaw_total_rad=0.0,
+        reset=ResetState(),
+        T_virtual_world_map=np.zeros(3),
+        T_map_base=np.array([5.0, 5.0, 0.0]),
+    )
 
 
 def test_panda_angles_follow_rep103() -> None:
@@ -59,8 +67,11 @@ def test_live_sink_follows_a_session(tmp_path: Path) -> None:
     plan = load_room("square-10")
     viewer = FarmViewer(plan.segments, size=(160, 120), offscreen=True, origin_xy=(5.0, 5.0))
     sink = ViewerSink(viewer, every=10)
-    session = Session(make_controller("potential-field"),
-                      config=SessionConfig(start_pose=(5.0, 5.0, 0.0)), sinks=[sink])
+    session = Session(
+        make_controller("potential-field"),
+        config=SessionConfig(start_pose=(5.0, 5.0, 0.0)),
+        sinks=[sink],
+    )
     try:
         poses = session.run(ClosedLoopSource(plan, (5.0, 5.0, 0.0), 1.0, seed=1), 1.0)
         cam = viewer.base.camera.getPos()

@@ -23,10 +23,16 @@ def progress(description: str) -> Iterator[ProgressFn]:
 
     Hidden when stderr is not a terminal, so logs and tests stay clean.
     """
-    bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                   TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                   TimeRemainingColumn(), console=err_console, transient=True,
-                   disable=not sys.stderr.isatty())
+    bar = Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err_console,
+        transient=True,
+        disable=not sys.stderr.isatty(),
+    )
     with bar:
         task = bar.add_task(description, total=None)
 

@@ -16,22 +16,40 @@ from freewalk.inertial.pipeline import DETECTORS, FootTrackConfig
 
 @app.command("track")
 def track(
-    imufile: Annotated[Path, typer.Argument(help="Foot-IMU recording (SensorConnect CSV, "
-                                            "xio CSV, ROS bag); .gz is fine.")],
-    fmt: Annotated[str | None, typer.Option("--format", help="sensorconnect | xio | rosbag "
-                                            "(default: detected from the header).")] = None,
-    imu_topic: Annotated[str | None, typer.Option("--imu-topic",
-                                                  help="IMU topic in a bag.")] = None,
-    trajectory: Annotated[Path | None, typer.Option(
-        "--trajectory", help="Write one pose per stance (TUM).")] = None,
+    imufile: Annotated[
+        Path,
+        typer.Argument(
+            help="Foot-IMU recording (SensorConnect CSV, xio CSV, ROS bag); .gz is fine."
+        ),
+    ],
+    fmt: Annotated[
+        str | None,
+        typer.Option(
+            "--format", help="sensorconnect | xio | rosbag (default: detected from the header)."
+        ),
+    ] = None,
+    imu_topic: Annotated[
+        str | None, typer.Option("--imu-topic", help="IMU topic in a bag.")
+    ] = None,
+    trajectory: Annotated[
+        Path | None, typer.Option("--trajectory", help="Write one pose per stance (TUM).")
+    ] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG of the track.")] = None,
-    detector: Annotated[str, typer.Option(
-        "--detector", help="Stance detector: zupt (gait rule + accel gate), "
-        "gait (|w_xy| > 1 rad/s), shoe.")] = "zupt",
-    use_mag: Annotated[bool, typer.Option(
-        "--mag/--no-mag", help="Let the magnetometer set yaw (off: gyro-only yaw).")] = False,
-    loop: Annotated[bool, typer.Option(
-        "--loop", help="The walk ends at its start: report the loop-closure error.")] = False,
+    detector: Annotated[
+        str,
+        typer.Option(
+            "--detector",
+            help="Stance detector: zupt (gait rule + accel gate), gait (|w_xy| > 1 rad/s), shoe.",
+        ),
+    ] = "zupt",
+    use_mag: Annotated[
+        bool,
+        typer.Option("--mag/--no-mag", help="Let the magnetometer set yaw (off: gyro-only yaw)."),
+    ] = False,
+    loop: Annotated[
+        bool,
+        typer.Option("--loop", help="The walk ends at its start: report the loop-closure error."),
+    ] = False,
 ) -> None:
     """Dead-reckon a foot-mounted IMU: distance walked, strides, error against ground truth."""
     from freewalk.inertial_jobs import track_file, write_outputs

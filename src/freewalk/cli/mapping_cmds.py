@@ -12,8 +12,10 @@ from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
 from freewalk.errors import ConfigError
 
-SOURCE_HELP = ("A CARMEN log (.log/.log.gz/.clf), a ROS bag, or sim:ROOM for a simulated walk "
-               "(ballroom, court, hive, corridor, office, l-shaped, square-N, rect-WxH).")
+SOURCE_HELP = (
+    "A CARMEN log (.log/.log.gz/.clf), a ROS bag, or sim:ROOM for a simulated walk "
+    "(ballroom, court, hive, corridor, office, l-shaped, square-N, rect-WxH)."
+)
 
 
 def _initial(text: str | None) -> list[float] | None:
@@ -22,8 +24,7 @@ def _initial(text: str | None) -> list[float] | None:
     try:
         x, y, deg = (float(v) for v in text.split(","))
     except ValueError as exc:
-        raise ConfigError(f"--initial must be X,Y,YAW_DEG (metres, degrees), got {text!r}") \
-            from exc
+        raise ConfigError(f"--initial must be X,Y,YAW_DEG (metres, degrees), got {text!r}") from exc
     return [x, y, math.radians(deg)]
 
 
@@ -31,31 +32,49 @@ def _initial(text: str | None) -> list[float] | None:
 def map_cmd(
     source: Annotated[str, typer.Argument(help=SOURCE_HELP)],
     out: Annotated[Path, typer.Option("--out", help="Write the map here (JSON).")],
-    trajectory: Annotated[Path | None, typer.Option(
-        "--trajectory", help="Write one pose per scan (TUM), frame: the first scan's.")] = None,
-    ground_truth: Annotated[Path | None, typer.Option(
-        "--ground-truth", help="Write the true poses (TUM) in the same frame.")] = None,
+    trajectory: Annotated[
+        Path | None,
+        typer.Option(
+            "--trajectory", help="Write one pose per scan (TUM), frame: the first scan's."
+        ),
+    ] = None,
+    ground_truth: Annotated[
+        Path | None,
+        typer.Option("--ground-truth", help="Write the true poses (TUM) in the same frame."),
+    ] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG of the map.")] = None,
-    mode: Annotated[str, typer.Option("--mode", help="line (line SLAM) | point "
-                                      "(point SLAM).")] = "line",
-    separated: Annotated[bool, typer.Option(
-        "--separated", help="Separated offline map building (Ch. IV-B): denser merge, "
-        "only some scans merged.")] = False,
-    merge: Annotated[str | None, typer.Option(
-        "--merge", help="Line merge rule: view (Ch. III-D, the SLAM default) | replace "
-        "(Ch. IV-B, the --separated default) | anchor (keep the old map, add the new).")] = None,
+    mode: Annotated[
+        str, typer.Option("--mode", help="line (line SLAM) | point (point SLAM).")
+    ] = "line",
+    separated: Annotated[
+        bool,
+        typer.Option(
+            "--separated",
+            help="Separated offline map building (Ch. IV-B): denser merge, only some scans merged.",
+        ),
+    ] = False,
+    merge: Annotated[
+        str | None,
+        typer.Option(
+            "--merge",
+            help="Line merge rule: view (Ch. III-D, the SLAM default) | replace "
+            "(Ch. IV-B, the --separated default) | anchor (keep the old map, add the new).",
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of a simulated walk.")] = 0,
     walk: Annotated[str, typer.Option("--walk", help="sim: loop | random.")] = "loop",
     length_m: Annotated[float, typer.Option("--length", help="sim: walk length (m).")] = 60.0,
-    laser_topic: Annotated[str | None, typer.Option("--laser-topic",
-                                                    help="LaserScan topic in a bag.")] = None,
+    laser_topic: Annotated[
+        str | None, typer.Option("--laser-topic", help="LaserScan topic in a bag.")
+    ] = None,
 ) -> None:
     """Map a room from laser scans: line map, trajectory, errors against ground truth."""
     from freewalk.mapping_jobs import map_source, write_outputs
 
     with progress("mapping") as update:
-        report = map_source(source, mode, separated, seed, laser_topic, walk, length_m, update,
-                            merge)
+        report = map_source(
+            source, mode, separated, seed, laser_topic, walk, length_m, update, merge
+        )
     print_summary(f"map {source}", report.summary)
     for path in write_outputs(report, out, trajectory, ground_truth, plot):
         console.print(f"wrote {path}")
@@ -65,28 +84,40 @@ def map_cmd(
 def localize_cmd(
     source: Annotated[str, typer.Argument(help=SOURCE_HELP)],
     map_file: Annotated[Path, typer.Option("--map", help="A map from `freewalk map`.")],
-    trajectory: Annotated[Path | None, typer.Option(
-        "--trajectory", help="Write one pose per scan (TUM), frame: the map's.")] = None,
-    ground_truth: Annotated[Path | None, typer.Option(
-        "--ground-truth", help="Write the true poses (TUM) in the map's frame.")] = None,
+    trajectory: Annotated[
+        Path | None,
+        typer.Option("--trajectory", help="Write one pose per scan (TUM), frame: the map's."),
+    ] = None,
+    ground_truth: Annotated[
+        Path | None,
+        typer.Option("--ground-truth", help="Write the true poses (TUM) in the map's frame."),
+    ] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG.")] = None,
-    initial: Annotated[str | None, typer.Option(
-        "--initial", help="First pose X,Y,YAW_DEG in the map (default: the truth's first pose "
-        "for a simulated walk, else the map's origin).")] = None,
-    search: Annotated[bool, typer.Option(
-        "--search", help="Find the first pose by a global grid search.")] = False,
+    initial: Annotated[
+        str | None,
+        typer.Option(
+            "--initial",
+            help="First pose X,Y,YAW_DEG in the map (default: the truth's first pose "
+            "for a simulated walk, else the map's origin).",
+        ),
+    ] = None,
+    search: Annotated[
+        bool, typer.Option("--search", help="Find the first pose by a global grid search.")
+    ] = False,
     seed: Annotated[int, typer.Option("--seed", help="Seed of a simulated walk.")] = 1,
     walk: Annotated[str, typer.Option("--walk", help="sim: loop | random.")] = "random",
     length_m: Annotated[float, typer.Option("--length", help="sim: walk length (m).")] = 60.0,
-    laser_topic: Annotated[str | None, typer.Option("--laser-topic",
-                                                    help="LaserScan topic in a bag.")] = None,
+    laser_topic: Annotated[
+        str | None, typer.Option("--laser-topic", help="LaserScan topic in a bag.")
+    ] = None,
 ) -> None:
     """Localise every scan of a source against a fixed map (Ch. IV-C)."""
     from freewalk.mapping_jobs import localize_source, write_outputs
 
     with progress("localising") as update:
-        report = localize_source(source, map_file, seed, laser_topic, walk, length_m,
-                                 _initial(initial), search, update)
+        report = localize_source(
+            source, map_file, seed, laser_topic, walk, length_m, _initial(initial), search, update
+        )
     print_summary(f"localize {source}", report.summary)
     for path in write_outputs(report, None, trajectory, ground_truth, plot):
         console.print(f"wrote {path}")

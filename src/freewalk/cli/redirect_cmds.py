@@ -18,19 +18,20 @@ def simulate_cmd(
     room: str = typer.Option(..., "--room", help="Built-in room, square-N, rect-WxH or .json."),
     controller: str = typer.Option(..., "--controller", help=f"One of {', '.join(CONTROLLERS)}."),
     limits: str = typer.Option("dissertation", "--limits", help="dissertation | imperceptible."),
-    path: str = typer.Option("random", "--path",
-                             help="random | straight | walk-straight | walk-randomly."),
+    path: str = typer.Option(
+        "random", "--path", help="random | straight | walk-straight | walk-randomly."
+    ),
     paths: int = typer.Option(1, "--paths", help="Number of seeded virtual paths."),
-    length_m: float | None = typer.Option(None, "--length-m",
-                                          help="Path length (default 400 m random, 1000 m "
-                                          "straight)."),
+    length_m: float | None = typer.Option(
+        None, "--length-m", help="Path length (default 400 m random, 1000 m straight)."
+    ),
     seed: int = typer.Option(0, "--seed", help="Seed of the first path (then seed+1, ...)."),
     walker: str = typer.Option("toolkit", "--walker", help="toolkit | human."),
-    reset: str = typer.Option("2:1", "--reset",
-                              help="2:1 | reset-to-center | reset-to-gradient."),
+    reset: str = typer.Option("2:1", "--reset", help="2:1 | reset-to-center | reset-to-gradient."),
     beams: int = typer.Option(1081, "--beams", help="Simulated laser beams (laser controllers)."),
-    start: str | None = typer.Option(None, "--start",
-                                     help="Start pose 'x,y,heading_deg' (default: centre, +x)."),
+    start: str | None = typer.Option(
+        None, "--start", help="Start pose 'x,y,heading_deg' (default: centre, +x)."
+    ),
     json_out: str | None = typer.Option(None, "--json", help="Write the report as JSON."),
     plot: str | None = typer.Option(None, "--plot", help="PNG of the first run's paths."),
 ) -> None:
@@ -38,24 +39,38 @@ def simulate_cmd(
     from freewalk.sim.bench import parse_start, simulate
 
     with progress("simulating") as update:
-        out = simulate(room, controller, limits, path, paths, length_m, seed, walker, reset,
-                       beams, parse_start(start), on_progress=update)
+        out = simulate(
+            room,
+            controller,
+            limits,
+            path,
+            paths,
+            length_m,
+            seed,
+            walker,
+            reset,
+            beams,
+            parse_start(start),
+            on_progress=update,
+        )
     rep = out.report
     s = rep["summary"]
-    print_summary(f"{rep['controller']} in {rep['room']} ({rep['limits']} limits, "
-                  f"{s['runs']} x {path})", {
-                      "virtual distance (m)": s["virtual_distance_m"],
-                      "real distance (m)": s["real_distance_m"],
-                      "resets": s["resets"],
-                      "resets per 100 m": s["resets_per_100m"],
-                      "virtual m between resets": s["mean_virtual_distance_between_resets_m"],
-                      "min wall distance (m)": s["min_wall_distance_m"],
-                      "mean wall distance (m)": s["mean_wall_distance_m"],
-                      "injected rotation (deg)": s["injected_rotation_deg"],
-                      "peak injected rate (deg/s)": s["peak_injected_rate_deg_s"],
-                      "time in resets (s)": s["time_in_resets_s"],
-                      "forced resets (wall contact)": s["forced_resets"],
-                  })
+    print_summary(
+        f"{rep['controller']} in {rep['room']} ({rep['limits']} limits, {s['runs']} x {path})",
+        {
+            "virtual distance (m)": s["virtual_distance_m"],
+            "real distance (m)": s["real_distance_m"],
+            "resets": s["resets"],
+            "resets per 100 m": s["resets_per_100m"],
+            "virtual m between resets": s["mean_virtual_distance_between_resets_m"],
+            "min wall distance (m)": s["min_wall_distance_m"],
+            "mean wall distance (m)": s["mean_wall_distance_m"],
+            "injected rotation (deg)": s["injected_rotation_deg"],
+            "peak injected rate (deg/s)": s["peak_injected_rate_deg_s"],
+            "time in resets (s)": s["time_in_resets_s"],
+            "forced resets (wall contact)": s["forced_resets"],
+        },
+    )
     if json_out is not None:
         write_text_atomic(Path(json_out), json.dumps(rep, indent=1))
         typer.echo(f"wrote {json_out}")
@@ -64,7 +79,12 @@ def simulate_cmd(
         from freewalk.viz.paths import plot_paths
 
         r = out.results[0]
-        plot_paths(r.real_xy, r.virtual_xy, load_room(room), Path(plot),
-                   title=f"{controller} in {rep['room']} ({limits}): real blue, virtual red",
-                   resets_xy=r.resets_xy)
+        plot_paths(
+            r.real_xy,
+            r.virtual_xy,
+            load_room(room),
+            Path(plot),
+            title=f"{controller} in {rep['room']} ({limits}): real blue, virtual red",
+            resets_xy=r.resets_xy,
+        )
         typer.echo(f"wrote {plot}")

@@ -11,11 +11,26 @@ from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
 from freewalk.errors import ConfigError
 
-TABLE_KEYS = ("room", "controller", "limits", "duration_s", "virtual_distance_m",
-              "real_distance_m", "resets", "min_wall_distance_m", "injected_rotation_deg",
-              "reset_rotation_deg", "frame_ms_p50", "frame_ms_p99", "frame_cpu_ms_p99",
-              "real_estimate_rmse_m", "virtual_extent_m", "realtime_factor", "elapsed_s",
-              "faults")
+TABLE_KEYS = (
+    "room",
+    "controller",
+    "limits",
+    "duration_s",
+    "virtual_distance_m",
+    "real_distance_m",
+    "resets",
+    "min_wall_distance_m",
+    "injected_rotation_deg",
+    "reset_rotation_deg",
+    "frame_ms_p50",
+    "frame_ms_p99",
+    "frame_cpu_ms_p99",
+    "real_estimate_rmse_m",
+    "virtual_extent_m",
+    "realtime_factor",
+    "elapsed_s",
+    "faults",
+)
 
 
 def _table(summary: dict[str, Any]) -> dict[str, Any]:
@@ -25,7 +40,8 @@ def _table(summary: dict[str, Any]) -> dict[str, Any]:
         rows["faults"] = ", ".join(f"{k}={v}" for k, v in faults.items()) or "none"
     if "identical" in summary:
         rows["identical to the recording"] = ", ".join(
-            f"{k}: {'yes' if v else 'NO'}" for k, v in summary["identical"].items())
+            f"{k}: {'yes' if v else 'NO'}" for k, v in summary["identical"].items()
+        )
     return rows
 
 
@@ -34,9 +50,14 @@ def _stream_sinks(osc: str | None, websocket: str | None, realtime: bool) -> lis
 
     sinks: list[Any] = []
     if osc or websocket:
-        sinks.append(PoseStream(StreamConfig(
-            osc=parse_endpoint(osc) if osc else None,
-            websocket=parse_endpoint(websocket) if websocket else None)))
+        sinks.append(
+            PoseStream(
+                StreamConfig(
+                    osc=parse_endpoint(osc) if osc else None,
+                    websocket=parse_endpoint(websocket) if websocket else None,
+                )
+            )
+        )
         if websocket:
             console.print(f"pose stream: WebSocket on ws://{websocket}")
         if osc:
@@ -61,40 +82,67 @@ WS_HELP = "Serve poses over WebSocket on HOST:PORT (e.g. 127.0.0.1:8765)."
 
 @app.command("demo")
 def demo_cmd(
-    room: Annotated[str, typer.Option("--room", help="Built-in room, square-N, rect-WxH or "
-                                      "a floor-plan .json.")] = "court",
-    controller: Annotated[str, typer.Option("--controller", help="Redirection controller "
-                                            "(freewalk simulate --help lists them).")]
-    = "potential-field",
-    limits: Annotated[str, typer.Option("--limits", help="dissertation | imperceptible.")]
-    = "dissertation",
+    room: Annotated[
+        str, typer.Option("--room", help="Built-in room, square-N, rect-WxH or a floor-plan .json.")
+    ] = "court",
+    controller: Annotated[
+        str,
+        typer.Option(
+            "--controller", help="Redirection controller (freewalk simulate --help lists them)."
+        ),
+    ] = "potential-field",
+    limits: Annotated[
+        str, typer.Option("--limits", help="dissertation | imperceptible.")
+    ] = "dissertation",
     minutes: Annotated[float, typer.Option("--minutes", help="Session length.")] = 10.0,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the person, path, sensors.")] = 0,
-    out: Annotated[Path | None, typer.Option("--out", help="Run folder "
-                                             "(default runs/demo-SEED).")] = None,
-    fault: Annotated[list[str] | None, typer.Option(
-        "--fault", help="Inject a fault: KIND@START+DURATION[:RATE], e.g. laser-unplug@60+5 "
-        "(kinds: laser-unplug, foot-dropout, head-dropout, corrupt-laser, corrupt-foot, "
-        "corrupt-head). Repeatable.")] = None,
-    reset_buffer_m: Annotated[float, typer.Option("--reset-buffer", help="Start a reset this "
-                                                  "close (m) to a wall ahead.")] = 1.0,
-    mapping_m: Annotated[float, typer.Option("--mapping-m", help="Length (m) of the loop "
-                                             "walked to map the room first.")] = 60.0,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Run folder (default runs/demo-SEED).")
+    ] = None,
+    fault: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--fault",
+            help="Inject a fault: KIND@START+DURATION[:RATE], e.g. laser-unplug@60+5 "
+            "(kinds: laser-unplug, foot-dropout, head-dropout, corrupt-laser, corrupt-foot, "
+            "corrupt-head). Repeatable.",
+        ),
+    ] = None,
+    reset_buffer_m: Annotated[
+        float, typer.Option("--reset-buffer", help="Start a reset this close (m) to a wall ahead.")
+    ] = 1.0,
+    mapping_m: Annotated[
+        float,
+        typer.Option("--mapping-m", help="Length (m) of the loop walked to map the room first."),
+    ] = 60.0,
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
-    realtime: Annotated[bool, typer.Option("--realtime", help="Run at wall-clock pace (for a "
-                                           "live VR client).")] = False,
-    view: Annotated[bool, typer.Option("--view", help="Show the live first-person farm view "
-                                       "in a window (needs a display; implies --realtime).")]
-    = False,
+    realtime: Annotated[
+        bool, typer.Option("--realtime", help="Run at wall-clock pace (for a live VR client).")
+    ] = False,
+    view: Annotated[
+        bool,
+        typer.Option(
+            "--view",
+            help="Show the live first-person farm view "
+            "in a window (needs a display; implies --realtime).",
+        ),
+    ] = False,
 ) -> None:
     """A complete simulated session: map the room, walk N minutes, write the run folder."""
     from freewalk.runtime.demo import DemoConfig, run_demo
     from freewalk.runtime.faults import parse_fault
 
-    cfg = DemoConfig(room=room, controller=controller, limits=limits, minutes=minutes,
-                     seed=seed, reset_buffer_m=reset_buffer_m, mapping_length_m=mapping_m,
-                     faults=tuple(parse_fault(f) for f in fault or []))
+    cfg = DemoConfig(
+        room=room,
+        controller=controller,
+        limits=limits,
+        minutes=minutes,
+        seed=seed,
+        reset_buffer_m=reset_buffer_m,
+        mapping_length_m=mapping_m,
+        faults=tuple(parse_fault(f) for f in fault or []),
+    )
     folder = out if out is not None else _free_folder(Path("runs") / f"demo-{seed}")
     sinks = _stream_sinks(osc, websocket, realtime or view)
     if view:
@@ -102,24 +150,34 @@ def demo_cmd(
         from freewalk.viz.viewer import FarmViewer, ViewerSink, has_display
 
         if not has_display():
-            raise ConfigError("--view needs a display; use freewalk view RUN --screenshot "
-                              "OUT.png afterwards")
+            raise ConfigError(
+                "--view needs a display; use freewalk view RUN --screenshot OUT.png afterwards"
+            )
         plan = load_room(room)
-        sinks.append(ViewerSink(FarmViewer(plan.segments, offscreen=False,
-                                           origin_xy=(float(plan.center[0]),
-                                                      float(plan.center[1]))), every=2))
+        sinks.append(
+            ViewerSink(
+                FarmViewer(
+                    plan.segments,
+                    offscreen=False,
+                    origin_xy=(float(plan.center[0]), float(plan.center[1])),
+                ),
+                every=2,
+            )
+        )
     with progress(f"demo: mapping {room}, then {minutes:g} min") as update:
         summary = run_demo(cfg, folder, extra_sinks=sinks, on_progress=update)
     print_summary(f"freewalk demo ({folder})", _table(summary))
-    console.print(f"wrote {folder}/ (session/, map.json, trajectory_*.tum, paths.png, "
-                  f"summary.json)")
+    console.print(
+        f"wrote {folder}/ (session/, map.json, trajectory_*.tum, paths.png, summary.json)"
+    )
 
 
 @app.command("replay")
 def replay_cmd(
     run: Annotated[Path, typer.Argument(help="A run folder written by freewalk demo.")],
-    out: Annotated[Path | None, typer.Option("--out", help="Where to write (default "
-                                             "RUN/replay).")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Where to write (default RUN/replay).")
+    ] = None,
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="Wall-clock pace.")] = False,
@@ -128,8 +186,9 @@ def replay_cmd(
     from freewalk.runtime.replay import replay
 
     with progress(f"replay {run}") as update:
-        summary = replay(run, out, sinks=_stream_sinks(osc, websocket, realtime),
-                         on_progress=update)
+        summary = replay(
+            run, out, sinks=_stream_sinks(osc, websocket, realtime), on_progress=update
+        )
     print_summary(f"freewalk replay ({run})", _table(summary))
     if not all(summary["identical"].values()):
         raise typer.Exit(1)
@@ -137,19 +196,16 @@ def replay_cmd(
 
 @app.command("stream")
 def stream_cmd(
-    run: Annotated[Path | None, typer.Argument(help="A run folder to replay and stream.")]
-    = None,
-    demo: Annotated[bool, typer.Option("--demo", help="Stream a live simulated session "
-                                       "instead.")] = False,
+    run: Annotated[Path | None, typer.Argument(help="A run folder to replay and stream.")] = None,
+    demo: Annotated[
+        bool, typer.Option("--demo", help="Stream a live simulated session instead.")
+    ] = False,
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
-    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)]
-    = "127.0.0.1:8765",
+    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = "127.0.0.1:8765",
     minutes: Annotated[float, typer.Option("--minutes", help="--demo: session length.")] = 10.0,
     room: Annotated[str, typer.Option("--room", help="--demo: the room.")] = "court",
-    out: Annotated[Path | None, typer.Option("--out", help="Where to write the outputs.")]
-    = None,
-    fast: Annotated[bool, typer.Option("--fast", help="Do not hold to the wall clock.")]
-    = False,
+    out: Annotated[Path | None, typer.Option("--out", help="Where to write the outputs.")] = None,
+    fast: Annotated[bool, typer.Option("--fast", help="Do not hold to the wall clock.")] = False,
 ) -> None:
     """Stream VirtualPoses to a VR engine (OSC and/or WebSocket) at the display rate."""
     if (run is None) == (not demo):
@@ -171,10 +227,14 @@ def stream_cmd(
 @app.command("view")
 def view_cmd(
     run: Annotated[Path, typer.Argument(help="A run folder written by freewalk demo.")],
-    screenshot: Annotated[Path | None, typer.Option(
-        "--screenshot", help="Render one frame offscreen and save it as PNG.")] = None,
-    t_s: Annotated[float | None, typer.Option(
-        "--time", help="Session time (s) of the screenshot (default: the middle).")] = None,
+    screenshot: Annotated[
+        Path | None,
+        typer.Option("--screenshot", help="Render one frame offscreen and save it as PNG."),
+    ] = None,
+    t_s: Annotated[
+        float | None,
+        typer.Option("--time", help="Session time (s) of the screenshot (default: the middle)."),
+    ] = None,
     size: Annotated[str, typer.Option("--size", help="Window size WxH.")] = "800x600",
 ) -> None:
     """The first-person farm view of a recorded session (window, or --screenshot)."""
@@ -191,23 +251,31 @@ def view_cmd(
 
 @app.command("live")
 def live_cmd(
-    map_path: Annotated[Path, typer.Option("--map", help="The room's line map (freewalk map "
-                                           "--out MAP.json).")],
+    map_path: Annotated[
+        Path, typer.Option("--map", help="The room's line map (freewalk map --out MAP.json).")
+    ],
     out: Annotated[Path, typer.Option("--out", help="Run folder to write.")],
     laser: Annotated[str | None, typer.Option("--laser", help="Hokuyo serial port.")] = None,
-    foot_imu: Annotated[str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port.")]
-    = None,
-    head_imu: Annotated[str | None, typer.Option("--head-imu", help="3DM-GX3 port or "
-                                                 "'isense'.")] = None,
-    start: Annotated[str, typer.Option("--start", help="Where the user starts in the map: "
-                                       "X,Y,YAW_DEG.")] = "0,0,0",
-    controller: Annotated[str, typer.Option("--controller", help="Redirection controller.")]
-    = "potential-field",
-    limits: Annotated[str, typer.Option("--limits", help="dissertation | imperceptible.")]
-    = "dissertation",
+    foot_imu: Annotated[str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port.")] = None,
+    head_imu: Annotated[
+        str | None, typer.Option("--head-imu", help="3DM-GX3 port or 'isense'.")
+    ] = None,
+    start: Annotated[
+        str, typer.Option("--start", help="Where the user starts in the map: X,Y,YAW_DEG.")
+    ] = "0,0,0",
+    controller: Annotated[
+        str, typer.Option("--controller", help="Redirection controller.")
+    ] = "potential-field",
+    limits: Annotated[
+        str, typer.Option("--limits", help="dissertation | imperceptible.")
+    ] = "dissertation",
     minutes: Annotated[float, typer.Option("--minutes", help="Session length.")] = 10.0,
-    room: Annotated[str | None, typer.Option("--room", help="Floor plan for absolute "
-                                             "controllers (built-in name or .json).")] = None,
+    room: Annotated[
+        str | None,
+        typer.Option(
+            "--room", help="Floor plan for absolute controllers (built-in name or .json)."
+        ),
+    ] = None,
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
 ) -> None:
@@ -220,7 +288,17 @@ def live_cmd(
         x, y, yaw_deg = (float(v) for v in start.split(","))
     except ValueError as exc:
         raise ConfigError(f"--start must be X,Y,YAW_DEG, got {start!r}") from exc
-    summary = run_live(laser, foot_imu, head_imu, str(map_path), (x, y, math.radians(yaw_deg)),
-                       str(out), controller, limits, minutes, room,
-                       extra_sinks=_stream_sinks(osc, websocket, False))
+    summary = run_live(
+        laser,
+        foot_imu,
+        head_imu,
+        str(map_path),
+        (x, y, math.radians(yaw_deg)),
+        str(out),
+        controller,
+        limits,
+        minutes,
+        room,
+        extra_sinks=_stream_sinks(osc, websocket, False),
+    )
     print_summary(f"freewalk live ({out})", _table(summary))

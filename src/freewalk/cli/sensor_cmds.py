@@ -18,16 +18,21 @@ from freewalk.errors import ConfigError
 @app.command("record")
 def record_cmd(
     out: Annotated[Path, typer.Option("--out", help="New rosbag2 folder to write (MCAP).")],
-    laser: Annotated[str | None, typer.Option("--laser",
-                                              help="Hokuyo port, e.g. /dev/ttyACM0.")] = None,
-    foot_imu: Annotated[str | None, typer.Option("--foot-imu",
-                                                 help="3DM-GX3-25 port (foot).")] = None,
-    head_imu: Annotated[str | None, typer.Option(
-        "--head-imu", help="3DM-GX3 port (head), or 'isense'.")] = None,
-    duration: Annotated[float | None, typer.Option(
-        "--duration", help="Seconds (default: until Ctrl-C).")] = None,
-    foot_rate: Annotated[float, typer.Option("--foot-rate",
-                                             help="Foot IMU rate, 1000/n Hz.")] = 1000.0,
+    laser: Annotated[
+        str | None, typer.Option("--laser", help="Hokuyo port, e.g. /dev/ttyACM0.")
+    ] = None,
+    foot_imu: Annotated[
+        str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port (foot).")
+    ] = None,
+    head_imu: Annotated[
+        str | None, typer.Option("--head-imu", help="3DM-GX3 port (head), or 'isense'.")
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option("--duration", help="Seconds (default: until Ctrl-C).")
+    ] = None,
+    foot_rate: Annotated[
+        float, typer.Option("--foot-rate", help="Foot IMU rate, 1000/n Hz.")
+    ] = 1000.0,
 ) -> None:
     """Record the live sensors into a ROS 2 bag: /scan, /imu/foot, /imu/head."""
     from freewalk.runtime.record import RecordConfig, record
@@ -38,18 +43,30 @@ def record_cmd(
         stop.set()
 
     # Ctrl-C and SIGTERM end the loop between messages, so no write is cut in half
-    handlers = ({sig: signal.signal(sig, on_term) for sig in (signal.SIGINT, signal.SIGTERM)}
-                if _main_thread() else {})
-    cfg = RecordConfig(out=out, laser=laser, foot_imu=foot_imu, head_imu=head_imu,
-                       duration_s=duration, foot_rate_hz=foot_rate)
+    handlers = (
+        {sig: signal.signal(sig, on_term) for sig in (signal.SIGINT, signal.SIGTERM)}
+        if _main_thread()
+        else {}
+    )
+    cfg = RecordConfig(
+        out=out,
+        laser=laser,
+        foot_imu=foot_imu,
+        head_imu=head_imu,
+        duration_s=duration,
+        foot_rate_hz=foot_rate,
+    )
     try:
         with progress("recording") as update:
             result = record(cfg, stop=stop, progress=update)
     finally:
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
-    rows: dict[str, object] = {"bag": str(result.out), "seconds": result.duration_s,
-                               "stopped by": result.stopped_by}
+    rows: dict[str, object] = {
+        "bag": str(result.out),
+        "seconds": result.duration_s,
+        "stopped by": result.stopped_by,
+    }
     rows.update({f"messages {k}": v for k, v in sorted(result.counts.items())})
     for name, stats in result.device_stats.items():
         dropped = {k: v for k, v in stats.items() if k != "packets" and v}
@@ -65,8 +82,10 @@ def _main_thread() -> bool:
 
 @app.command("devices")
 def devices_cmd(
-    port: Annotated[list[str] | None, typer.Option(
-        "--port", help="Also probe this path (e.g. an emulator's pty).")] = None,
+    port: Annotated[
+        list[str] | None,
+        typer.Option("--port", help="Also probe this path (e.g. an emulator's pty)."),
+    ] = None,
     timeout: Annotated[float, typer.Option("--timeout", help="Seconds per probe.")] = 0.25,
 ) -> None:
     """List the serial ports and what answers on each (Hokuyo SCIP 2.0, MicroStrain)."""
@@ -90,20 +109,33 @@ def devices_cmd(
 def emulate_cmd(
     device: Annotated[str, typer.Argument(help="hokuyo | microstrain")],
     room: Annotated[str, typer.Option("--room", help="Room the emulated Hokuyo scans.")] = "hive",
-    rate: Annotated[float | None, typer.Option(
-        "--rate", help="Hokuyo scans/s (40) or MicroStrain packets/s until the driver sets "
-        "its own (1000).")] = None,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            "--rate",
+            help="Hokuyo scans/s (40) or MicroStrain packets/s until the driver sets "
+            "its own (1000).",
+        ),
+    ] = None,
     baud: Annotated[int, typer.Option("--baud", help="The device's baud rate.")] = 115200,
-    link: Annotated[Path | None, typer.Option(
-        "--link", help="Also make this symlink to the pty (a stable path).")] = None,
+    link: Annotated[
+        Path | None,
+        typer.Option("--link", help="Also make this symlink to the pty (a stable path)."),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed")] = 0,
-    checksum_errors: Annotated[float, typer.Option("--checksum-errors",
-                                                   help="Per-packet rate.")] = 0.0,
+    checksum_errors: Annotated[
+        float, typer.Option("--checksum-errors", help="Per-packet rate.")
+    ] = 0.0,
     truncations: Annotated[float, typer.Option("--truncations", help="Per-packet rate.")] = 0.0,
     garbage: Annotated[float, typer.Option("--garbage", help="Per-packet rate.")] = 0.0,
-    walker: Annotated[str, typer.Option(
-        "--walker", help="MicroStrain motion: simple (our stance/swing walk) or sim "
-        "(freewalk.sim.gait's walking person).")] = "simple",
+    walker: Annotated[
+        str,
+        typer.Option(
+            "--walker",
+            help="MicroStrain motion: simple (our stance/swing walk) or sim "
+            "(freewalk.sim.gait's walking person).",
+        ),
+    ] = "simple",
 ) -> None:
     """Serve an emulated Hokuyo or MicroStrain on a pseudo-terminal until Ctrl-C."""
     from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
@@ -113,20 +145,22 @@ def emulate_cmd(
     if device == "hokuyo":
         from freewalk.sensors.emulators.hokuyo_emulator import HokuyoEmulator
 
-        em = HokuyoEmulator(room=room, baudrate=baud, link=link, faults=faults, seed=seed,
-                            rate_hz=rate or 40.0)
+        em = HokuyoEmulator(
+            room=room, baudrate=baud, link=link, faults=faults, seed=seed, rate_hz=rate or 40.0
+        )
     elif device == "microstrain":
         from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
 
-        em = MicrostrainEmulator(baudrate=baud, link=link, faults=faults, seed=seed,
-                                 walker=walker)
+        em = MicrostrainEmulator(baudrate=baud, link=link, faults=faults, seed=seed, walker=walker)
         if rate:
             em.decimation = max(1, round(1000.0 / rate))
     else:
         raise ConfigError(f"unknown device '{device}': choose hokuyo or microstrain")
     typer.echo(em.path, nl=True)
-    console.print(f"[dim]emulating a {device} on {em.path} ({baud} baud); Ctrl-C to stop[/dim]",
-                  highlight=False)
+    console.print(
+        f"[dim]emulating a {device} on {em.path} ({baud} baud); Ctrl-C to stop[/dim]",
+        highlight=False,
+    )
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     try:

@@ -88,8 +88,12 @@ def _blend(q_w: Quat, q_s: Quat, alpha: float) -> Quat:
     if q_w[0] * q_s[0] + q_w[1] * q_s[1] + q_w[2] * q_s[2] + q_w[3] * q_s[3] < 0.0:
         q_s = (-q_s[0], -q_s[1], -q_s[2], -q_s[3])
     b = 1.0 - alpha
-    r = (b * q_w[0] + alpha * q_s[0], b * q_w[1] + alpha * q_s[1],
-         b * q_w[2] + alpha * q_s[2], b * q_w[3] + alpha * q_s[3])
+    r = (
+        b * q_w[0] + alpha * q_s[0],
+        b * q_w[1] + alpha * q_s[1],
+        b * q_w[2] + alpha * q_s[2],
+        b * q_w[3] + alpha * q_s[3],
+    )
     n = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3])
     return (r[0] / n, r[1] / n, r[2] / n, r[3] / n)
 
@@ -98,8 +102,15 @@ def _finite(v: Vec3) -> bool:
     return math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])
 
 
-def _core(q: Quat | None, dt: float, a: Vec3, w: Vec3, m: Vec3 | None, in_stance: bool,
-          cfg: ComplementaryConfig) -> tuple[Quat | None, int]:
+def _core(
+    q: Quat | None,
+    dt: float,
+    a: Vec3,
+    w: Vec3,
+    m: Vec3 | None,
+    in_stance: bool,
+    cfg: ComplementaryConfig,
+) -> tuple[Quat | None, int]:
     """One step on floats; returns (q, event) with event 0 ok, 1 gap, 2 repeat, 3 bad."""
     if m is not None and (not cfg.use_mag or not _finite(m)):
         m = None
@@ -128,8 +139,12 @@ def initial_state() -> OrientationState:
     return OrientationState(q=np.full(4, np.nan), t_s=float("nan"))
 
 
-def complementary_step(state: OrientationState, sample: ImuSample, in_stance: bool,
-                       config: ComplementaryConfig = ComplementaryConfig()) -> OrientationState:
+def complementary_step(
+    state: OrientationState,
+    sample: ImuSample,
+    in_stance: bool,
+    config: ComplementaryConfig = ComplementaryConfig(),
+) -> OrientationState:
     """Advance the filter by one sample (pure: returns a new state)."""
     q = None if not np.isfinite(state.q[0]) else tuple(state.q.tolist())
     dt = sample.t_s - state.t_s if math.isfinite(state.t_s) else 0.0
@@ -140,8 +155,11 @@ def complementary_step(state: OrientationState, sample: ImuSample, in_stance: bo
     return OrientationState(
         q=np.full(4, np.nan) if q_new is None else np.array(q_new),
         t_s=max(sample.t_s, state.t_s) if math.isfinite(state.t_s) else sample.t_s,
-        n_samples=state.n_samples + 1, n_gaps=state.n_gaps + (ev == 1),
-        n_repeats=state.n_repeats + (ev == 2), n_bad=state.n_bad + (ev == 3))
+        n_samples=state.n_samples + 1,
+        n_gaps=state.n_gaps + (ev == 1),
+        n_repeats=state.n_repeats + (ev == 2),
+        n_bad=state.n_bad + (ev == 3),
+    )
 
 
 class ComplementaryFilter:
@@ -165,9 +183,15 @@ class ComplementaryFilter:
         t = sample.t_s
         dt = t - self._t if self._q is not None else 0.0
         m = None if sample.mag_t is None else tuple(sample.mag_t.tolist())
-        q, ev = _core(self._q, dt, tuple(sample.accel_m_s2.tolist()),
-                      tuple(sample.gyro_rad_s.tolist()), m, in_stance,
-                      self.config)
+        q, ev = _core(
+            self._q,
+            dt,
+            tuple(sample.accel_m_s2.tolist()),
+            tuple(sample.gyro_rad_s.tolist()),
+            m,
+            in_stance,
+            self.config,
+        )
         self._q = q
         if not t < self._t:
             self._t = t
@@ -178,8 +202,9 @@ class ComplementaryFilter:
         return q if q is not None else (math.nan, math.nan, math.nan, math.nan)
 
 
-def complementary_batch(imu: ImuSeries, stance: NDArray[np.bool_],
-                        config: ComplementaryConfig = ComplementaryConfig()) -> FloatArray:
+def complementary_batch(
+    imu: ImuSeries, stance: NDArray[np.bool_], config: ComplementaryConfig = ComplementaryConfig()
+) -> FloatArray:
     """The filter over a whole series; (N, 4) quaternions (NaN rows before the first fix)."""
     n = len(imu)
     if stance.shape != (n,):
@@ -194,8 +219,7 @@ def complementary_batch(imu: ImuSeries, stance: NDArray[np.bool_],
     t_prev = math.nan
     for i in range(n):
         dt = t[i] - t_prev if q is not None else 0.0
-        q, _ = _core(q, dt, acc[i], gyr[i], None if mag is None else mag[i],
-                     st[i], config)
+        q, _ = _core(q, dt, acc[i], gyr[i], None if mag is None else mag[i], st[i], config)
         if not t[i] < t_prev:
             t_prev = t[i]
         out[i] = q if q is not None else math.nan

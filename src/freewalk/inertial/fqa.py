@@ -64,8 +64,12 @@ def _mul(p: Quat, q: Quat) -> Quat:
     """Hamilton product on tuples (fast scalar path)."""
     w1, x1, y1, z1 = p
     w2, x2, y2, z2 = q
-    return (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
+    return (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
 
 
 def _rot(q: Quat, v: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -74,8 +78,11 @@ def _rot(q: Quat, v: tuple[float, float, float]) -> tuple[float, float, float]:
     vx, vy, vz = v
     # t = 2 (q_vec x v); v' = v + w t + q_vec x t
     tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
-    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
-            vz + w * tz + x * ty - y * tx)
+    return (
+        vx + w * tx + y * tz - z * ty,
+        vy + w * ty + z * tx - x * tz,
+        vz + w * tz + x * ty - y * tx,
+    )
 
 
 def _unit3(v: tuple[float, float, float]) -> tuple[float, float, float] | None:
@@ -99,8 +106,9 @@ def _tilt(a: tuple[float, float, float]) -> Quat:
     return (ce * cr, ce * sr, se * cr, -se * sr)
 
 
-def _yaw_from_mag(q_t: Quat, m: tuple[float, float, float],
-                  n_ref: tuple[float, float, float]) -> Quat | None:
+def _yaw_from_mag(
+    q_t: Quat, m: tuple[float, float, float], n_ref: tuple[float, float, float]
+) -> Quat | None:
     """q_a from the levelled magnetometer (eq. 33-38), or None if it has no horizontal part."""
     mx, my, _ = _rot(q_t, m)
     nm = math.hypot(mx, my)
@@ -125,9 +133,12 @@ def _yaw_from_prev(q_t: Quat, q_prev: Quat | None) -> Quat:
     return (s * d[0] / n, 0.0, 0.0, s * d[3] / n)
 
 
-def fqa_tuple(a: tuple[float, float, float], m: tuple[float, float, float] | None = None,
-              q_prev: Quat | None = None,
-              mag_ref: tuple[float, float, float] = MAG_NORTH_ENU) -> Quat | None:
+def fqa_tuple(
+    a: tuple[float, float, float],
+    m: tuple[float, float, float] | None = None,
+    q_prev: Quat | None = None,
+    mag_ref: tuple[float, float, float] = MAG_NORTH_ENU,
+) -> Quat | None:
     """FQA on plain floats (the streaming path); None when the accelerometer is unusable."""
     au = _unit3(a)
     if au is None:
@@ -150,8 +161,12 @@ def fqa_tuple(a: tuple[float, float, float], m: tuple[float, float, float] | Non
     return q
 
 
-def fqa(accel_m_s2: ArrayLike, mag_t: ArrayLike | None = None, q_prev: ArrayLike | None = None,
-        mag_ref: ArrayLike = MAG_NORTH_ENU) -> FloatArray:
+def fqa(
+    accel_m_s2: ArrayLike,
+    mag_t: ArrayLike | None = None,
+    q_prev: ArrayLike | None = None,
+    mag_ref: ArrayLike = MAG_NORTH_ENU,
+) -> FloatArray:
     """Orientation [w, x, y, z] of the FLU sensor in ENU from one accel (+ mag) sample.
 
     ``mag_ref`` is the reference field (any scale, ENU; only its horizontal part is
@@ -163,17 +178,20 @@ def fqa(accel_m_s2: ArrayLike, mag_t: ArrayLike | None = None, q_prev: ArrayLike
     m = None if mag_t is None else np.asarray(mag_t, dtype=float).reshape(3)
     qp = None if q_prev is None else np.asarray(q_prev, dtype=float).reshape(4)
     ref = np.asarray(mag_ref, dtype=float).reshape(3)
-    q = fqa_tuple((float(a[0]), float(a[1]), float(a[2])),
-                  None if m is None else (float(m[0]), float(m[1]), float(m[2])),
-                  None if qp is None else (float(qp[0]), float(qp[1]), float(qp[2]), float(qp[3])),
-                  (float(ref[0]), float(ref[1]), float(ref[2])))
+    q = fqa_tuple(
+        (float(a[0]), float(a[1]), float(a[2])),
+        None if m is None else (float(m[0]), float(m[1]), float(m[2])),
+        None if qp is None else (float(qp[0]), float(qp[1]), float(qp[2]), float(qp[3])),
+        (float(ref[0]), float(ref[1]), float(ref[2])),
+    )
     if q is None:
         raise ValueError("FQA needs a finite, non-zero accelerometer vector")
     return np.array(q)
 
 
-def fqa_batch(accel_m_s2: ArrayLike, mag_t: ArrayLike | None = None,
-              mag_ref: ArrayLike = MAG_NORTH_ENU) -> FloatArray:
+def fqa_batch(
+    accel_m_s2: ArrayLike, mag_t: ArrayLike | None = None, mag_ref: ArrayLike = MAG_NORTH_ENU
+) -> FloatArray:
     """FQA for every row of (N, 3) arrays (yaw 0 without magnetometer); (N, 4)."""
     a = np.asarray(accel_m_s2, dtype=float).reshape(-1, 3)
     m = None if mag_t is None else np.asarray(mag_t, dtype=float).reshape(-1, 3)

@@ -52,8 +52,10 @@ class GaitConfig:
     def validated(self) -> GaitConfig:
         rel = self.threshold_rad_s if self.release_rad_s is None else self.release_rad_s
         if not (self.threshold_rad_s > 0 and 0 < rel <= self.threshold_rad_s):
-            raise ConfigError(f"gait thresholds must satisfy 0 < release ({rel}) <= "
-                              f"threshold ({self.threshold_rad_s}) rad/s")
+            raise ConfigError(
+                f"gait thresholds must satisfy 0 < release ({rel}) <= "
+                f"threshold ({self.threshold_rad_s}) rad/s"
+            )
         if self.accel_tol_m_s2 is not None and not self.accel_tol_m_s2 > 0:
             raise ConfigError(f"accel_tol_m_s2 must be > 0, got {self.accel_tol_m_s2}")
         if not self.min_stance_s >= 0:
@@ -79,8 +81,10 @@ class GaitPhaseDetector:
         dev = 0.0
         if self.config.accel_tol_m_s2 is not None:
             a = sample.accel_m_s2
-            dev = abs(math.sqrt(float(a[0]) ** 2 + float(a[1]) ** 2 + float(a[2]) ** 2)
-                      - self.config.gravity_m_s2)
+            dev = abs(
+                math.sqrt(float(a[0]) ** 2 + float(a[1]) ** 2 + float(a[2]) ** 2)
+                - self.config.gravity_m_s2
+            )
         return self.update_rate(sample.t_s, math.hypot(float(g[0]), float(g[1])), dev)
 
     def update_rate(self, t_s: float, w_xy_rad_s: float, accel_dev_m_s2: float = 0.0) -> bool:
@@ -89,8 +93,7 @@ class GaitPhaseDetector:
         t = t_s if t_s > self._t else self._t  # never step back in time
         self._t = t
         tol = c.accel_tol_m_s2
-        if not w_xy_rad_s <= c.threshold_rad_s or (tol is not None
-                                                   and not accel_dev_m_s2 <= tol):
+        if not w_xy_rad_s <= c.threshold_rad_s or (tol is not None and not accel_dev_m_s2 <= tol):
             self._quiet = False  # NaN counts as motion
         elif w_xy_rad_s < c.release or (self._quiet and w_xy_rad_s <= c.threshold_rad_s):
             if not self._quiet or math.isnan(self._quiet_since):

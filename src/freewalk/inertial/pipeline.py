@@ -93,8 +93,9 @@ def detect(imu: ImuSeries, config: FootTrackConfig) -> NDArray[np.bool_]:
         return detect_stance(imu, config.gait)
     if config.detector == "shoe":
         return detect_zero_velocity(imu, config.shoe)
-    raise ConfigError(f"unknown stance detector {config.detector!r}; "
-                      f"choose one of {', '.join(DETECTORS)}")
+    raise ConfigError(
+        f"unknown stance detector {config.detector!r}; choose one of {', '.join(DETECTORS)}"
+    )
 
 
 def heading_offset(z: ZuptResult, min_stride_m: float = 0.3) -> float:
@@ -111,8 +112,9 @@ def heading_offset(z: ZuptResult, min_stride_m: float = 0.3) -> float:
     return float(np.angle(np.median(c.real) + 1j * np.median(c.imag)))
 
 
-def _orient_and_navigate(imu: ImuSeries, stance: NDArray[np.bool_],
-                         config: FootTrackConfig) -> tuple[FloatArray, ZuptResult]:
+def _orient_and_navigate(
+    imu: ImuSeries, stance: NDArray[np.bool_], config: FootTrackConfig
+) -> tuple[FloatArray, ZuptResult]:
     q = complementary_batch(imu, stance, config.filter)
     ok = np.all(np.isfinite(q), axis=1)
     if not np.any(ok):
@@ -121,8 +123,9 @@ def _orient_and_navigate(imu: ImuSeries, stance: NDArray[np.bool_],
     return q, zupt_navigate(imu, stance, q, config.zupt)
 
 
-def recover_stances(imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatArray,
-                    config: FootTrackConfig) -> tuple[NDArray[np.bool_], int]:
+def recover_stances(
+    imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatArray, config: FootTrackConfig
+) -> tuple[NDArray[np.bool_], int]:
     """Second pass: bare-rule quiet spells where the first-pass foot speed is low."""
     out = stance.copy()
     added = 0
@@ -141,8 +144,9 @@ def _quiet_spells(imu: ImuSeries, config: FootTrackConfig) -> NDArray[np.int64]:
     return stance_intervals(detect_stance(imu, bare))
 
 
-def split_long_swings(imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatArray,
-                      config: FootTrackConfig) -> tuple[NDArray[np.bool_], int]:
+def split_long_swings(
+    imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: FloatArray, config: FootTrackConfig
+) -> tuple[NDArray[np.bool_], int]:
     """Third pass, one round: one new stance in each swing longer than split_swing_s."""
     t = imu.t_s
     iv = stance_intervals(stance)
@@ -161,14 +165,17 @@ def split_long_swings(imu: ImuSeries, stance: NDArray[np.bool_], speed_m_s: Floa
     added = 0
     for j in long_sw:
         a, b = int(sw0[j]), int(sw1[j])
-        inside = ((cand[:, 0] >= a) & (cand[:, 1] <= b)
-                  & (t[cand[:, 0]] - t[a] >= config.split_edge_s)
-                  & (t[b] - t[cand[:, 1] - 1] >= config.split_edge_s))
+        inside = (
+            (cand[:, 0] >= a)
+            & (cand[:, 1] <= b)
+            & (t[cand[:, 0]] - t[a] >= config.split_edge_s)
+            & (t[b] - t[cand[:, 1] - 1] >= config.split_edge_s)
+        )
         if not inside.any():
             continue
         k = np.flatnonzero(inside)[int(np.argmin(mean_speed[inside]))]
         if mean_speed[k] < config.split_speed_ratio * float(np.median(speed_m_s[a:b])):
-            out[cand[k, 0]:cand[k, 1]] = True
+            out[cand[k, 0] : cand[k, 1]] = True
             added += 1
     return out, added
 
@@ -194,8 +201,13 @@ def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> F
                 break
             split += n_new
             q, z = _orient_and_navigate(imu, stance, config)
-    return FootTrack(stance, q, z, heading_offset(z),
-                     meta={**z.meta, "recovered_stances": added, "split_swings": split})
+    return FootTrack(
+        stance,
+        q,
+        z,
+        heading_offset(z),
+        meta={**z.meta, "recovered_stances": added, "split_swings": split},
+    )
 
 
 def _align_rotation(est: FloatArray, ref: FloatArray) -> float:
@@ -204,8 +216,9 @@ def _align_rotation(est: FloatArray, ref: FloatArray) -> float:
     return math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
 
 
-def footprint_error(track: FootTrack, footprints_m: FloatArray,
-                    stride_numbers: NDArray[np.int64]) -> dict[str, float | int]:
+def footprint_error(
+    track: FootTrack, footprints_m: FloatArray, stride_numbers: NDArray[np.int64]
+) -> dict[str, float | int]:
     """Footprint error: our k-th stance vs the footprint measured at stride k.
 
     Both tracks start at the origin (stride 0); ours is rotated about the origin
@@ -222,12 +235,18 @@ def footprint_error(track: FootTrack, footprints_m: FloatArray,
     rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
     err = np.linalg.norm(est @ rot.T - ref, axis=1)
     dist = float(np.sum(np.linalg.norm(np.diff(gt, axis=0), axis=1)))
-    return {"strides_truth": int(k.max()), "strides_detected": track.zupt.n_strides,
-            "footprints_compared": int(use.sum()), "distance_truth_m": dist,
-            "distance_est_m": track.zupt.distance_m,
-            "mean_error_m": float(err.mean()), "max_error_m": float(err.max()),
-            "end_error_m": float(err[-1]), "mean_error_pct": 100.0 * float(err.mean()) / dist,
-            "alignment_deg": math.degrees(a)}
+    return {
+        "strides_truth": int(k.max()),
+        "strides_detected": track.zupt.n_strides,
+        "footprints_compared": int(use.sum()),
+        "distance_truth_m": dist,
+        "distance_est_m": track.zupt.distance_m,
+        "mean_error_m": float(err.mean()),
+        "max_error_m": float(err.max()),
+        "end_error_m": float(err[-1]),
+        "mean_error_pct": 100.0 * float(err.mean()) / dist,
+        "alignment_deg": math.degrees(a),
+    }
 
 
 def loop_closure_error(track: FootTrack) -> dict[str, float]:
@@ -235,6 +254,9 @@ def loop_closure_error(track: FootTrack) -> dict[str, float]:
     p = track.zupt.positions_m
     end = float(np.linalg.norm(p[-1, :2] - p[0, :2]))
     dist = track.zupt.distance_m
-    return {"end_to_start_m": end, "path_length_m": dist,
-            "error_pct": 100.0 * end / dist if dist > 0 else float("nan"),
-            "vertical_end_m": float(p[-1, 2] - p[0, 2])}
+    return {
+        "end_to_start_m": end,
+        "path_length_m": dist,
+        "error_pct": 100.0 * end / dist if dist > 0 else float("nan"),
+        "vertical_end_m": float(p[-1, 2] - p[0, 2]),
+    }

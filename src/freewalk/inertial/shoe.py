@@ -54,8 +54,8 @@ def _statistic(acc_w: FloatArray, gyr_w: FloatArray, c: ShoeConfig) -> FloatArra
     abar = acc_w.mean(axis=-1)
     u = abar / np.linalg.norm(abar, axis=-1, keepdims=True)
     da = acc_w - c.gravity_m_s2 * u[..., None]
-    ta = np.sum(da * da, axis=(-2, -1)) / c.sigma_a_m_s2 ** 2
-    tw = np.sum(gyr_w * gyr_w, axis=(-2, -1)) / c.sigma_w_rad_s ** 2
+    ta = np.sum(da * da, axis=(-2, -1)) / c.sigma_a_m_s2**2
+    tw = np.sum(gyr_w * gyr_w, axis=(-2, -1)) / c.sigma_w_rad_s**2
     return np.asarray((ta + tw) / acc_w.shape[-1], dtype=float)
 
 

@@ -80,8 +80,9 @@ def _trapezoid_cumulative(y: FloatArray, dt: FloatArray) -> FloatArray:
     return np.vstack([np.zeros((1, y.shape[1])), np.cumsum(inc, axis=0)])
 
 
-def zupt_velocity(acc_w: FloatArray, t_s: FloatArray, stance: BoolArray, dt: FloatArray,
-                  dedrift: bool = True) -> FloatArray:
+def zupt_velocity(
+    acc_w: FloatArray, t_s: FloatArray, stance: BoolArray, dt: FloatArray, dedrift: bool = True
+) -> FloatArray:
     """Steps 3-4: velocity (N, 3) from world accelerations, zero in stance, de-drifted."""
     n = acc_w.shape[0]
     idx = np.arange(n)
@@ -101,8 +102,9 @@ def zupt_velocity(acc_w: FloatArray, t_s: FloatArray, stance: BoolArray, dt: Flo
     return v
 
 
-def zupt_navigate(imu: ImuSeries, stance: BoolArray, q: FloatArray,
-                  config: ZuptConfig = ZuptConfig()) -> ZuptResult:
+def zupt_navigate(
+    imu: ImuSeries, stance: BoolArray, q: FloatArray, config: ZuptConfig = ZuptConfig()
+) -> ZuptResult:
     """Dead-reckon the foot from its IMU, stance flags and orientation q (N, 4) (ENU <- FLU)."""
     n = len(imu)
     stance = np.asarray(stance, dtype=bool)
@@ -130,8 +132,14 @@ def zupt_navigate(imu: ImuSeries, stance: BoolArray, q: FloatArray,
     iv = stance_intervals(stance)
     mid = (iv[:, 0] + iv[:, 1] - 1) // 2 if len(iv) else np.zeros(0, dtype=np.int64)
     return ZuptResult(
-        t_s=t, positions_m=p, velocities_m_s=v, stance=stance, stance_intervals=iv,
+        t_s=t,
+        positions_m=p,
+        velocities_m_s=v,
+        stance=stance,
+        stance_intervals=iv,
         stride_t_s=t[iv[:, 0]] if len(iv) else np.zeros(0),
         stride_positions_m=p[iv[:, 0]] if len(iv) else np.zeros((0, 3)),
         stride_yaw_rad=q_to_euler(q[mid])[:, 2] if len(iv) else np.zeros(0),
-        gravity_m_s2=g, meta={"n_gaps": n_gaps, "n_bad_samples": int(bad.sum())})
+        gravity_m_s2=g,
+        meta={"n_gaps": n_gaps, "n_bad_samples": int(bad.sum())},
+    )

@@ -81,8 +81,9 @@ class FootConfig:
         if not self.yaw_rate_limit_deg_s > 0:
             raise ConfigError("foot.yaw_rate_limit_deg_s must be > 0")
         if self.swing_yaw not in ("start", "current"):
-            raise ConfigError(f"foot.swing_yaw must be 'start' or 'current', got "
-                              f"{self.swing_yaw!r}")
+            raise ConfigError(
+                f"foot.swing_yaw must be 'start' or 'current', got {self.swing_yaw!r}"
+            )
         if not 0.0 <= self.drift_learning_rate <= 1.0:
             raise ConfigError("foot.drift_learning_rate must be in [0, 1]")
         if not self.max_dt_s > 0:
@@ -108,7 +109,7 @@ class FootState(NamedTuple):
     y_m: float = 0.0
     n_steps: int = 0
     swing_yaw_rad: float = 0.0
-    drift_x: float = 0.0              # learned swing drift (m/s^2, user frame), optional
+    drift_x: float = 0.0  # learned swing drift (m/s^2, user frame), optional
     drift_y: float = 0.0
     t_swing_s: float = 0.0
 
@@ -125,8 +126,8 @@ def quat_yaw(q: Quat) -> float:
 
 def swing_signs(wx: float, wy: float, minor_axis_ratio: float) -> tuple[int, int, int]:
     """(sign_x, sign_y, direction) from the gyro at swing start (see module docstring)."""
-    sx = 1 if wy > 0.0 else -1            # forward <=> omega_y,FLU > 0
-    sy = -1 if wx > 0.0 else 1            # right (-y) <=> omega_x > 0
+    sx = 1 if wy > 0.0 else -1  # forward <=> omega_y,FLU > 0
+    sy = -1 if wx > 0.0 else 1  # right (-y) <=> omega_x > 0
     if abs(wy) >= abs(wx):
         direction = 1 if sx > 0 else 2
         if abs(wx) < minor_axis_ratio * abs(wy):
@@ -138,9 +139,15 @@ def swing_signs(wx: float, wy: float, minor_axis_ratio: float) -> tuple[int, int
     return sx, sy, direction
 
 
-def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
-              accel: tuple[float, float, float], dt: float, in_stance: bool,
-              cfg: FootConfig) -> FootState:
+def foot_step(
+    s: FootState,
+    q: Quat,
+    gyro: tuple[float, float, float],
+    accel: tuple[float, float, float],
+    dt: float,
+    in_stance: bool,
+    cfg: FootConfig,
+) -> FootState:
     """One foot sample; pure.  dt <= 0 or > max_dt_s integrates nothing (a gap)."""
     alpha = quat_yaw(q)
     if in_stance:
@@ -157,18 +164,36 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
             # optional: a swing must end at rest, so v_end / T estimates the drift left
             k = cfg.drift_learning_rate / s.t_swing_s
             bx, by = bx + k * s.vx, by + k * s.vy
-        return FootState(s.body_yaw_rad + dc, _wrap(ref), False, 0.0, 0.0, 0.0, 0.0,
-                         s.sign_x, s.sign_y, s.direction, s.x_m, s.y_m, s.n_steps, alpha,
-                         bx, by, 0.0)
+        return FootState(
+            s.body_yaw_rad + dc,
+            _wrap(ref),
+            False,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            s.sign_x,
+            s.sign_y,
+            s.direction,
+            s.x_m,
+            s.y_m,
+            s.n_steps,
+            alpha,
+            bx,
+            by,
+            0.0,
+        )
     if math.isnan(s.yaw_ref_rad):
-        return s            # no stance seen yet: a walk starts standing
+        return s  # no stance seen yet: a walk starts standing
     # eq. 5.1: horizontal rows of R(q) a_b (gravity is vertical)
     w, x, y, z = q
     fx, fy, fz = accel
-    anx = (1.0 - 2.0 * (y * y + z * z)) * fx + 2.0 * (x * y - w * z) * fy \
-        + 2.0 * (x * z + w * y) * fz
-    any_ = 2.0 * (x * y + w * z) * fx + (1.0 - 2.0 * (x * x + z * z)) * fy \
-        + 2.0 * (y * z - w * x) * fz
+    anx = (
+        (1.0 - 2.0 * (y * y + z * z)) * fx + 2.0 * (x * y - w * z) * fy + 2.0 * (x * z + w * y) * fz
+    )
+    any_ = (
+        2.0 * (x * y + w * z) * fx + (1.0 - 2.0 * (x * x + z * z)) * fy + 2.0 * (y * z - w * x) * fz
+    )
     # eq. 5.5-5.6: rotate by -alpha into the user's (forward, left) frame
     yaw = s.swing_yaw_rad if cfg.swing_yaw == "start" else alpha
     ca, sa = math.cos(yaw), math.sin(yaw)
@@ -176,9 +201,25 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
     al = -sa * anx + ca * any_
     if not s.in_swing:
         # swing start: velocity from rest; the direction is not known yet
-        s = FootState(s.body_yaw_rad, s.yaw_ref_rad, True, 0.0, 0.0, s.ax_prev, s.ay_prev,
-                      0, 0, 0, s.x_m, s.y_m, s.n_steps + 1, s.swing_yaw_rad, s.drift_x,
-                      s.drift_y, 0.0)
+        s = FootState(
+            s.body_yaw_rad,
+            s.yaw_ref_rad,
+            True,
+            0.0,
+            0.0,
+            s.ax_prev,
+            s.ay_prev,
+            0,
+            0,
+            0,
+            s.x_m,
+            s.y_m,
+            s.n_steps + 1,
+            s.swing_yaw_rad,
+            s.drift_x,
+            s.drift_y,
+            0.0,
+        )
     if s.direction == 0 and math.hypot(gyro[0], gyro[1]) >= cfg.sign_min_rate_rad_s:
         # the first clearly rotating swing sample: signs from the gyro (Fig. 60)
         sx, sy, direction = swing_signs(gyro[0], gyro[1], cfg.minor_axis_ratio)
@@ -197,6 +238,22 @@ def foot_step(s: FootState, q: Quat, gyro: tuple[float, float, float],
             dy = 0.0
     # into the virtual world by the virtual body's facing D
     cd, sd = math.cos(s.body_yaw_rad), math.sin(s.body_yaw_rad)
-    return FootState(s.body_yaw_rad, s.yaw_ref_rad, True, vx, vy, au, al, s.sign_x, s.sign_y,
-                     s.direction, s.x_m + cd * dx - sd * dy, s.y_m + sd * dx + cd * dy,
-                     s.n_steps, s.swing_yaw_rad, s.drift_x, s.drift_y, s.t_swing_s + dt)
+    return FootState(
+        s.body_yaw_rad,
+        s.yaw_ref_rad,
+        True,
+        vx,
+        vy,
+        au,
+        al,
+        s.sign_x,
+        s.sign_y,
+        s.direction,
+        s.x_m + cd * dx - sd * dy,
+        s.y_m + sd * dx + cd * dy,
+        s.n_steps,
+        s.swing_yaw_rad,
+        s.drift_x,
+        s.drift_y,
+        s.t_swing_s + dt,
+    )

@@ -61,11 +61,11 @@ class HeadConfig:
 
 class HeadState(NamedTuple):
     roll_rad: float = 0.0
-    pitch_rad: float = 0.0          # P, virtual
-    yaw_rel_rad: float = 0.0        # Y, virtual head yaw relative to the virtual body
+    pitch_rad: float = 0.0  # P, virtual
+    yaw_rel_rad: float = 0.0  # Y, virtual head yaw relative to the virtual body
     real_pitch_rad: float = math.nan
     real_yaw_rad: float = math.nan
-    yaw_offset_rad: float = math.nan   # boresight: real head yaw - foot yaw at first stance
+    yaw_offset_rad: float = math.nan  # boresight: real head yaw - foot yaw at first stance
 
 
 def quat_euler(q: Quat) -> tuple[float, float, float]:
@@ -86,9 +86,15 @@ def _clamp(v: float, lim: float) -> float:
     return lim if v > lim else (-lim if v < -lim else v)
 
 
-def head_step(s: HeadState, q: Quat, dt: float, d_body_yaw_rad: float,
-              foot_yaw_rad: float | None, in_stance: bool,
-              cfg: HeadConfig) -> tuple[HeadState, float]:
+def head_step(
+    s: HeadState,
+    q: Quat,
+    dt: float,
+    d_body_yaw_rad: float,
+    foot_yaw_rad: float | None,
+    in_stance: bool,
+    cfg: HeadConfig,
+) -> tuple[HeadState, float]:
     """One head sample; returns (state, body-yaw correction to add to D) - pure."""
     roll, beta, alpha = quat_euler(q)
     if math.isnan(s.real_yaw_rad):

@@ -54,8 +54,8 @@ class LocomotionConfig:
     gait: GaitConfig = field(default_factory=GaitConfig)
     orientation: ComplementaryConfig = field(default_factory=ComplementaryConfig)
     head_filter: ComplementaryConfig = field(
-        default_factory=lambda: ComplementaryConfig(gain_stance_per_s=0.5,
-                                                    gain_swing_per_s=0.5))
+        default_factory=lambda: ComplementaryConfig(gain_stance_per_s=0.5, gain_swing_per_s=0.5)
+    )
     foot_mount_yaw_deg: float = 0.0
 
 
@@ -98,17 +98,17 @@ class LocomotionInterface:
         self._head_ori = ComplementaryFilter(self.config.head_filter)
         m = math.radians(self.config.foot_mount_yaw_deg)
         self._mount: tuple[float, float] | None = (
-            None if self.config.foot_mount_yaw_deg == 0.0 else (math.cos(m), math.sin(m)))
+            None if self.config.foot_mount_yaw_deg == 0.0 else (math.cos(m), math.sin(m))
+        )
         self.foot_state = FootState()
         self.head_state = HeadState()
         self._in_stance = True
         self._foot_yaw: float | None = None
         self._t_foot = math.nan
         self._t_head = math.nan
-        self._yaw_at_head = 0.0          # D when the head was last updated
-        self._last = (0.0, 0.0, 0.0)     # x, y, D at the previous frame
-        self.counts = {"foot": 0, "head": 0, "foot_dropped": 0, "head_dropped": 0,
-                       "frames": 0}
+        self._yaw_at_head = 0.0  # D when the head was last updated
+        self._last = (0.0, 0.0, 0.0)  # x, y, D at the previous frame
+        self.counts = {"foot": 0, "head": 0, "foot_dropped": 0, "head_dropped": 0, "frames": 0}
 
     # ---- samples -------------------------------------------------------------------------
 
@@ -120,16 +120,28 @@ class LocomotionInterface:
         g = sample.gyro_rad_s
         in_stance = self._gait.update(sample)
         q = self._ori.update_tuple(sample, in_stance)
-        self.foot_core(sample.t_s, in_stance, q, (float(g[0]), float(g[1]), float(g[2])),
-                       (float(a[0]), float(a[1]), float(a[2])))
+        self.foot_core(
+            sample.t_s,
+            in_stance,
+            q,
+            (float(g[0]), float(g[1]), float(g[2])),
+            (float(a[0]), float(a[1]), float(a[2])),
+        )
 
-    def foot_core(self, t: float, in_stance: bool, q: Quat, gyro: tuple[float, float, float],
-                  accel: tuple[float, float, float]) -> None:
+    def foot_core(
+        self,
+        t: float,
+        in_stance: bool,
+        q: Quat,
+        gyro: tuple[float, float, float],
+        accel: tuple[float, float, float],
+    ) -> None:
         """The foot mechanism on a sample whose phase and orientation are known."""
         self.counts["foot"] += 1
         # one finiteness test for all: a NaN or an infinity anywhere makes the sum non-finite
-        if math.isnan(q[0]) or not math.isfinite(t + accel[0] + accel[1] + accel[2] + gyro[0]
-                                                 + gyro[1] + gyro[2]):
+        if math.isnan(q[0]) or not math.isfinite(
+            t + accel[0] + accel[1] + accel[2] + gyro[0] + gyro[1] + gyro[2]
+        ):
             self.counts["foot_dropped"] += 1
             return
         dt = t - self._t_foot if not math.isnan(self._t_foot) else 0.0
@@ -163,8 +175,9 @@ class LocomotionInterface:
         self._t_head = t
         fs = self.foot_state
         d_body = fs.body_yaw_rad - self._yaw_at_head
-        self.head_state, corr = head_step(self.head_state, q, dt, d_body, self._foot_yaw,
-                                          self._in_stance, self._hcfg)
+        self.head_state, corr = head_step(
+            self.head_state, q, dt, d_body, self._foot_yaw, self._in_stance, self._hcfg
+        )
         if corr != 0.0:
             self.foot_state = fs._replace(body_yaw_rad=fs.body_yaw_rad + corr)
         self._yaw_at_head = self.foot_state.body_yaw_rad
@@ -181,16 +194,27 @@ class LocomotionInterface:
         self._last = (fs.x_m, fs.y_m, d)
         self.counts["frames"] += 1
         return LocomotionFrame(
-            t_s=float(t_s), delta_world_xy_m=(dx, dy), delta_body_xy_m=(c * dx + s * dy,
-                                                                        -s * dx + c * dy),
-            body_yaw_rad=d, body_yaw_delta_rad=d - d0, head_roll_rad=hs.roll_rad,
-            head_pitch_rad=hs.pitch_rad, head_yaw_rel_body_rad=hs.yaw_rel_rad,
-            in_stance=self._in_stance, step_direction=DIRECTIONS[fs.direction],
-            n_steps=fs.n_steps, position_xy_m=(fs.x_m, fs.y_m))
+            t_s=float(t_s),
+            delta_world_xy_m=(dx, dy),
+            delta_body_xy_m=(c * dx + s * dy, -s * dx + c * dy),
+            body_yaw_rad=d,
+            body_yaw_delta_rad=d - d0,
+            head_roll_rad=hs.roll_rad,
+            head_pitch_rad=hs.pitch_rad,
+            head_yaw_rel_body_rad=hs.yaw_rel_rad,
+            in_stance=self._in_stance,
+            step_direction=DIRECTIONS[fs.direction],
+            n_steps=fs.n_steps,
+            position_xy_m=(fs.x_m, fs.y_m),
+        )
 
 
-def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: ArrayLike,
-                   config: LocomotionConfig | None = None) -> list[LocomotionFrame]:
+def run_locomotion(
+    foot: ImuSeries,
+    head: ImuSeries | None,
+    frame_times_s: ArrayLike,
+    config: LocomotionConfig | None = None,
+) -> list[LocomotionFrame]:
     """The batch helper: both series in time order, one frame per frame time.
 
     At each frame time every sample with t <= frame time has been fed (foot before head
@@ -213,13 +237,16 @@ def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: Array
     acc, gyr, st = foot.accel_m_s2.tolist(), foot.gyro_rad_s.tolist(), stance.tolist()
     q_head: list[list[float]] = []
     if head is not None and len(head):
-        q_head = (head.quaternion.tolist() if head.quaternion is not None else
-                  complementary_batch(head, np.zeros(len(head), dtype=bool),
-                                      cfg.head_filter).tolist())
+        q_head = (
+            head.quaternion.tolist()
+            if head.quaternion is not None
+            else complementary_batch(
+                head, np.zeros(len(head), dtype=bool), cfg.head_filter
+            ).tolist()
+        )
     # a non-finite time sorts first; the mechanisms then drop and count it
     tf = [t if math.isfinite(t) else -math.inf for t in foot.t_s.tolist()]
-    th = [] if head is None else [t if math.isfinite(t) else -math.inf
-                                  for t in head.t_s.tolist()]
+    th = [] if head is None else [t if math.isfinite(t) else -math.inf for t in head.t_s.tolist()]
     raw_tf, raw_th = foot.t_s.tolist(), [] if head is None else head.t_s.tolist()
     i = j = 0
     nf, nh = len(tf), len(th)
@@ -231,8 +258,7 @@ def run_locomotion(foot: ImuSeries, head: ImuSeries | None, frame_times_s: Array
             if (a if a < b else b) > t:
                 break
             if a <= b:
-                loco.foot_core(raw_tf[i], st[i], tuple(q_foot[i]), tuple(gyr[i]),
-                               tuple(acc[i]))
+                loco.foot_core(raw_tf[i], st[i], tuple(q_foot[i]), tuple(gyr[i]), tuple(acc[i]))
                 i += 1
             else:
                 loco.head_core(raw_th[j], tuple(q_head[j]))  # type: ignore[arg-type]
@@ -252,12 +278,23 @@ def _rot_z(v: NDArray[np.float64], cs: tuple[float, float]) -> NDArray[np.float6
 
 def _remount(sample: ImuSample, cs: tuple[float, float]) -> ImuSample:
     """The sample in the foot's frame (sensor vectors rotated by the mounting yaw)."""
-    return ImuSample(sample.t_s, _rot_z(sample.accel_m_s2, cs), _rot_z(sample.gyro_rad_s, cs),
-                     None if sample.mag_t is None else _rot_z(sample.mag_t, cs), None,
-                     sample.frame_id)
+    return ImuSample(
+        sample.t_s,
+        _rot_z(sample.accel_m_s2, cs),
+        _rot_z(sample.gyro_rad_s, cs),
+        None if sample.mag_t is None else _rot_z(sample.mag_t, cs),
+        None,
+        sample.frame_id,
+    )
 
 
 def _remount_series(imu: ImuSeries, cs: tuple[float, float]) -> ImuSeries:
-    return ImuSeries(imu.t_s, _rot_z(imu.accel_m_s2, cs), _rot_z(imu.gyro_rad_s, cs),
-                     None if imu.mag_t is None else _rot_z(imu.mag_t, cs), None, imu.frame_id,
-                     imu.meta)
+    return ImuSeries(
+        imu.t_s,
+        _rot_z(imu.accel_m_s2, cs),
+        _rot_z(imu.gyro_rad_s, cs),
+        None if imu.mag_t is None else _rot_z(imu.mag_t, cs),
+        None,
+        imu.frame_id,
+        imu.meta,
+    )

@@ -54,8 +54,9 @@ def _lines(path: Path) -> Iterator[tuple[int, str]]:
             text = io.TextIOWrapper(raw, encoding="utf-8", errors="replace")
             yield from enumerate(text, start=1)
     except (OSError, EOFError, gzip.BadGzipFile) as exc:
-        raise FormatError(f"cannot read the log: {exc} (truncated or not a CARMEN log?)",
-                          path=path) from exc
+        raise FormatError(
+            f"cannot read the log: {exc} (truncated or not a CARMEN log?)", path=path
+        ) from exc
 
 
 def _floats(tokens: list[str], path: Path, line: int, what: str) -> list[float]:
@@ -69,8 +70,9 @@ def _count(token: str, path: Path, line: int, what: str) -> int:
     try:
         n = int(token)
     except ValueError as exc:
-        raise FormatError(f"{what}: the beam count {token!r} is not an integer",
-                          path=path, line=line) from exc
+        raise FormatError(
+            f"{what}: the beam count {token!r} is not an integer", path=path, line=line
+        ) from exc
     if n <= 0 or n > 100_000:
         raise FormatError(f"{what}: implausible beam count {n}", path=path, line=line)
     return n
@@ -90,23 +92,34 @@ def _ranges(values: list[float], max_range_m: float) -> np.ndarray:
     return r
 
 
-def _parse_flaser(tok: list[str], path: Path, line: int,
-                  max_range_m: float) -> tuple[LaserScan, list[float]]:
+def _parse_flaser(
+    tok: list[str], path: Path, line: int, max_range_m: float
+) -> tuple[LaserScan, list[float]]:
     if len(tok) < 2:
         raise FormatError("FLASER line without a beam count", path=path, line=line)
     n = _count(tok[1], path, line, "FLASER")
     if len(tok) != 2 + n + 6 + 3:
-        raise FormatError(f"FLASER says {n} beams but the line has {len(tok) - 2} fields "
-                          f"after the count (expected {n} ranges + 6 pose values + "
-                          f"ipc_timestamp host logger_timestamp = {n + 9})",
-                          path=path, line=line)
-    vals = _floats(tok[2:2 + n + 6], path, line, "FLASER")
-    t = _timestamp(tok[2 + n + 6:], path, line)
+        raise FormatError(
+            f"FLASER says {n} beams but the line has {len(tok) - 2} fields "
+            f"after the count (expected {n} ranges + 6 pose values + "
+            f"ipc_timestamp host logger_timestamp = {n + 9})",
+            path=path,
+            line=line,
+        )
+    vals = _floats(tok[2 : 2 + n + 6], path, line, "FLASER")
+    t = _timestamp(tok[2 + n + 6 :], path, line)
     a0, da = flaser_angles(n)
-    scan = LaserScan(t_s=t, angle_min_rad=a0, angle_increment_rad=da,
-                     ranges_m=_ranges(vals[:n], max_range_m), range_min_m=0.0,
-                     range_max_m=max_range_m, scan_time_s=0.0, frame_id="laser")
-    return scan, vals[n:n + 3]
+    scan = LaserScan(
+        t_s=t,
+        angle_min_rad=a0,
+        angle_increment_rad=da,
+        ranges_m=_ranges(vals[:n], max_range_m),
+        range_min_m=0.0,
+        range_max_m=max_range_m,
+        scan_time_s=0.0,
+        frame_id="laser",
+    )
+    return scan, vals[n : n + 3]
 
 
 def _parse_robotlaser(tok: list[str], path: Path, line: int) -> tuple[LaserScan, list[float]]:
@@ -116,27 +129,36 @@ def _parse_robotlaser(tok: list[str], path: Path, line: int) -> tuple[LaserScan,
     start, _fov, res, max_range = head[0], head[1], head[2], head[3]
     n = _count(tok[8], path, line, "ROBOTLASER1")
     if len(tok) < 9 + n + 1:
-        raise FormatError(f"ROBOTLASER1 says {n} beams but the line is shorter",
-                          path=path, line=line)
-    ranges = _floats(tok[9:9 + n], path, line, "ROBOTLASER1")
+        raise FormatError(
+            f"ROBOTLASER1 says {n} beams but the line is shorter", path=path, line=line
+        )
+    ranges = _floats(tok[9 : 9 + n], path, line, "ROBOTLASER1")
     m = _count(tok[9 + n], path, line, "ROBOTLASER1 remissions") if tok[9 + n] != "0" else 0
-    rest = tok[10 + n + m:]
+    rest = tok[10 + n + m :]
     if len(rest) < 12 + 1:
-        raise FormatError("ROBOTLASER1 line ends before its poses and timestamps",
-                          path=path, line=line)
+        raise FormatError(
+            "ROBOTLASER1 line ends before its poses and timestamps", path=path, line=line
+        )
     poses = _floats(rest[:6], path, line, "ROBOTLASER1")
     t = _timestamp(rest[11:], path, line)
     max_r = max_range if max_range > 0 else DEFAULT_MAX_RANGE_M
-    scan = LaserScan(t_s=t, angle_min_rad=start, angle_increment_rad=res,
-                     ranges_m=_ranges(ranges, max_r), range_min_m=0.0, range_max_m=max_r,
-                     scan_time_s=0.0, frame_id="laser")
+    scan = LaserScan(
+        t_s=t,
+        angle_min_rad=start,
+        angle_increment_rad=res,
+        ranges_m=_ranges(ranges, max_r),
+        range_min_m=0.0,
+        range_max_m=max_r,
+        scan_time_s=0.0,
+        frame_id="laser",
+    )
     # the laser's own pose is logged: no offset needs to be applied (flagged by None z)
     return scan, [*poses[:3], math.nan]
 
 
 def _timestamp(tail: list[str], path: Path, line: int) -> float:
     """The logger timestamp (last field) or, failing that, the ipc timestamp (first)."""
-    for tok in (tail[-1:] + tail[:1]):
+    for tok in tail[-1:] + tail[:1]:
         try:
             v = float(tok)
         except ValueError:
@@ -179,18 +201,28 @@ def read_carmen(path: str | Path, topic: str | None = None) -> LaserLog:
     if note:
         scans = [_with_time(s, float(t)) for s, t in zip(scans, t_s, strict=True)]
     gt = _ground_truth(t_s, poses, offset_m)
-    meta: dict[str, object] = {"format": "carmen", "laser_offset_m": offset_m,
-                               "max_range_m": max_range_m, "n_scans": len(scans),
-                               "timestamps": note or "logger"}
+    meta: dict[str, object] = {
+        "format": "carmen",
+        "laser_offset_m": offset_m,
+        "max_range_m": max_range_m,
+        "n_scans": len(scans),
+        "timestamps": note or "logger",
+    }
     return LaserLog(scans=scans, source=str(p), ground_truth=gt, meta=meta)
 
 
 def _with_time(s: LaserScan, t: float) -> LaserScan:
-    return LaserScan(t_s=t, angle_min_rad=s.angle_min_rad,
-                     angle_increment_rad=s.angle_increment_rad, ranges_m=s.ranges_m,
-                     range_min_m=s.range_min_m, range_max_m=s.range_max_m,
-                     time_increment_s=s.time_increment_s, scan_time_s=s.scan_time_s,
-                     frame_id=s.frame_id)
+    return LaserScan(
+        t_s=t,
+        angle_min_rad=s.angle_min_rad,
+        angle_increment_rad=s.angle_increment_rad,
+        ranges_m=s.ranges_m,
+        range_min_m=s.range_min_m,
+        range_max_m=s.range_max_m,
+        time_increment_s=s.time_increment_s,
+        scan_time_s=s.scan_time_s,
+        frame_id=s.frame_id,
+    )
 
 
 def _monotonic_times(t: np.ndarray) -> tuple[np.ndarray, str]:
@@ -201,7 +233,8 @@ def _monotonic_times(t: np.ndarray) -> tuple[np.ndarray, str]:
     dt = span / (len(t) - 1) if span > 0 else 1.0
     return t[0] + dt * np.arange(len(t)), (
         f"synthesized: the log's timestamps are not strictly increasing; evenly spaced "
-        f"every {dt:.6g} s from the first")
+        f"every {dt:.6g} s from the first"
+    )
 
 
 def _ground_truth(t_s: np.ndarray, poses: list[list[float]], offset_m: float) -> Trajectory2D:
@@ -209,23 +242,38 @@ def _ground_truth(t_s: np.ndarray, poses: list[list[float]], offset_m: float) ->
     for i, pose in enumerate(poses):
         T_world_robot = np.asarray(pose[:3], dtype=float)
         is_laser_pose = len(pose) == 4  # ROBOTLASER1 logs the laser pose itself
-        out[i] = T_world_robot if is_laser_pose else se2_compose(
-            T_world_robot, np.array([offset_m, 0.0, 0.0]))
-    return Trajectory2D(t_s=np.asarray(t_s, dtype=float), poses=out, frame="world",
-                        child_frame="laser", meta={"source": "corrected poses"})
+        out[i] = (
+            T_world_robot
+            if is_laser_pose
+            else se2_compose(T_world_robot, np.array([offset_m, 0.0, 0.0]))
+        )
+    return Trajectory2D(
+        t_s=np.asarray(t_s, dtype=float),
+        poses=out,
+        frame="world",
+        child_frame="laser",
+        meta={"source": "corrected poses"},
+    )
 
 
-def write_carmen(path: str | Path, scans: list[LaserScan],
-                 T_world_laser: np.ndarray | None = None, host: str = "freewalk") -> None:
+def write_carmen(
+    path: str | Path,
+    scans: list[LaserScan],
+    T_world_laser: np.ndarray | None = None,
+    host: str = "freewalk",
+) -> None:
     """Write scans as FLASER lines (180-degree scans; no return -> the maximum range)."""
     poses = np.zeros((len(scans), 3)) if T_world_laser is None else np.asarray(T_world_laser)
     if poses.shape != (len(scans), 3):
-        raise InputError(f"need one pose per scan, got {poses.shape} for {len(scans)} scans",
-                         path=path)
+        raise InputError(
+            f"need one pose per scan, got {poses.shape} for {len(scans)} scans", path=path
+        )
     max_r = max((s.range_max_m for s in scans), default=DEFAULT_MAX_RANGE_M)
-    out = ["# message formats defined: PARAM FLASER",
-           "PARAM robot_frontlaser_offset 0.0 nohost 0",
-           f"PARAM robot_front_laser_max {max_r:.6g} nohost 0"]
+    out = [
+        "# message formats defined: PARAM FLASER",
+        "PARAM robot_frontlaser_offset 0.0 nohost 0",
+        f"PARAM robot_front_laser_max {max_r:.6g} nohost 0",
+    ]
     for s, (x, y, th) in zip(scans, poses, strict=True):
         r = np.where(np.isposinf(s.ranges_m), max_r, s.ranges_m)
         r = np.where(np.isfinite(r), r, 0.0)

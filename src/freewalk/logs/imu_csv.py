@@ -90,15 +90,20 @@ def clean_timeline(t_s: FloatArray, values: FloatArray) -> tuple[NDArray[np.bool
     repeat = finite & (tf == prev_max)
     back = finite & (tf < prev_max)
     keep = finite & ~repeat & ~back
-    return keep, {"rows": int(n), "nan_rows": int((~finite).sum()),
-                  "repeated_timestamps": int(repeat.sum()), "non_monotonic": int(back.sum())}
+    return keep, {
+        "rows": int(n),
+        "nan_rows": int((~finite).sum()),
+        "repeated_timestamps": int(repeat.sum()),
+        "non_monotonic": int(back.sum()),
+    }
 
 
 MAX_DROPPED_SHARE = 0.1  # more bad rows than this: the file is rejected, not repaired
 
 
-def checked_timeline(table: Table, t_s: FloatArray, values: FloatArray,
-                     path: Path) -> tuple[NDArray[np.bool_], dict[str, int], float]:
+def checked_timeline(
+    table: Table, t_s: FloatArray, values: FloatArray, path: Path
+) -> tuple[NDArray[np.bool_], dict[str, int], float]:
     """clean_timeline, then reject a file with too many bad rows; also counts gaps.
 
     Returns (rows to keep, counts, the longest time step in s of the kept rows).
@@ -107,8 +112,12 @@ def checked_timeline(table: Table, t_s: FloatArray, values: FloatArray,
     dropped = int((~keep).sum())
     if dropped > MAX_DROPPED_SHARE * len(t_s):
         first = int(table.lines[int(np.flatnonzero(~keep)[0])])
-        raise FormatError(f"{dropped} of {len(t_s)} rows have NaN, repeated or backward "
-                          "timestamps (first at this line)", path=path, line=first)
+        raise FormatError(
+            f"{dropped} of {len(t_s)} rows have NaN, repeated or backward "
+            "timestamps (first at this line)",
+            path=path,
+            line=first,
+        )
     gaps, longest = count_gaps(t_s[keep])
     counts.update(truncated_last_line=table.counts["truncated_last_line"], gaps=gaps)
     return keep, counts, longest

@@ -77,15 +77,18 @@ def read_footprints(mat_path: Path) -> dict[str, object]:
     except (ValueError, OSError, NotImplementedError) as exc:
         raise FormatError(f"cannot read the footprint file ({exc})", path=mat_path) from exc
     if "GCP_meters" not in m or "GCP_stride_numbers" not in m:
-        raise FormatError("no GCP_meters / GCP_stride_numbers in the footprint file",
-                          path=mat_path)
+        raise FormatError("no GCP_meters / GCP_stride_numbers in the footprint file", path=mat_path)
     xy = np.asarray(m["GCP_meters"], dtype=float).reshape(-1, 2)
     k = np.asarray(m["GCP_stride_numbers"]).ravel().astype(np.int64)
     if k.shape[0] != xy.shape[0]:
-        raise FormatError(f"{xy.shape[0]} footprints but {k.shape[0]} stride numbers",
-                          path=mat_path)
-    out: dict[str, object] = {"footprints_m": xy, "footprint_strides": k,
-                              "footprints_file": str(mat_path)}
+        raise FormatError(
+            f"{xy.shape[0]} footprints but {k.shape[0]} stride numbers", path=mat_path
+        )
+    out: dict[str, object] = {
+        "footprints_m": xy,
+        "footprint_strides": k,
+        "footprints_file": str(mat_path),
+    }
     if "numberOfStrides" in m:
         out["n_strides_truth"] = int(np.asarray(m["numberOfStrides"]).ravel()[0])
     return out
@@ -108,19 +111,29 @@ def read_sensorconnect(path: str | Path, topic: str | None = None) -> ImuLog:
     vals = np.hstack([acc, gyr] + ([mag] if mag is not None else []))
     keep, counts, longest = checked_timeline(table, t, vals, p)
     t, acc, gyr = t[keep], acc[keep], gyr[keep]
-    counts.update(saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
-                  saturated_gyro=count_saturated(gyr, GYRO_RANGE_RAD_S))
+    counts.update(
+        saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
+        saturated_gyro=count_saturated(gyr, GYRO_RANGE_RAD_S),
+    )
     quat = None
     if has_rpy:
         rpy = np.column_stack([table.column(c) for c in ("roll", "pitch", "yaw")])[keep]
         if np.all(np.isfinite(rpy)):
             quat = quaternion_enu_flu_from_euler_ned_frd(rpy)
     imu = ImuSeries(
-        t_s=t, accel_m_s2=_frd_to_flu(acc) * G0_M_S2, gyro_rad_s=_frd_to_flu(gyr),
-        mag_t=None if mag is None else _frd_to_flu(mag[keep]) * GAUSS_T, quaternion=quat,
-        frame_id="foot_imu")
+        t_s=t,
+        accel_m_s2=_frd_to_flu(acc) * G0_M_S2,
+        gyro_rad_s=_frd_to_flu(gyr),
+        mag_t=None if mag is None else _frd_to_flu(mag[keep]) * GAUSS_T,
+        quaternion=quat,
+        frame_id="foot_imu",
+    )
     stem = p.name[: -len(".csv.gz")] if p.name.endswith(".csv.gz") else p.stem
-    meta: dict[str, object] = {"counts": counts, "longest_step_s": longest,
-                               "rate_hz": imu.rate_hz, "device_frame": "FRD"}
+    meta: dict[str, object] = {
+        "counts": counts,
+        "longest_step_s": longest,
+        "rate_hz": imu.rate_hz,
+        "device_frame": "FRD",
+    }
     meta.update(read_footprints(p.with_name(stem + ".mat")))
     return ImuLog(imu=imu, source=str(p), format="sensorconnect", meta=meta)

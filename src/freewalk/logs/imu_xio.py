@@ -59,14 +59,24 @@ def read_xio(path: str | Path, topic: str | None = None) -> ImuLog:
     mag = np.column_stack([table.column(c) for c in MAG]) if has_mag else None
     keep, counts, longest = checked_timeline(table, t, np.hstack([gyr, acc]), p)
     t, gyr, acc = t[keep], gyr[keep], acc[keep]
-    counts.update(saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
-                  saturated_gyro=count_saturated(gyr, GYRO_RANGE_DEG_S))
+    counts.update(
+        saturated_accel=count_saturated(acc, ACCEL_RANGE_G),
+        saturated_gyro=count_saturated(gyr, GYRO_RANGE_DEG_S),
+    )
     mag_t = None
     if mag is not None and np.all(np.isfinite(mag[keep])):
         mag_t = mag[keep] * 1e-6
-    imu = ImuSeries(t_s=t, accel_m_s2=acc * G0_M_S2, gyro_rad_s=np.radians(gyr), mag_t=mag_t,
-                    frame_id="foot_imu")
-    meta: dict[str, object] = {"counts": counts, "longest_step_s": longest,
-                               "rate_hz": imu.rate_hz, "device_frame": "FLU"}
+    imu = ImuSeries(
+        t_s=t,
+        accel_m_s2=acc * G0_M_S2,
+        gyro_rad_s=np.radians(gyr),
+        mag_t=mag_t,
+        frame_id="foot_imu",
+    )
+    meta: dict[str, object] = {
+        "counts": counts,
+        "longest_step_s": longest,
+        "rate_hz": imu.rate_hz,
+        "device_frame": "FLU",
+    }
     return ImuLog(imu=imu, source=str(p), format="xio", meta=meta)
-

@@ -43,11 +43,15 @@ def _plain(value: object) -> object:
 
 def map_to_json(line_map: LineMap) -> str:
     """The JSON text of a map (6 decimals: micrometres)."""
-    doc = {"format": FORMAT, "version": VERSION, "frame": line_map.frame,
-           "units": line_map.units,
-           "segments": np.round(line_map.segments, 6).tolist(),
-           "points": None if line_map.points is None else np.round(line_map.points, 6).tolist(),
-           "provenance": _plain(line_map.provenance)}
+    doc = {
+        "format": FORMAT,
+        "version": VERSION,
+        "frame": line_map.frame,
+        "units": line_map.units,
+        "segments": np.round(line_map.segments, 6).tolist(),
+        "points": None if line_map.points is None else np.round(line_map.points, 6).tolist(),
+        "provenance": _plain(line_map.provenance),
+    }
     return json.dumps(doc, separators=(",", ":"))
 
 
@@ -62,11 +66,13 @@ def _array(doc: dict[str, Any], key: str, width: int, path: Path) -> np.ndarray:
         raise MapError(f"'{key}' must be a list of [{width} numbers] rows", path=path)
     out = np.empty((len(rows), width))
     for i, row in enumerate(rows):
-        ok = (isinstance(row, list) and len(row) == width
-              and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row))
+        ok = (
+            isinstance(row, list)
+            and len(row) == width
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+        )
         if not ok or not all(math.isfinite(v) for v in row):
-            raise MapError(f"{key}[{i}] must be {width} finite numbers, got {row!r:.60}",
-                           path=path)
+            raise MapError(f"{key}[{i}] must be {width} finite numbers, got {row!r:.60}", path=path)
         out[i] = row
     return out
 
@@ -77,13 +83,15 @@ def map_from_json(text: str, path: str | Path = "<map>") -> LineMap:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise MapError(f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})",
-                       path=p, line=exc.lineno) from exc
+        raise MapError(
+            f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})", path=p, line=exc.lineno
+        ) from exc
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise MapError(f"not a freewalk map (expected \"format\": \"{FORMAT}\")", path=p)
+        raise MapError(f'not a freewalk map (expected "format": "{FORMAT}")', path=p)
     if doc.get("version") != VERSION:
-        raise MapError(f"unsupported map version {doc.get('version')!r} (expected {VERSION})",
-                       path=p)
+        raise MapError(
+            f"unsupported map version {doc.get('version')!r} (expected {VERSION})", path=p
+        )
     if doc.get("units", "m") != "m":
         raise MapError(f"units must be 'm', not {doc.get('units')!r}", path=p)
     frame = doc.get("frame", "map")

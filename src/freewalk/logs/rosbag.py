@@ -41,10 +41,18 @@ from freewalk.sensors.messages import ImuSample, ImuSeries, LaserScan
 log = get_logger(__name__)
 BagObject = LaserScan | ImuSample | TfSample | PoseSample | dict[str, object] | str
 BagItem = tuple[str, float, BagObject]
-REPAIR_HINT = ("repair it with `rosbag reindex FILE` (ROS 1) or `ros2 bag reindex FOLDER` "
-               "(ROS 2), or re-record it")
-KNOWN_TYPES = {codec.SCAN_TYPE, codec.IMU_TYPE, codec.MAG_TYPE, codec.TF_TYPE,
-               codec.POSE_TYPE, codec.STRING_TYPE}
+REPAIR_HINT = (
+    "repair it with `rosbag reindex FILE` (ROS 1) or `ros2 bag reindex FOLDER` "
+    "(ROS 2), or re-record it"
+)
+KNOWN_TYPES = {
+    codec.SCAN_TYPE,
+    codec.IMU_TYPE,
+    codec.MAG_TYPE,
+    codec.TF_TYPE,
+    codec.POSE_TYPE,
+    codec.STRING_TYPE,
+}
 
 # --------------------------------------------------------------------------- raw messages
 RawMsg = tuple[str, str, int, Any]  # topic, msgtype, log time ns, deserialized message
@@ -79,8 +87,10 @@ def _raw_scan(path: Path) -> RawBag:
         return scan_ros1(path)
     files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
     if not files or any(f.suffix != ".mcap" for f in files):
-        raise FormatError("rosbags cannot read this bag and it holds no MCAP file to scan; "
-                          + REPAIR_HINT, path=path)
+        raise FormatError(
+            "rosbags cannot read this bag and it holds no MCAP file to scan; " + REPAIR_HINT,
+            path=path,
+        )
     merged = RawBag()
     for i, f in enumerate(files):  # connection ids are per file: offset them apart
         part, base = scan_mcap(f), 100_000 * i
@@ -109,27 +119,42 @@ def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
         msgs = list(_iter_anyreader(p))
         return iter(msgs), {"reader": "rosbags"}
     except Exception as first:  # rosbags raises many types here (even AssertionError)
-        reason = (f"{type(first).__name__}: {first}" if str(first)
-                  else f"{type(first).__name__} in rosbags' indexed reader")
+        reason = (
+            f"{type(first).__name__}: {first}"
+            if str(first)
+            else f"{type(first).__name__} in rosbags' indexed reader"
+        )
     try:
         bag = _raw_scan(p)
     except FormatError:
         raise
     except Exception as exc:  # a file broken beyond the record structure
-        raise FormatError(f"unreadable bag ({reason}; a linear scan failed too: {exc}); "
-                          + REPAIR_HINT, path=path) from None
+        raise FormatError(
+            f"unreadable bag ({reason}; a linear scan failed too: {exc}); " + REPAIR_HINT, path=path
+        ) from None
     if not bag.messages:
-        raise FormatError(f"unreadable bag ({reason}) and a linear scan found no messages; "
-                          + REPAIR_HINT, path=path)
+        raise FormatError(
+            f"unreadable bag ({reason}) and a linear scan found no messages; " + REPAIR_HINT,
+            path=path,
+        )
     if bag.bad_index_records:
-        reason = (f"its index is malformed: {bag.bad_index_records} index records with a wrong "
-                  f"length; {REPAIR_HINT}")
-    log.warning("%s: rosbags rejected the bag (%s); read %d messages by a linear scan%s",
-                path, reason, len(bag.messages),
-                " (the file ends inside a record: data after it is lost)" if bag.truncated else "")
-    return _iter_scanned(bag), {"reader": "linear-scan", "index_error": reason,
-                                "truncated": bag.truncated,
-                                "bad_index_records": bag.bad_index_records}
+        reason = (
+            f"its index is malformed: {bag.bad_index_records} index records with a wrong "
+            f"length; {REPAIR_HINT}"
+        )
+    log.warning(
+        "%s: rosbags rejected the bag (%s); read %d messages by a linear scan%s",
+        path,
+        reason,
+        len(bag.messages),
+        " (the file ends inside a record: data after it is lost)" if bag.truncated else "",
+    )
+    return _iter_scanned(bag), {
+        "reader": "linear-scan",
+        "index_error": reason,
+        "truncated": bag.truncated,
+        "bad_index_records": bag.bad_index_records,
+    }
 
 
 # --------------------------------------------------------------------------- public reading
@@ -181,19 +206,25 @@ def iter_bag(path: str | Path) -> Iterator[BagItem]:
 def _pick_topic(path: Path, found: dict[str, int], topic: str | None, kind: str) -> str:
     if topic is not None:
         if topic not in found:
-            raise FormatError(f"no {kind} messages on topic '{topic}'; {kind} topics here: "
-                              f"{', '.join(sorted(found)) or 'none'}", path=path)
+            raise FormatError(
+                f"no {kind} messages on topic '{topic}'; {kind} topics here: "
+                f"{', '.join(sorted(found)) or 'none'}",
+                path=path,
+            )
         return topic
     if len(found) != 1:
         what = "no" if not found else "several"
-        raise FormatError(f"{what} {kind} topics ({', '.join(sorted(found)) or 'none'}); "
-                          f"choose one with --{'laser' if kind == 'LaserScan' else 'imu'}-topic",
-                          path=path)
+        raise FormatError(
+            f"{what} {kind} topics ({', '.join(sorted(found)) or 'none'}); "
+            f"choose one with --{'laser' if kind == 'LaserScan' else 'imu'}-topic",
+            path=path,
+        )
     return next(iter(found))
 
 
-def _collect(path: Path, cls: type, kind: str, topic: str | None) -> tuple[str, list[Any],
-                                                                           dict[str, object]]:
+def _collect(
+    path: Path, cls: type, kind: str, topic: str | None
+) -> tuple[str, list[Any], dict[str, object]]:
     raw, meta = _iter_raw(path)
     by_topic: dict[str, list[Any]] = {}
     for t, _, item in _convert(raw):
@@ -214,8 +245,12 @@ def read_bag_imu(path: str | Path, topic: str | None = None) -> ImuLog:
     """The sensor_msgs/Imu messages of one topic, with <topic>/mag folded in."""
     p = Path(path)
     chosen, samples, meta = _collect(p, ImuSample, "Imu", topic)
-    return ImuLog(imu=ImuSeries.from_samples(samples), source=str(p), format="rosbag",
-                  meta={**meta, "topic": chosen})
+    return ImuLog(
+        imu=ImuSeries.from_samples(samples),
+        source=str(p),
+        format="rosbag",
+        meta={**meta, "topic": chosen},
+    )
 
 
 # --------------------------------------------------------------------------- writing
@@ -229,8 +264,12 @@ class BagWriter:
     Ctrl-C) closes the bag with everything written so far.
     """
 
-    def __init__(self, path: str | Path, flush_interval_s: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        flush_interval_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         rosbag2 = require("rosbags.rosbag2", "ros")
         self.path = Path(path)
         if self.path.exists():
@@ -238,8 +277,11 @@ class BagWriter:
         self.flush_interval_s = flush_interval_s
         self._clock = clock
         self._ts = _typestore(False)
-        self._w = rosbag2.Writer(self.path, version=9,  # type: ignore[attr-defined]
-                                 storage_plugin=rosbag2.StoragePlugin.MCAP)  # type: ignore[attr-defined]
+        self._w = rosbag2.Writer(
+            self.path,
+            version=9,  # type: ignore[attr-defined]
+            storage_plugin=rosbag2.StoragePlugin.MCAP,
+        )  # type: ignore[attr-defined]
         self._w.open()
         self._conns: dict[tuple[str, str], Any] = {}
         self.counts: dict[str, int] = {}
@@ -251,36 +293,58 @@ class BagWriter:
     def __enter__(self) -> BagWriter:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()
 
     # -- messages
-    def write_scan(self, topic: str, scan: LaserScan, frame_id: str = "laser",
-                   log_time_s: float | None = None) -> None:
-        self._write(topic, codec.SCAN_TYPE, codec.scan_to_msg(self._ts, scan, frame_id),
-                    scan.t_s if log_time_s is None else log_time_s)
+    def write_scan(
+        self, topic: str, scan: LaserScan, frame_id: str = "laser", log_time_s: float | None = None
+    ) -> None:
+        self._write(
+            topic,
+            codec.SCAN_TYPE,
+            codec.scan_to_msg(self._ts, scan, frame_id),
+            scan.t_s if log_time_s is None else log_time_s,
+        )
 
-    def write_imu(self, topic: str, sample: ImuSample, frame_id: str | None = None,
-                  log_time_s: float | None = None) -> None:
+    def write_imu(
+        self,
+        topic: str,
+        sample: ImuSample,
+        frame_id: str | None = None,
+        log_time_s: float | None = None,
+    ) -> None:
         imu, mag = codec.imu_to_msgs(self._ts, sample, frame_id)
         t_log = sample.t_s if log_time_s is None else log_time_s
         self._write(topic, codec.IMU_TYPE, imu, t_log)
         if mag is not None:
             self._write(topic.rstrip("/") + "/mag", codec.MAG_TYPE, mag, t_log)
 
-    def write_tf(self, t_s: float, parent: str, child: str, T_xyz_q: Sequence[float],
-                 topic: str = "/tf") -> None:
+    def write_tf(
+        self, t_s: float, parent: str, child: str, T_xyz_q: Sequence[float], topic: str = "/tf"
+    ) -> None:
         """T_parent_child as (x, y, z, qw, qx, qy, qz) on /tf (tf2_msgs/TFMessage)."""
         v = np.asarray(T_xyz_q, dtype=float)
         tf = TfSample(t_s, parent, child, v[:3], v[3:7])
         self._write(topic, codec.TF_TYPE, codec.tf_to_msg(self._ts, tf), t_s)
 
-    def write_pose(self, topic: str, t_s: float, position_m: Sequence[float],
-                   quaternion: Sequence[float], frame_id: str = "map") -> None:
+    def write_pose(
+        self,
+        topic: str,
+        t_s: float,
+        position_m: Sequence[float],
+        quaternion: Sequence[float],
+        frame_id: str = "map",
+    ) -> None:
         """A geometry_msgs/PoseStamped; quaternion [w, x, y, z]."""
-        pose = PoseSample(t_s, frame_id, np.asarray(position_m, float),
-                          np.asarray(quaternion, float))
+        pose = PoseSample(
+            t_s, frame_id, np.asarray(position_m, float), np.asarray(quaternion, float)
+        )
         self._write(topic, codec.POSE_TYPE, codec.pose_to_msg(self._ts, pose), t_s)
 
     def write_json(self, topic: str, t_s: float, data: dict[str, object]) -> None:
@@ -335,11 +399,15 @@ def write_ros1_bag(path: str | Path, items: Iterable[tuple[str, BagObject]]) -> 
         raise InputError("exists already", path=p)
     conns: dict[tuple[str, str], Any] = {}
     with rosbag1.Writer(p) as w:  # type: ignore[attr-defined]
+
         def put(topic: str, msgtype: str, msg: Any, t_s: float) -> None:
             if (topic, msgtype) not in conns:
                 conns[(topic, msgtype)] = w.add_connection(topic, msgtype, typestore=ts)
-            w.write(conns[(topic, msgtype)], max(0, codec.stamp_ns(t_s)),
-                    ts.serialize_ros1(msg, msgtype))
+            w.write(
+                conns[(topic, msgtype)],
+                max(0, codec.stamp_ns(t_s)),
+                ts.serialize_ros1(msg, msgtype),
+            )
 
         for topic, obj in items:
             if isinstance(obj, LaserScan):
@@ -350,6 +418,7 @@ def write_ros1_bag(path: str | Path, items: Iterable[tuple[str, BagObject]]) -> 
                 if mag is not None:
                     put(topic + "/mag", codec.MAG_TYPE, mag, obj.t_s)
             else:
-                raise InputError(f"write_ros1_bag writes scans and IMU samples, not "
-                                 f"{type(obj).__name__}", path=p)
+                raise InputError(
+                    f"write_ros1_bag writes scans and IMU samples, not {type(obj).__name__}", path=p
+                )
     return p

@@ -29,17 +29,28 @@ def metadata_yaml(w: Any) -> str:
         "starting_time": {"nanoseconds_since_epoch": start},
         "message_count": count,
         "topics_with_message_count": [
-            {"topic_metadata": {"name": c.topic, "type": c.msgtype,
-                                "serialization_format": c.ext.serialization_format,
-                                "offered_qos_profiles": dump_qos_v9(c.ext.offered_qos_profiles),
-                                "type_description_hash": c.digest},
-             "message_count": w.counts[c.id]}
+            {
+                "topic_metadata": {
+                    "name": c.topic,
+                    "type": c.msgtype,
+                    "serialization_format": c.ext.serialization_format,
+                    "offered_qos_profiles": dump_qos_v9(c.ext.offered_qos_profiles),
+                    "type_description_hash": c.digest,
+                },
+                "message_count": w.counts[c.id],
+            }
             for c in w.connections
         ],
         "compression_format": "",
         "compression_mode": "",
-        "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
-                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "files": [
+            {
+                "path": name,
+                "starting_time": {"nanoseconds_since_epoch": start},
+                "duration": {"nanoseconds": duration},
+                "message_count": count,
+            }
+        ],
         "custom_data": None,
         "ros_distro": "rosbags",
     }

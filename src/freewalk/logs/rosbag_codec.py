@@ -77,7 +77,8 @@ def _vec3(ts: Any, v: FloatArray) -> Any:
 
 def _quat(ts: Any, q_wxyz: FloatArray) -> Any:
     return ts.types["geometry_msgs/msg/Quaternion"](
-        x=float(q_wxyz[1]), y=float(q_wxyz[2]), z=float(q_wxyz[3]), w=float(q_wxyz[0]))
+        x=float(q_wxyz[1]), y=float(q_wxyz[2]), z=float(q_wxyz[3]), w=float(q_wxyz[0])
+    )
 
 
 def _arr3(v: Any) -> FloatArray:
@@ -92,22 +93,31 @@ def scan_to_msg(ts: Any, scan: LaserScan, frame_id: str | None = None) -> Any:
     """LaserScan -> sensor_msgs/LaserScan."""
     return ts.types[SCAN_TYPE](
         header=header(ts, scan.t_s, frame_id or scan.frame_id),
-        angle_min=scan.angle_min_rad, angle_max=scan.angle_max_rad,
-        angle_increment=scan.angle_increment_rad, time_increment=scan.time_increment_s,
-        scan_time=scan.scan_time_s, range_min=scan.range_min_m, range_max=scan.range_max_m,
+        angle_min=scan.angle_min_rad,
+        angle_max=scan.angle_max_rad,
+        angle_increment=scan.angle_increment_rad,
+        time_increment=scan.time_increment_s,
+        scan_time=scan.scan_time_s,
+        range_min=scan.range_min_m,
+        range_max=scan.range_max_m,
         ranges=np.asarray(scan.ranges_m, dtype=np.float32),
-        intensities=np.zeros(0, dtype=np.float32))
+        intensities=np.zeros(0, dtype=np.float32),
+    )
 
 
 def msg_to_scan(msg: Any) -> LaserScan:
     """sensor_msgs/LaserScan -> LaserScan (float32 fields widened to float64)."""
     return LaserScan(
-        t_s=from_time(msg.header.stamp), angle_min_rad=float(msg.angle_min),
+        t_s=from_time(msg.header.stamp),
+        angle_min_rad=float(msg.angle_min),
         angle_increment_rad=float(msg.angle_increment),
         ranges_m=np.asarray(msg.ranges, dtype=np.float64),
-        range_min_m=float(msg.range_min), range_max_m=float(msg.range_max),
-        time_increment_s=float(msg.time_increment), scan_time_s=float(msg.scan_time),
-        frame_id=str(msg.header.frame_id))
+        range_min_m=float(msg.range_min),
+        range_max_m=float(msg.range_max),
+        time_increment_s=float(msg.time_increment),
+        scan_time_s=float(msg.scan_time),
+        frame_id=str(msg.header.frame_id),
+    )
 
 
 def imu_to_msgs(ts: Any, s: ImuSample, frame_id: str | None = None) -> tuple[Any, Any | None]:
@@ -118,14 +128,19 @@ def imu_to_msgs(ts: Any, s: ImuSample, frame_id: str | None = None) -> tuple[Any
         q_cov[0] = -1.0  # sensor_msgs/Imu: "orientation not known"
     q = np.array([1.0, 0.0, 0.0, 0.0]) if s.quaternion is None else s.quaternion
     imu = ts.types[IMU_TYPE](
-        header=h, orientation=_quat(ts, q), orientation_covariance=q_cov,
-        angular_velocity=_vec3(ts, s.gyro_rad_s), angular_velocity_covariance=np.zeros(9),
+        header=h,
+        orientation=_quat(ts, q),
+        orientation_covariance=q_cov,
+        angular_velocity=_vec3(ts, s.gyro_rad_s),
+        angular_velocity_covariance=np.zeros(9),
         linear_acceleration=_vec3(ts, s.accel_m_s2),
-        linear_acceleration_covariance=np.zeros(9))
+        linear_acceleration_covariance=np.zeros(9),
+    )
     if s.mag_t is None:
         return imu, None
-    mag = ts.types[MAG_TYPE](header=h, magnetic_field=_vec3(ts, s.mag_t),
-                             magnetic_field_covariance=np.zeros(9))
+    mag = ts.types[MAG_TYPE](
+        header=h, magnetic_field=_vec3(ts, s.mag_t), magnetic_field_covariance=np.zeros(9)
+    )
     return imu, mag
 
 
@@ -133,42 +148,57 @@ def msg_to_imu(msg: Any, mag: Any | None = None) -> ImuSample:
     """sensor_msgs/Imu (+ MagneticField) -> ImuSample."""
     known = float(msg.orientation_covariance[0]) != -1.0
     return ImuSample(
-        t_s=from_time(msg.header.stamp), accel_m_s2=_arr3(msg.linear_acceleration),
+        t_s=from_time(msg.header.stamp),
+        accel_m_s2=_arr3(msg.linear_acceleration),
         gyro_rad_s=_arr3(msg.angular_velocity),
         mag_t=None if mag is None else _arr3(mag.magnetic_field),
         quaternion=_q_wxyz(msg.orientation) if known else None,
-        frame_id=str(msg.header.frame_id))
+        frame_id=str(msg.header.frame_id),
+    )
 
 
 def tf_to_msg(ts: Any, tf: TfSample) -> Any:
     """TfSample -> tf2_msgs/TFMessage with one geometry_msgs/TransformStamped."""
     transform = ts.types["geometry_msgs/msg/Transform"](
-        translation=_vec3(ts, tf.translation_m), rotation=_quat(ts, tf.quaternion))
+        translation=_vec3(ts, tf.translation_m), rotation=_quat(ts, tf.quaternion)
+    )
     stamped = ts.types["geometry_msgs/msg/TransformStamped"](
-        header=header(ts, tf.t_s, tf.parent), child_frame_id=tf.child, transform=transform)
+        header=header(ts, tf.t_s, tf.parent), child_frame_id=tf.child, transform=transform
+    )
     return ts.types[TF_TYPE](transforms=[stamped])
 
 
 def msg_to_tfs(msg: Any) -> list[TfSample]:
     """tf2_msgs/TFMessage -> its transforms."""
-    return [TfSample(t_s=from_time(t.header.stamp), parent=str(t.header.frame_id),
-                     child=str(t.child_frame_id), translation_m=_arr3(t.transform.translation),
-                     quaternion=_q_wxyz(t.transform.rotation)) for t in msg.transforms]
+    return [
+        TfSample(
+            t_s=from_time(t.header.stamp),
+            parent=str(t.header.frame_id),
+            child=str(t.child_frame_id),
+            translation_m=_arr3(t.transform.translation),
+            quaternion=_q_wxyz(t.transform.rotation),
+        )
+        for t in msg.transforms
+    ]
 
 
 def pose_to_msg(ts: Any, p: PoseSample) -> Any:
     """PoseSample -> geometry_msgs/PoseStamped."""
     pos = ts.types["geometry_msgs/msg/Point"](
-        x=float(p.position_m[0]), y=float(p.position_m[1]), z=float(p.position_m[2]))
+        x=float(p.position_m[0]), y=float(p.position_m[1]), z=float(p.position_m[2])
+    )
     pose = ts.types["geometry_msgs/msg/Pose"](position=pos, orientation=_quat(ts, p.quaternion))
     return ts.types[POSE_TYPE](header=header(ts, p.t_s, p.frame_id), pose=pose)
 
 
 def msg_to_pose(msg: Any) -> PoseSample:
     """geometry_msgs/PoseStamped -> PoseSample."""
-    return PoseSample(t_s=from_time(msg.header.stamp), frame_id=str(msg.header.frame_id),
-                      position_m=_arr3(msg.pose.position),
-                      quaternion=_q_wxyz(msg.pose.orientation))
+    return PoseSample(
+        t_s=from_time(msg.header.stamp),
+        frame_id=str(msg.header.frame_id),
+        position_m=_arr3(msg.pose.position),
+        quaternion=_q_wxyz(msg.pose.orientation),
+    )
 
 
 def json_to_msg(ts: Any, data: dict[str, object]) -> Any:

@@ -45,7 +45,7 @@ class RawBag:
 
 def _mcap_str(buf: bytes, pos: int) -> tuple[str, int]:
     (n,) = struct.unpack_from("<I", buf, pos)
-    return buf[pos + 4:pos + 4 + n].decode("utf-8", errors="replace"), pos + 4 + n
+    return buf[pos + 4 : pos + 4 + n].decode("utf-8", errors="replace"), pos + 4 + n
 
 
 def _mcap_records(buf: bytes, pos: int, bag: RawBag, schemas: dict[int, str]) -> bool:
@@ -81,7 +81,7 @@ def _parse_chunk(body: bytes, bag: RawBag, schemas: dict[int, str]) -> None:
     _start, _end, usize, crc = struct.unpack_from("<QQQI", body, 0)
     compression, pos = _mcap_str(body, 28)
     (csize,) = struct.unpack_from("<Q", body, pos)
-    data = body[pos + 8:pos + 8 + csize]
+    data = body[pos + 8 : pos + 8 + csize]
     if compression:
         from rosbags.rosbag2.storage_mcap import decompress
 
@@ -109,7 +109,7 @@ def _ros1_fields(buf: bytes) -> dict[str, bytes]:
     pos = 0
     while pos + 4 <= len(buf):
         (n,) = struct.unpack_from("<I", buf, pos)
-        name, _, value = buf[pos + 4:pos + 4 + n].partition(b"=")
+        name, _, value = buf[pos + 4 : pos + 4 + n].partition(b"=")
         out[name.decode("ascii", errors="replace")] = value
         pos += 4 + n
     return out
@@ -123,7 +123,7 @@ def _ros1_records(buf: bytes, pos: int, bag: RawBag) -> bool:
         (hlen,) = struct.unpack_from("<I", buf, pos)
         if pos + 8 + hlen > len(buf):
             return False
-        hdr = _ros1_fields(buf[pos + 4:pos + 4 + hlen])
+        hdr = _ros1_fields(buf[pos + 4 : pos + 4 + hlen])
         (dlen,) = struct.unpack_from("<I", buf, pos + 4 + hlen)
         op = hdr.get("op", b"\x00")[:1]
         if op == b"\x04" and hdr.get("ver") == b"\x01\x00\x00\x00" and "count" in hdr:
@@ -136,7 +136,7 @@ def _ros1_records(buf: bytes, pos: int, bag: RawBag) -> bool:
             if op == b"\x05" and hdr.get("compression", b"none") == b"none":  # records survive
                 _ros1_records(buf[data_start:], 0, bag)
             return False
-        data = buf[data_start:data_start + dlen]
+        data = buf[data_start : data_start + dlen]
         if op == b"\x05":  # chunk
             _ros1_chunk(hdr, data, bag)
         elif op == b"\x07":  # connection: data is a header with topic, type, md5sum, ...

@@ -52,8 +52,10 @@ LASER_READERS: list[tuple[tuple[str, ...], str]] = [
 
 # IMU formats: name -> (module:sniff(head_text) -> bool, module:read(path, topic)).
 IMU_FORMATS: dict[str, tuple[str, str]] = {
-    "sensorconnect": ("freewalk.logs.imu_sensorconnect:sniff",
-                      "freewalk.logs.imu_sensorconnect:read_sensorconnect"),
+    "sensorconnect": (
+        "freewalk.logs.imu_sensorconnect:sniff",
+        "freewalk.logs.imu_sensorconnect:read_sensorconnect",
+    ),
     "xio": ("freewalk.logs.imu_xio:sniff", "freewalk.logs.imu_xio:read_xio"),
 }
 IMU_BAG_READER = "freewalk.logs.rosbag:read_bag_imu"
@@ -84,8 +86,11 @@ def load_laser_log(path: str | Path, topic: str | None = None) -> LaserLog:
     for suffixes, ref in LASER_READERS:
         if p.name.lower().endswith(suffixes):
             return _resolve(ref)(p, topic)  # type: ignore[return-value]
-    raise FormatError("unknown laser log type: expected a CARMEN log (.log, .log.gz, .clf) "
-                      "or a ROS bag (.bag, .mcap, a rosbag2 folder)", path=p)
+    raise FormatError(
+        "unknown laser log type: expected a CARMEN log (.log, .log.gz, .clf) "
+        "or a ROS bag (.bag, .mcap, a rosbag2 folder)",
+        path=p,
+    )
 
 
 def read_head_text(path: Path, n_bytes: int = 8192) -> str:
@@ -107,8 +112,11 @@ def detect_imu_format(path: str | Path) -> str:
     for name, (sniff, _) in IMU_FORMATS.items():
         if _resolve(sniff)(head):
             return name
-    raise FormatError("unknown IMU file format (not SensorConnect CSV, xio CSV or a ROS bag); "
-                      f"give --format one of {', '.join([*IMU_FORMATS, 'rosbag'])}", path=p)
+    raise FormatError(
+        "unknown IMU file format (not SensorConnect CSV, xio CSV or a ROS bag); "
+        f"give --format one of {', '.join([*IMU_FORMATS, 'rosbag'])}",
+        path=p,
+    )
 
 
 def load_imu_log(path: str | Path, fmt: str | None = None, topic: str | None = None) -> ImuLog:
@@ -120,6 +128,8 @@ def load_imu_log(path: str | Path, fmt: str | None = None, topic: str | None = N
     if name == "rosbag":
         return _resolve(IMU_BAG_READER)(p, topic)  # type: ignore[return-value]
     if name not in IMU_FORMATS:
-        raise FormatError(f"unknown IMU format '{name}'; choose one of "
-                          f"{', '.join([*IMU_FORMATS, 'rosbag'])}", path=p)
+        raise FormatError(
+            f"unknown IMU format '{name}'; choose one of {', '.join([*IMU_FORMATS, 'rosbag'])}",
+            path=p,
+        )
     return _resolve(IMU_FORMATS[name][1])(p, topic)  # type: ignore[return-value]

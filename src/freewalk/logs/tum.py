@@ -36,8 +36,9 @@ def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:
             continue
         tok = s.replace(",", " ").split()
         if len(tok) != 8:
-            raise FormatError(f"expected 8 values 't x y z qx qy qz qw', found {len(tok)}",
-                              path=p, line=lineno)
+            raise FormatError(
+                f"expected 8 values 't x y z qx qy qz qw', found {len(tok)}", path=p, line=lineno
+            )
         try:
             vals = [float(v) for v in tok]
         except ValueError as exc:
@@ -55,15 +56,21 @@ def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:
     return a[:, 0], a[:, 1:4], q_wxyz
 
 
-def write_tum(path: str | Path, t_s: FloatArray, positions_xyz: FloatArray,
-              quaternions_wxyz: FloatArray, header: str | None = None) -> Path:
+def write_tum(
+    path: str | Path,
+    t_s: FloatArray,
+    positions_xyz: FloatArray,
+    quaternions_wxyz: FloatArray,
+    header: str | None = None,
+) -> Path:
     """Write poses (atomically); quaternions are [w, x, y, z] and written as qx qy qz qw."""
     t = np.asarray(t_s, dtype=float).reshape(-1)
     xyz = np.asarray(positions_xyz, dtype=float).reshape(-1, 3)
     q = np.asarray(quaternions_wxyz, dtype=float).reshape(-1, 4)
     if not (len(t) == len(xyz) == len(q)):
-        raise InputError(f"{len(t)} times, {len(xyz)} positions and {len(q)} quaternions "
-                         f"do not match", path=path)
+        raise InputError(
+            f"{len(t)} times, {len(xyz)} positions and {len(q)} quaternions do not match", path=path
+        )
     lines = [f"# {h}" for h in (header or "").splitlines() if h]
     lines.append("# timestamp x y z qx qy qz qw")
     for ti, (x, y, z), (w, qx, qy, qz) in zip(t, xyz, q, strict=True):
@@ -81,11 +88,17 @@ def write_tum_2d(path: str | Path, trajectory: Trajectory2D) -> Path:
     return write_tum(path, trajectory.t_s, xyz, q, header=header)
 
 
-def read_tum_2d(path: str | Path, frame: str = "map",
-                child_frame: str = "base_link") -> Trajectory2D:
+def read_tum_2d(
+    path: str | Path, frame: str = "map", child_frame: str = "base_link"
+) -> Trajectory2D:
     """Read a TUM file as a planar trajectory (x, y and the yaw of each quaternion)."""
     t, xyz, q = read_tum(path)
     w, x, y, z = q.T
     yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return Trajectory2D(t_s=t, poses=np.column_stack([xyz[:, 0], xyz[:, 1], yaw]),
-                        frame=frame, child_frame=child_frame, meta={"source": str(path)})
+    return Trajectory2D(
+        t_s=t,
+        poses=np.column_stack([xyz[:, 0], xyz[:, 1], yaw]),
+        frame=frame,
+        child_frame=child_frame,
+        meta={"source": str(path)},
+    )

@@ -27,8 +27,9 @@ Q0 = np.array([1.0, 0.0, 0.0, 0.0])  # (eq. 3.11)
 D0 = np.zeros(3)  # (eq. 3.11)
 
 
-def chain_quaternion(Q_prev: ArrayLike, D_prev: ArrayLike, q_k: ArrayLike,
-                     d_k: ArrayLike) -> tuple[FloatArray, FloatArray]:
+def chain_quaternion(
+    Q_prev: ArrayLike, D_prev: ArrayLike, q_k: ArrayLike, d_k: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
     """(Q_k, D_k) from (Q_(k-1), D_(k-1)) and the cycle's match (q_k, d_k) (eq. 3.10)."""
     Q = q_mul(np.asarray(Q_prev, dtype=float), q_conj(np.asarray(q_k, dtype=float)))
     D = q_rotate(Q, -np.asarray(d_k, dtype=float)) + np.asarray(D_prev, dtype=float)

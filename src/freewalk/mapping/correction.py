@@ -61,8 +61,9 @@ class CorrectionConfig:
 
     def __post_init__(self) -> None:
         if self.pairing not in ("gated", "length"):
-            raise ConfigError(f"CorrectionConfig.pairing must be 'gated' or 'length', "
-                              f"not {self.pairing!r}")
+            raise ConfigError(
+                f"CorrectionConfig.pairing must be 'gated' or 'length', not {self.pairing!r}"
+            )
         if self.n_longest < 1:
             raise ConfigError("CorrectionConfig.n_longest must be >= 1")
 
@@ -74,8 +75,9 @@ def _features(seg: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, Floa
     return np.hypot(d[:, 0], d[:, 1]), r, th, 0.5 * (seg[:, :2] + seg[:, 2:])
 
 
-def find_pairs(X: ArrayLike, Y: ArrayLike,
-               config: CorrectionConfig | None = None) -> list[tuple[int, int]]:
+def find_pairs(
+    X: ArrayLike, Y: ArrayLike, config: CorrectionConfig | None = None
+) -> list[tuple[int, int]]:
     """Verified corresponding pairs (index in X, index in Y)."""
     cfg = config or CorrectionConfig()
     xs = np.asarray(X, dtype=float).reshape(-1, 4)
@@ -85,24 +87,29 @@ def find_pairs(X: ArrayLike, Y: ArrayLike,
     lx, rx, tx, mx = _features(xs)
     ly, ry, ty, my = _features(ys)
     pairs: list[tuple[int, int]] = []
-    for i in np.argsort(-lx)[:cfg.n_longest]:
+    for i in np.argsort(-lx)[: cfg.n_longest]:
         # Checks of every candidate in Y against segment i of X.
         dlen = np.abs(ly - lx[i])
-        geo = ((np.abs(ry - rx[i]) < cfg.max_range_diff_m)
-               & (np.abs(wrap_angle(ty - tx[i])) < cfg.max_bearing_diff_rad)
-               & (np.hypot(*(my - mx[i]).T) < cfg.max_midpoint_distance_m))
+        geo = (
+            (np.abs(ry - rx[i]) < cfg.max_range_diff_m)
+            & (np.abs(wrap_angle(ty - tx[i])) < cfg.max_bearing_diff_rad)
+            & (np.hypot(*(my - mx[i]).T) < cfg.max_midpoint_distance_m)
+        )
         cand = np.flatnonzero(geo) if cfg.pairing == "gated" else np.arange(len(ys))
         if cand.size == 0:
             continue
         j = int(cand[np.argmin(dlen[cand])])  # the smallest length difference
-        if (lx[i] > cfg.min_length_m and ly[j] > cfg.min_length_m
-                and dlen[j] < cfg.max_length_diff_m and geo[j]):
+        if (
+            lx[i] > cfg.min_length_m
+            and ly[j] > cfg.min_length_m
+            and dlen[j] < cfg.max_length_diff_m
+            and geo[j]
+        ):
             pairs.append((int(i), j))
     return pairs
 
 
-def correction_transform(X: ArrayLike, Y: ArrayLike,
-                         pairs: list[tuple[int, int]]) -> FloatArray:
+def correction_transform(X: ArrayLike, Y: ArrayLike, pairs: list[tuple[int, int]]) -> FloatArray:
     """The pose T_Y_X [x, y, theta] that moves X's paired lines onto Y's (eq. 3.16-3.17)."""
     if not pairs:
         return np.zeros(3)
@@ -115,8 +122,14 @@ def correction_transform(X: ArrayLike, Y: ArrayLike,
     dth = wrap_angle(ty - tx)
     rot = float(np.arctan2(np.sum(w * np.sin(dth)), np.sum(w * np.cos(dth))))
     c, s = np.cos(rot), np.sin(rot)
-    rotated = np.column_stack([c * xs[:, 0] - s * xs[:, 1], s * xs[:, 0] + c * xs[:, 1],
-                               c * xs[:, 2] - s * xs[:, 3], s * xs[:, 2] + c * xs[:, 3]])
+    rotated = np.column_stack(
+        [
+            c * xs[:, 0] - s * xs[:, 1],
+            s * xs[:, 0] + c * xs[:, 1],
+            c * xs[:, 2] - s * xs[:, 3],
+            s * xs[:, 2] + c * xs[:, 3],
+        ]
+    )
     # Translation along each B's normal by r_B - r_A' (eq. 3.16), in least squares.
     n = np.column_stack([np.cos(ty), np.sin(ty)])
     ra = 0.5 * ((rotated[:, :2] + rotated[:, 2:]) * n).sum(axis=1)  # signed, along n_B
@@ -126,8 +139,9 @@ def correction_transform(X: ArrayLike, Y: ArrayLike,
     return np.array([t[0], t[1], rot])
 
 
-def correct(X: ArrayLike, Y: ArrayLike,
-            config: CorrectionConfig | None = None) -> tuple[FloatArray, list[tuple[int, int]]]:
+def correct(
+    X: ArrayLike, Y: ArrayLike, config: CorrectionConfig | None = None
+) -> tuple[FloatArray, list[tuple[int, int]]]:
     """Find the pairs and the correcting pose T_Y_X (identity when no pair is found)."""
     pairs = find_pairs(X, Y, config)
     return correction_transform(X, Y, pairs), pairs

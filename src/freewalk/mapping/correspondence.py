@@ -27,17 +27,18 @@ def nearest_kdtree(tree: cKDTree, query_xy: ArrayLike) -> tuple[FloatArray, IntA
     return np.asarray(d, dtype=float), np.asarray(idx, dtype=np.intp)
 
 
-def nearest_brute_force(target_xy: ArrayLike, query_xy: ArrayLike,
-                        chunk: int = 256) -> tuple[FloatArray, IntArray]:
+def nearest_brute_force(
+    target_xy: ArrayLike, query_xy: ArrayLike, chunk: int = 256
+) -> tuple[FloatArray, IntArray]:
     """The same by comparing every squared distance, O(MN) (the Table 1 baseline)."""
     t = np.asarray(target_xy, dtype=float).reshape(-1, 2)
     q = np.asarray(query_xy, dtype=float).reshape(-1, 2)
     dist = np.empty(len(q))
     idx = np.empty(len(q), dtype=np.intp)
     for start in range(0, len(q), chunk):
-        block = q[start:start + chunk]
+        block = q[start : start + chunk]
         d2 = ((block[:, None, :] - t[None, :, :]) ** 2).sum(axis=2)
         j = np.argmin(d2, axis=1)
-        idx[start:start + chunk] = j
-        dist[start:start + chunk] = np.sqrt(d2[np.arange(len(block)), j])
+        idx[start : start + chunk] = j
+        dist[start : start + chunk] = np.sqrt(d2[np.arange(len(block)), j])
     return dist, idx

@@ -24,7 +24,7 @@ def effective_step(n_points: int, step: int, min_points: int) -> int:
 def downsample_every(points_xy: ArrayLike, step: int, offset: int = 0) -> FloatArray:
     """Every ``step``-th point, starting at ``offset``."""
     p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-    return p[offset % max(step, 1)::max(step, 1)]
+    return p[offset % max(step, 1) :: max(step, 1)]
 
 
 def voxel_downsample(points_xy: ArrayLike, voxel_m: float) -> FloatArray:

@@ -40,13 +40,17 @@ class EscapeConfig:
     quality_cap_m: float = 0.3
 
 
-def icp_with_escape(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayLike,
-                    icp: IcpConfig | None = None, escape: EscapeConfig | None = None,
-                    tree: cKDTree | None = None,
-                    target_view_rad: tuple[float, float] | None = None,
-                    free_space: FreeSpace | None = None,
-                    reverse: ReverseCheck | None = None,
-                    ) -> tuple[MatchResult, FitQuality, int]:
+def icp_with_escape(
+    source_xy: ArrayLike,
+    target_xy: ArrayLike,
+    T_init: ArrayLike,
+    icp: IcpConfig | None = None,
+    escape: EscapeConfig | None = None,
+    tree: cKDTree | None = None,
+    target_view_rad: tuple[float, float] | None = None,
+    free_space: FreeSpace | None = None,
+    reverse: ReverseCheck | None = None,
+) -> tuple[MatchResult, FitQuality, int]:
     """ICP with restarts out of local minima: (best match, its fit, restarts used).
 
     ``free_space`` (the target scan's) makes the trap test visibility-aware.
@@ -62,8 +66,15 @@ def icp_with_escape(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayLik
     best = icp_point_to_point(src, tgt, T_init, icp, tree, view)
     if not best.ok:
         return best, FitQuality(escape.quality_cap_m, 0.0, 0, score_m=2 * escape.quality_cap_m), 0
-    best_q = fit_quality(src, tree, best.T_target_source, view, escape.quality_cap_m,
-                         free_space=free_space, reverse=reverse)
+    best_q = fit_quality(
+        src,
+        tree,
+        best.T_target_source,
+        view,
+        escape.quality_cap_m,
+        free_space=free_space,
+        reverse=reverse,
+    )
     current = best
     restarts = 0
     while restarts < escape.max_restarts and best_q.score_m > escape.trapped_mean_m:
@@ -74,12 +85,18 @@ def icp_with_escape(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayLik
         for s in signs:
             restarts += 1
             kick = np.array([0.0, 0.0, s * escape.kick_rad])
-            res = icp_point_to_point(src, tgt, se2_compose(kick, base),
-                                     icp, tree, view)
+            res = icp_point_to_point(src, tgt, se2_compose(kick, base), icp, tree, view)
             if not res.ok:
                 continue
-            q = fit_quality(src, tree, res.T_target_source, view, escape.quality_cap_m,
-                            free_space=free_space, reverse=reverse)
+            q = fit_quality(
+                src,
+                tree,
+                res.T_target_source,
+                view,
+                escape.quality_cap_m,
+                free_space=free_space,
+                reverse=reverse,
+            )
             current = res
             if q.score_m < best_q.score_m:
                 best, best_q = res, q

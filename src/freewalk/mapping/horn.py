@@ -30,9 +30,12 @@ from freewalk.geometry.quaternion import q_rotate
 FloatArray = NDArray[np.float64]
 
 
-def horn_quaternion(source_xyz: ArrayLike, target_xyz: ArrayLike,
-                    weights: ArrayLike | None = None,
-                    about_z_only: bool = False) -> tuple[FloatArray, FloatArray]:
+def horn_quaternion(
+    source_xyz: ArrayLike,
+    target_xyz: ArrayLike,
+    weights: ArrayLike | None = None,
+    about_z_only: bool = False,
+) -> tuple[FloatArray, FloatArray]:
     """The rotation q ([w,x,y,z]) and translation d that map source onto target (eq. 3.1-3.9).
 
     ``about_z_only`` restricts q to rotations about z (planar scans): the eigenvector is
@@ -42,12 +45,14 @@ def horn_quaternion(source_xyz: ArrayLike, target_xyz: ArrayLike,
     a = np.asarray(source_xyz, dtype=float)
     b = np.asarray(target_xyz, dtype=float)
     if a.ndim != 2 or a.shape != b.shape or a.shape[1] != 3:
-        raise MatchError(f"Horn alignment needs two (N, 3) arrays of equal shape, "
-                         f"got {a.shape} and {b.shape}")
+        raise MatchError(
+            f"Horn alignment needs two (N, 3) arrays of equal shape, got {a.shape} and {b.shape}"
+        )
     w = np.ones(len(a)) if weights is None else np.asarray(weights, dtype=float)
     if len(a) < 2 or w.shape != (len(a),) or not np.all(w >= 0) or w.sum() <= 0:
-        raise MatchError(f"Horn alignment needs >= 2 pairs with non-negative weights, "
-                         f"got {len(a)} pairs")
+        raise MatchError(
+            f"Horn alignment needs >= 2 pairs with non-negative weights, got {len(a)} pairs"
+        )
     w = w / w.sum()
     # centroids (eq. 3.3) and centred sets (eq. 3.4)
     a_bar = w @ a
@@ -58,12 +63,14 @@ def horn_quaternion(source_xyz: ArrayLike, target_xyz: ArrayLike,
     M = (a_c * w[:, None]).T @ b_c
     (sxx, sxy, sxz), (syx, syy, syz), (szx, szy, szz) = M
     # the symmetric 4x4 N (eq. 3.7)
-    N = np.array([
-        [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
-        [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
-        [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
-        [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
-    ])
+    N = np.array(
+        [
+            [sxx + syy + szz, syz - szy, szx - sxz, sxy - syx],
+            [syz - szy, sxx - syy - szz, sxy + syx, szx + sxz],
+            [szx - sxz, sxy + syx, -sxx + syy - szz, syz + szy],
+            [sxy - syx, szx + sxz, syz + szy, -sxx - syy + szz],
+        ]
+    )
     # q = eigenvector of the most positive eigenvalue (eq. 3.8)
     if about_z_only:
         _, v2 = np.linalg.eigh(N[np.ix_([0, 3], [0, 3])])
@@ -79,8 +86,9 @@ def horn_quaternion(source_xyz: ArrayLike, target_xyz: ArrayLike,
     return q, d
 
 
-def horn_align(source_xy: ArrayLike, target_xy: ArrayLike,
-               weights: ArrayLike | None = None) -> FloatArray:
+def horn_align(
+    source_xy: ArrayLike, target_xy: ArrayLike, weights: ArrayLike | None = None
+) -> FloatArray:
     """T_target_source [x, y, yaw] that best maps the source pairs onto the target pairs.
 
     ``source_xy[k]`` corresponds with ``target_xy[k]``; both (N, 2), N >= 2.
@@ -89,16 +97,19 @@ def horn_align(source_xy: ArrayLike, target_xy: ArrayLike,
     a = np.asarray(source_xy, dtype=float)
     b = np.asarray(target_xy, dtype=float)
     if a.ndim != 2 or a.shape != b.shape or a.shape[1] != 2:
-        raise MatchError(f"Horn alignment needs two (N, 2) arrays of equal shape, "
-                         f"got {a.shape} and {b.shape}")
+        raise MatchError(
+            f"Horn alignment needs two (N, 2) arrays of equal shape, got {a.shape} and {b.shape}"
+        )
     if len(a) < 2:
         raise MatchError(f"Horn alignment needs >= 2 pairs, got {len(a)}")
     if weights is not None:
         zeros = np.zeros((len(a), 1))
-        q, d = horn_quaternion(np.hstack([a, zeros]), np.hstack([b, zeros]), weights,
-                               about_z_only=True)
-        yaw = float(np.arctan2(np.sin(2.0 * np.arctan2(q[3], q[0])),
-                               np.cos(2.0 * np.arctan2(q[3], q[0]))))
+        q, d = horn_quaternion(
+            np.hstack([a, zeros]), np.hstack([b, zeros]), weights, about_z_only=True
+        )
+        yaw = float(
+            np.arctan2(np.sin(2.0 * np.arctan2(q[3], q[0])), np.cos(2.0 * np.arctan2(q[3], q[0])))
+        )
         return np.array([d[0], d[1], yaw])
     # centroids (eq. 3.3) and the planar sums of M (eq. 3.5-3.6)
     a_bar = a.mean(axis=0)

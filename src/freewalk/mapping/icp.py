@@ -75,8 +75,9 @@ class IcpConfig:
 
     def __post_init__(self) -> None:
         if self.correspondence not in ("kdtree", "brute"):
-            raise ConfigError(f"IcpConfig.correspondence must be 'kdtree' or 'brute', "
-                              f"not {self.correspondence!r}")
+            raise ConfigError(
+                f"IcpConfig.correspondence must be 'kdtree' or 'brute', not {self.correspondence!r}"
+            )
         if self.max_iterations < 1 or self.downsample_step < 1:
             raise ConfigError("IcpConfig.max_iterations and downsample_step must be >= 1")
         if self.max_pair_distance_m <= 0 or self.min_pairs < 3:
@@ -109,14 +110,25 @@ def _finite(points: ArrayLike) -> FloatArray:
 
 
 def _failed(T: FloatArray, reason: str, iterations: int = 0) -> MatchResult:
-    return MatchResult(T_target_source=np.asarray(T, dtype=float).copy(), rmse_m=float("inf"),
-                       n_pairs=0, iterations=iterations, converged=False, ok=False,
-                       reason=reason)
+    return MatchResult(
+        T_target_source=np.asarray(T, dtype=float).copy(),
+        rmse_m=float("inf"),
+        n_pairs=0,
+        iterations=iterations,
+        converged=False,
+        ok=False,
+        reason=reason,
+    )
 
 
-def icp_point_to_point(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayLike,
-                       config: IcpConfig = IcpConfig(), tree: cKDTree | None = None,
-                       target_view_rad: tuple[float, float] | None = None) -> MatchResult:
+def icp_point_to_point(
+    source_xy: ArrayLike,
+    target_xy: ArrayLike,
+    T_init: ArrayLike,
+    config: IcpConfig = IcpConfig(),
+    tree: cKDTree | None = None,
+    target_view_rad: tuple[float, float] | None = None,
+) -> MatchResult:
     """Match source with target starting from T_init (T_target_source, [x, y, yaw]).
 
     ``tree`` is a prebuilt cKDTree over the (finite) target points, reused across calls;
@@ -127,14 +139,18 @@ def icp_point_to_point(source_xy: ArrayLike, target_xy: ArrayLike, T_init: Array
     src = _finite(source_xy)
     tgt = np.asarray(tree.data, dtype=float) if tree is not None else _finite(target_xy)
     if len(src) < config.min_points or len(tgt) < config.min_points:
-        return _failed(T, f"too few valid points (source {len(src)}, target {len(tgt)}, "
-                          f"need {config.min_points})")
+        return _failed(
+            T,
+            f"too few valid points (source {len(src)}, target {len(tgt)}, "
+            f"need {config.min_points})",
+        )
     if config.correspondence == "kdtree" and tree is None:
         tree = cKDTree(tgt)
     view = target_view_rad if target_view_rad is not None else viewing_range_rad(tgt)
     # down-sample the source once per match (III.E)
-    sub = downsample_every(src, effective_step(len(src), config.downsample_step,
-                                               config.min_downsampled_points))
+    sub = downsample_every(
+        src, effective_step(len(src), config.downsample_step, config.min_downsampled_points)
+    )
     prev_mse = np.inf
     converged = False
     mse, n_pairs, mean_d, inlier_frac, dtheta = np.inf, 0, np.inf, 0.0, 0.0
@@ -146,16 +162,19 @@ def icp_point_to_point(source_xy: ArrayLike, target_xy: ArrayLike, T_init: Array
         if config.reject_outside_view:
             moved = moved[in_viewing_range(moved, view, config.view_margin_rad)]
         if len(moved) < config.min_pairs:
-            return _failed(T, f"only {len(moved)} source points inside the target's view",
-                           iterations)
+            return _failed(
+                T, f"only {len(moved)} source points inside the target's view", iterations
+            )
         # closest-point correspondences (III.B, III.E)
         if tree is not None:
             d, idx = nearest_kdtree(tree, moved)
         else:
             d, idx = nearest_brute_force(tgt, moved)
         # distance gate: a fixed cap and a multiple of the median (ours)
-        gate = min(config.max_pair_distance_m,
-                   max(config.trim_floor_m, config.trim_factor * float(np.median(d))))
+        gate = min(
+            config.max_pair_distance_m,
+            max(config.trim_floor_m, config.trim_factor * float(np.median(d))),
+        )
         keep = d <= gate
         n_pairs = int(keep.sum())
         if n_pairs < config.min_pairs:
@@ -166,19 +185,28 @@ def icp_point_to_point(source_xy: ArrayLike, target_xy: ArrayLike, T_init: Array
         dtheta = float(dT[2]) if abs(dT[2]) > 1e-12 else dtheta
         # residuals after the update, for the convergence test and the report
         resid = se2_apply(dT, moved[keep]) - tgt[idx[keep]]
-        d_after = np.sqrt((resid ** 2).sum(axis=1))
-        mse = float(np.mean(d_after ** 2))
+        d_after = np.sqrt((resid**2).sum(axis=1))
+        mse = float(np.mean(d_after**2))
         mean_d = float(np.mean(d_after))
         inlier_frac = n_pairs / len(moved)
         # stop when the mean squared distance no longer improves (Table 1 threshold)
         # and the estimate has stopped moving (ours: the MSE alone stops too early)
-        small_step = (float(np.hypot(dT[0], dT[1])) <= config.step_tolerance_m
-                      and abs(float(dT[2])) <= config.step_tolerance_rad)
+        small_step = (
+            float(np.hypot(dT[0], dT[1])) <= config.step_tolerance_m
+            and abs(float(dT[2])) <= config.step_tolerance_rad
+        )
         if abs(prev_mse - mse) <= config.mse_improvement_m2 and small_step:
             converged = True
             break
         prev_mse = mse
-    return MatchResult(T_target_source=T, rmse_m=float(np.sqrt(mse)), n_pairs=n_pairs,
-                       iterations=iterations, converged=converged, ok=True,
-                       mean_distance_m=mean_d, inlier_fraction=float(inlier_frac),
-                       last_rotation_step_rad=dtheta)
+    return MatchResult(
+        T_target_source=T,
+        rmse_m=float(np.sqrt(mse)),
+        n_pairs=n_pairs,
+        iterations=iterations,
+        converged=converged,
+        ok=True,
+        mean_distance_m=mean_d,
+        inlier_fraction=float(inlier_frac),
+        last_rotation_step_rad=dtheta,
+    )

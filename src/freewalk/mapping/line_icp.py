@@ -78,11 +78,13 @@ class LineIcpConfig:
 
     def __post_init__(self) -> None:
         if self.max_iterations < 1 or self.min_pairs < 3 or self.max_points < 3:
-            raise ConfigError("LineIcpConfig: max_iterations >= 1, min_pairs >= 3, "
-                              "max_points >= 3 are required")
+            raise ConfigError(
+                "LineIcpConfig: max_iterations >= 1, min_pairs >= 3, max_points >= 3 are required"
+            )
         if not 0 < self.min_distance_m <= self.max_distance_m or self.sample_spacing_m <= 0:
-            raise ConfigError("LineIcpConfig: need 0 < min_distance_m <= max_distance_m "
-                              "and sample_spacing_m > 0")
+            raise ConfigError(
+                "LineIcpConfig: need 0 < min_distance_m <= max_distance_m and sample_spacing_m > 0"
+            )
 
 
 @dataclass(frozen=True)
@@ -110,8 +112,9 @@ class SegmentIndex:
     def __len__(self) -> int:
         return int(self.segments.shape[0])
 
-    def closest(self, points: FloatArray, extend_m: float = 0.0
-                ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def closest(
+        self, points: FloatArray, extend_m: float = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Closest point on the nearest segment, the unit normal of the pair, the distance.
 
         A point beyond a segment's end by at most ``extend_m`` is paired with the
@@ -143,8 +146,9 @@ class SegmentIndex:
         on_line = (beyond > 0) & (beyond <= extend_m)
         if on_line.any():  # just beyond an end: the line, extended
             q[on_line] = a[on_line] + along[on_line, None] * u[on_line]
-            dist[on_line] = np.abs(np.einsum("ij,ij->i", points[on_line] - a[on_line],
-                                             normal[on_line]))
+            dist[on_line] = np.abs(
+                np.einsum("ij,ij->i", points[on_line] - a[on_line], normal[on_line])
+            )
         at_end = (beyond > extend_m) & (dist > 1e-9)  # far beyond an end: point-to-point
         normal[at_end] = off[at_end] / dist[at_end, None]
         return q, normal, dist
@@ -171,12 +175,23 @@ def _downsample(points: FloatArray, max_points: int) -> FloatArray:
 
 
 def _failed(T: FloatArray, reason: str, iterations: int = 0) -> MatchResult:
-    return MatchResult(T_target_source=T.copy(), rmse_m=float("inf"), n_pairs=0,
-                       iterations=iterations, converged=False, ok=False, reason=reason)
+    return MatchResult(
+        T_target_source=T.copy(),
+        rmse_m=float("inf"),
+        n_pairs=0,
+        iterations=iterations,
+        converged=False,
+        ok=False,
+        reason=reason,
+    )
 
 
-def match_line_map(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
-                   config: LineIcpConfig | None = None) -> MatchResult:
+def match_line_map(
+    points_xy: ArrayLike,
+    index: SegmentIndex,
+    T_init: ArrayLike,
+    config: LineIcpConfig | None = None,
+) -> MatchResult:
     """The pose T_map_scan that lays the scan's points (N, 2) onto the line map."""
     cfg = config or LineIcpConfig()
     T = np.asarray(T_init, dtype=float).copy()
@@ -188,8 +203,10 @@ def match_line_map(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
         return _failed(T, f"too few valid points ({pts.shape[0]} < {cfg.min_pairs})")
     src = _downsample(pts, cfg.max_points)
     T0 = T.copy()
-    prior_w = np.diag([(cfg.residual_sigma_m / cfg.prior_sigma_m) ** 2] * 2
-                      + [(cfg.residual_sigma_m / cfg.prior_sigma_rad) ** 2])
+    prior_w = np.diag(
+        [(cfg.residual_sigma_m / cfg.prior_sigma_m) ** 2] * 2
+        + [(cfg.residual_sigma_m / cfg.prior_sigma_rad) ** 2]
+    )
     gate, converged, it, dth = cfg.max_distance_m, False, 0, 0.0
     for it in range(1, cfg.max_iterations + 1):
         # Move the scan by the current pose and pair every point with its segment.
@@ -214,8 +231,13 @@ def match_line_map(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
         T[:2] += delta[:2]
         T[2] = wrap_angle(T[2] + delta[2])
         dth = float(delta[2])
-        gate = float(np.clip(cfg.gate_sigmas * np.sqrt(np.median(e * e)) * 1.4826,
-                             cfg.min_distance_m, cfg.max_distance_m))
+        gate = float(
+            np.clip(
+                cfg.gate_sigmas * np.sqrt(np.median(e * e)) * 1.4826,
+                cfg.min_distance_m,
+                cfg.max_distance_m,
+            )
+        )
         small = np.hypot(delta[0], delta[1]) < cfg.tolerance and abs(delta[2]) < cfg.tolerance
         if small:
             converged = True
@@ -223,8 +245,9 @@ def match_line_map(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
     return _score(src, index, T, cfg, it, converged, dth)
 
 
-def residual_at(points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike,
-                config: LineIcpConfig | None = None) -> MatchResult:
+def residual_at(
+    points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike, config: LineIcpConfig | None = None
+) -> MatchResult:
     """The match quality of a given pose, without moving it (no ICP iteration)."""
     cfg = config or LineIcpConfig()
     pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
@@ -234,8 +257,13 @@ def residual_at(points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike,
     return _score(src, index, np.asarray(T, dtype=float).copy(), cfg, 0, True, 0.0)
 
 
-def bounded_mean_m(points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike, cap_m: float = 0.3,
-                   config: LineIcpConfig | None = None) -> float:
+def bounded_mean_m(
+    points_xy: ArrayLike,
+    index: SegmentIndex,
+    T: ArrayLike,
+    cap_m: float = 0.3,
+    config: LineIcpConfig | None = None,
+) -> float:
     """Mean of min(distance, cap) of the scan's points to the map at pose T (lower is better).
 
     Unlike the inlier RMS it cannot be improved by pushing points off the map, so it
@@ -252,8 +280,15 @@ def bounded_mean_m(points_xy: ArrayLike, index: SegmentIndex, T: ArrayLike, cap_
     return float(np.mean(np.minimum(dist, cap_m)))
 
 
-def _score(src: FloatArray, index: SegmentIndex, T: FloatArray, cfg: LineIcpConfig,
-           iterations: int, converged: bool, last_dth: float) -> MatchResult:
+def _score(
+    src: FloatArray,
+    index: SegmentIndex,
+    T: FloatArray,
+    cfg: LineIcpConfig,
+    iterations: int,
+    converged: bool,
+    last_dth: float,
+) -> MatchResult:
     """Final residuals at the solution: RMS of the inliers, mean distance, inlier fraction."""
     c, s = np.cos(T[2]), np.sin(T[2])
     _, _, dist = index.closest(src @ np.array([[c, s], [-s, c]]) + T[:2], cfg.extend_m)
@@ -270,10 +305,18 @@ def _score(src: FloatArray, index: SegmentIndex, T: FloatArray, cfg: LineIcpConf
         reason = f"only {frac:.0%} of the points lie on the map"
     elif rmse > cfg.max_rmse_m:
         reason = f"RMS distance {rmse:.3f} m above {cfg.max_rmse_m} m"
-    return MatchResult(T_target_source=T, rmse_m=rmse, n_pairs=n_pairs, iterations=iterations,
-                       converged=converged, ok=not reason, reason=reason,
-                       mean_distance_m=mean_d, inlier_fraction=frac,
-                       last_rotation_step_rad=last_dth)
+    return MatchResult(
+        T_target_source=T,
+        rmse_m=rmse,
+        n_pairs=n_pairs,
+        iterations=iterations,
+        converged=converged,
+        ok=not reason,
+        reason=reason,
+        mean_distance_m=mean_d,
+        inlier_fraction=frac,
+        last_rotation_step_rad=last_dth,
+    )
 
 
 def _better(a: MatchResult, b: MatchResult) -> bool:
@@ -283,9 +326,13 @@ def _better(a: MatchResult, b: MatchResult) -> bool:
     return a.mean_distance_m < b.mean_distance_m
 
 
-def match_with_escape(points_xy: ArrayLike, index: SegmentIndex, T_init: ArrayLike,
-                      config: LineIcpConfig | None = None,
-                      escape: EscapeConfig | None = None) -> tuple[MatchResult, int]:
+def match_with_escape(
+    points_xy: ArrayLike,
+    index: SegmentIndex,
+    T_init: ArrayLike,
+    config: LineIcpConfig | None = None,
+    escape: EscapeConfig | None = None,
+) -> tuple[MatchResult, int]:
     """ICP, then the local-minimum escape when trapped (Ch. III-H); returns (best, restarts)."""
     cfg, esc = config or LineIcpConfig(), escape or EscapeConfig()
     best = match_line_map(points_xy, index, T_init, cfg)

@@ -54,8 +54,13 @@ def _samples(segments: FloatArray, sample_m: float) -> tuple[FloatArray, NDArray
     return segments[idx, :2] + frac[:, None] * d[idx], idx.astype(np.intp)
 
 
-def cut_segments(segments: FloatArray, keep: BoolArray, idx: NDArray[np.intp],
-                 samples: FloatArray, min_length_m: float) -> FloatArray:
+def cut_segments(
+    segments: FloatArray,
+    keep: BoolArray,
+    idx: NDArray[np.intp],
+    samples: FloatArray,
+    min_length_m: float,
+) -> FloatArray:
     """The kept runs of samples of every segment, as segments."""
     out: list[FloatArray] = []
     for k in range(len(segments)):
@@ -72,9 +77,17 @@ def cut_segments(segments: FloatArray, keep: BoolArray, idx: NDArray[np.intp],
     return np.vstack(out) if out else np.empty((0, 4))
 
 
-def merge_lines(old_map: ArrayLike, new_map: ArrayLike, T_map_laser: ArrayLike, rule: str,
-                view_rad: tuple[float, float], range_max_m: float, duplicate_m: float = 0.15,
-                sample_m: float = 0.1, min_length_m: float = 0.15) -> FloatArray:
+def merge_lines(
+    old_map: ArrayLike,
+    new_map: ArrayLike,
+    T_map_laser: ArrayLike,
+    rule: str,
+    view_rad: tuple[float, float],
+    range_max_m: float,
+    duplicate_m: float = 0.15,
+    sample_m: float = 0.1,
+    min_length_m: float = 0.15,
+) -> FloatArray:
     """The merged segments in the map frame: new (in the map frame already) plus old per rule."""
     if rule not in MERGE_RULES:
         raise ConfigError(f"unknown merge rule {rule!r}; choose one of {', '.join(MERGE_RULES)}")
@@ -84,8 +97,9 @@ def merge_lines(old_map: ArrayLike, new_map: ArrayLike, T_map_laser: ArrayLike, 
         return np.vstack([old, new])
     if rule == "anchor":
         pts, idx = _samples(new, sample_m)
-        added = cut_segments(new, distance_to_segments(pts, old) > duplicate_m, idx, pts,
-                             min_length_m)
+        added = cut_segments(
+            new, distance_to_segments(pts, old) > duplicate_m, idx, pts, min_length_m
+        )
         return np.vstack([old, added])
     pts, idx = _samples(old, sample_m)
     if rule == "view":

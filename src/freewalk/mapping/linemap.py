@@ -59,9 +59,13 @@ class LineMap:
 
     def transformed(self, T_new_old: ArrayLike) -> LineMap:
         """The same map expressed in another frame (points and segments moved by T)."""
-        return LineMap(segments=transform_segments(T_new_old, self.segments),
-                       points=None if self.points is None else se2_apply(T_new_old, self.points),
-                       frame=self.frame, units=self.units, provenance=dict(self.provenance))
+        return LineMap(
+            segments=transform_segments(T_new_old, self.segments),
+            points=None if self.points is None else se2_apply(T_new_old, self.points),
+            frame=self.frame,
+            units=self.units,
+            provenance=dict(self.provenance),
+        )
 
 
 def transform_segments(T_a_b: ArrayLike, segments_b: ArrayLike) -> FloatArray:

@@ -69,8 +69,7 @@ def _chains(points: FloatArray, config: LineConfig) -> list[tuple[int, int]]:
     rng = np.hypot(points[1:, 0], points[1:, 1])
     breaks = np.flatnonzero(step > config.max_gap_m + config.gap_per_range * rng) + 1
     bounds = np.concatenate([[0], breaks, [n]])
-    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)
-            if b - a >= config.min_points]
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds) if b - a >= config.min_points]
 
 
 def _split(points: FloatArray, i: int, j: int, config: LineConfig) -> list[tuple[int, int]]:

@@ -69,8 +69,12 @@ class LocalizationResult:
 class Localizer:
     """Scan-by-scan localisation against a fixed LineMap (the step function)."""
 
-    def __init__(self, line_map: LineMap, config: LocalizerConfig | None = None,
-                 T_init: ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        line_map: LineMap,
+        config: LocalizerConfig | None = None,
+        T_init: ArrayLike | None = None,
+    ) -> None:
         self.config = config or LocalizerConfig()
         self.line_map = line_map
         self.index = SegmentIndex(line_map.segments, self.config.icp.sample_spacing_m)
@@ -107,28 +111,42 @@ class Localizer:
         if points.shape[0] < self.config.min_points:
             return self._keep(scan.t_s, prior, f"too few valid points ({points.shape[0]})")
         # Step 2: line-to-point ICP with the escape.
-        match, restarts = match_with_escape(points, self.index, prior, self.config.icp,
-                                            self.config.escape)
+        match, restarts = match_with_escape(
+            points, self.index, prior, self.config.icp, self.config.escape
+        )
         if not match.ok:
             return self._keep(scan.t_s, prior, match.reason, match)
         # Step 3: accept; remember the motion for the next prediction.
         T = match.T_target_source
         self._remember(scan.t_s, T)
-        return LocalizationResult(t_s=scan.t_s, T_map_laser=T.copy(), ok=True,
-                                  rmse_m=match.rmse_m, n_pairs=match.n_pairs,
-                                  iterations=match.iterations, restarts=restarts,
-                                  inlier_fraction=match.inlier_fraction)
+        return LocalizationResult(
+            t_s=scan.t_s,
+            T_map_laser=T.copy(),
+            ok=True,
+            rmse_m=match.rmse_m,
+            n_pairs=match.n_pairs,
+            iterations=match.iterations,
+            restarts=restarts,
+            inlier_fraction=match.inlier_fraction,
+        )
 
-    def _keep(self, t_s: float, prior: FloatArray, reason: str,
-              match: object | None = None) -> LocalizationResult:
+    def _keep(
+        self, t_s: float, prior: FloatArray, reason: str, match: object | None = None
+    ) -> LocalizationResult:
         """A failed scan: keep the prediction, flag it, go on."""
         self._remember(t_s, prior)
         rmse = float(getattr(match, "rmse_m", float("inf")))
-        return LocalizationResult(t_s=t_s, T_map_laser=prior.copy(), ok=False, rmse_m=rmse,
-                                  n_pairs=int(getattr(match, "n_pairs", 0)),
-                                  iterations=int(getattr(match, "iterations", 0)), restarts=0,
-                                  inlier_fraction=float(getattr(match, "inlier_fraction", 0.0)),
-                                  reason=reason)
+        return LocalizationResult(
+            t_s=t_s,
+            T_map_laser=prior.copy(),
+            ok=False,
+            rmse_m=rmse,
+            n_pairs=int(getattr(match, "n_pairs", 0)),
+            iterations=int(getattr(match, "iterations", 0)),
+            restarts=0,
+            inlier_fraction=float(getattr(match, "inlier_fraction", 0.0)),
+            reason=reason,
+        )
 
 
 @dataclass(frozen=True)
@@ -144,8 +162,12 @@ class SearchConfig:
     n_refine: int = 12  # best candidates refined by ICP
 
 
-def global_localize(line_map: LineMap, scan: LaserScan, config: LocalizerConfig | None = None,
-                    search: SearchConfig | None = None) -> LocalizationResult:
+def global_localize(
+    line_map: LineMap,
+    scan: LaserScan,
+    config: LocalizerConfig | None = None,
+    search: SearchConfig | None = None,
+) -> LocalizationResult:
     """The pose of one scan in the map with no prior: grid search, then ICP on the best.
 
     A symmetric room (a plain rectangle) has several equally good answers; the
@@ -167,29 +189,36 @@ def global_localize(line_map: LineMap, scan: LaserScan, config: LocalizerConfig 
         # Score every position at this heading: scan points within inlier_m of the map.
         c, s = np.cos(h), np.sin(h)
         rot = sub @ np.array([[c, s], [-s, c]])
-        d, _ = tree.query((cand[:, None, :] + rot[None]).reshape(-1, 2), k=1,
-                          distance_upper_bound=sc.inlier_m)
+        d, _ = tree.query(
+            (cand[:, None, :] + rot[None]).reshape(-1, 2), k=1, distance_upper_bound=sc.inlier_m
+        )
         score = np.isfinite(d).reshape(len(cand), -1).sum(axis=1)
-        for k in np.argsort(-score)[:sc.n_refine]:
+        for k in np.argsort(-score)[: sc.n_refine]:
             scored.append((float(score[k]), np.array([cand[k, 0], cand[k, 1], h])))
     scored.sort(key=lambda item: -item[0])
     best: LocalizationResult | None = None
-    for _, T in scored[:sc.n_refine]:
+    for _, T in scored[: sc.n_refine]:
         loc.reset(T)
         res = loc.update(scan, T_prior=T)
-        if res.ok and (best is None or (res.inlier_fraction, -res.rmse_m)
-                       > (best.inlier_fraction, -best.rmse_m)):
+        if res.ok and (
+            best is None
+            or (res.inlier_fraction, -res.rmse_m) > (best.inlier_fraction, -best.rmse_m)
+        ):
             best = res
     if best is None:
-        return loc._keep(scan.t_s, scored[0][1] if scored else np.zeros(3),
-                         "the global search found no pose")
+        return loc._keep(
+            scan.t_s, scored[0][1] if scored else np.zeros(3), "the global search found no pose"
+        )
     return best
 
 
-def localize_scans(line_map: LineMap, scans: Sequence[LaserScan], T_init: ArrayLike,
-                   config: LocalizerConfig | None = None,
-                   on_progress: ProgressFn | None = None
-                   ) -> tuple[Trajectory2D, list[LocalizationResult]]:
+def localize_scans(
+    line_map: LineMap,
+    scans: Sequence[LaserScan],
+    T_init: ArrayLike,
+    config: LocalizerConfig | None = None,
+    on_progress: ProgressFn | None = None,
+) -> tuple[Trajectory2D, list[LocalizationResult]]:
     """Localise every scan (the batch helper); one pose per scan, in the map's frame."""
     loc = Localizer(line_map, config, T_init)
     results: list[LocalizationResult] = []
@@ -198,7 +227,11 @@ def localize_scans(line_map: LineMap, scans: Sequence[LaserScan], T_init: ArrayL
         if on_progress is not None:
             on_progress(i + 1, len(scans))
     poses = np.array([r.T_map_laser for r in results]).reshape(-1, 3)
-    traj = Trajectory2D(t_s=np.array([s.t_s for s in scans], dtype=float), poses=poses,
-                        frame=line_map.frame, child_frame="laser",
-                        meta={"ok": [r.ok for r in results]})
+    traj = Trajectory2D(
+        t_s=np.array([s.t_s for s in scans], dtype=float),
+        poses=poses,
+        frame=line_map.frame,
+        child_frame="laser",
+        meta={"ok": [r.ok for r in results]},
+    )
     return traj, results

@@ -57,8 +57,11 @@ def merge_schedule(n_scans: int, n_merged: int) -> set[int]:
     return {int(i) for i in np.linspace(0, n_scans - 1, min(n_merged, n_scans)).round()}
 
 
-def build_map_separated(scans: Sequence[LaserScan], config: MapBuildConfig | None = None,
-                        on_progress: ProgressFn | None = None) -> tuple[LineMap, Trajectory2D]:
+def build_map_separated(
+    scans: Sequence[LaserScan],
+    config: MapBuildConfig | None = None,
+    on_progress: ProgressFn | None = None,
+) -> tuple[LineMap, Trajectory2D]:
     """Build a line map offline from a walk; returns (map, one pose per scan).
 
     The map's frame is the first scan's (eq. 3.11).  Scans that could not be
@@ -72,12 +75,17 @@ def build_map_separated(scans: Sequence[LaserScan], config: MapBuildConfig | Non
         step = slam.update(scan, merge=i in chosen)
         if not step.merged and step.ok and slam.last_inlier_fraction < 1 - cfg.unmapped_fraction:
             slam.merge_last()  # the view holds much the map does not: merge it as well
-            step = SlamStep(**{**step.__dict__, "merged": True,
-                               "n_segments": int(slam.segments.shape[0])})
+            step = SlamStep(
+                **{**step.__dict__, "merged": True, "n_segments": int(slam.segments.shape[0])}
+            )
         steps.append(step)
         if on_progress is not None:
             on_progress(i + 1, len(scans))
-    prov: dict[str, object] = {"builder": "separated", "merge_rule": cfg.slam.merge_rule,
-                               "scans": len(scans), "merged": int(sum(s.merged for s in steps)),
-                               "n_merged_scheduled": len(chosen)}
+    prov: dict[str, object] = {
+        "builder": "separated",
+        "merge_rule": cfg.slam.merge_rule,
+        "scans": len(scans),
+        "merged": int(sum(s.merged for s in steps)),
+        "n_merged_scheduled": len(chosen),
+    }
     return slam.line_map(prov), trajectory_of(scans, steps)

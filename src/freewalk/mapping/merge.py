@@ -36,9 +36,12 @@ class MergeConfig:
     keep_radius_m: float | None = None
 
 
-def old_points_kept(old_map_xy: ArrayLike, T_map_laser: ArrayLike,
-                    view_rad: tuple[float, float],
-                    config: MergeConfig = MergeConfig()) -> NDArray[np.bool_]:
+def old_points_kept(
+    old_map_xy: ArrayLike,
+    T_map_laser: ArrayLike,
+    view_rad: tuple[float, float],
+    config: MergeConfig = MergeConfig(),
+) -> NDArray[np.bool_]:
     """Mask of the old map's points that rules 2 and 3 keep."""
     old = np.asarray(old_map_xy, dtype=float).reshape(-1, 2)
     # the old points seen from the new sensor position
@@ -54,9 +57,13 @@ def old_points_kept(old_map_xy: ArrayLike, T_map_laser: ArrayLike,
     return np.asarray(keep, dtype=bool)
 
 
-def merge_point_maps(old_map_xy: ArrayLike, new_scan_map_xy: ArrayLike, T_map_laser: ArrayLike,
-                     view_rad: tuple[float, float],
-                     config: MergeConfig = MergeConfig()) -> FloatArray:
+def merge_point_maps(
+    old_map_xy: ArrayLike,
+    new_scan_map_xy: ArrayLike,
+    T_map_laser: ArrayLike,
+    view_rad: tuple[float, float],
+    config: MergeConfig = MergeConfig(),
+) -> FloatArray:
     """The merged map: all new points plus the old points outside the new scan's view."""
     old = np.asarray(old_map_xy, dtype=float).reshape(-1, 2)
     new = np.asarray(new_scan_map_xy, dtype=float).reshape(-1, 2)

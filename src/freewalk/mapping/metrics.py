@@ -46,9 +46,15 @@ class ErrorStats:
         if len(v) == 0:
             nan = float("nan")
             return ErrorStats(nan, nan, nan, nan, nan, nan, 0)
-        return ErrorStats(mean=float(v.mean()), rmse=float(np.sqrt(np.mean(v ** 2))),
-                          median=float(np.median(v)), p95=float(np.percentile(v, 95)),
-                          p99=float(np.percentile(v, 99)), max=float(v.max()), n=len(v))
+        return ErrorStats(
+            mean=float(v.mean()),
+            rmse=float(np.sqrt(np.mean(v**2))),
+            median=float(np.median(v)),
+            p95=float(np.percentile(v, 95)),
+            p99=float(np.percentile(v, 99)),
+            max=float(v.max()),
+            n=len(v),
+        )
 
     def as_dict(self) -> dict[str, float]:
         return {k: float(v) for k, v in asdict(self).items()}
@@ -75,8 +81,9 @@ def align_se2(est_poses: ArrayLike, ref_poses: ArrayLike) -> FloatArray:
 
 def apply_alignment(T_ref_est: ArrayLike, est_poses: ArrayLike) -> FloatArray:
     """The estimated poses expressed in the reference frame."""
-    return np.asarray(se2_compose(np.asarray(T_ref_est, dtype=float)[None, :],
-                                  _poses(est_poses)), dtype=float)
+    return np.asarray(
+        se2_compose(np.asarray(T_ref_est, dtype=float)[None, :], _poses(est_poses)), dtype=float
+    )
 
 
 def ate(est_poses: ArrayLike, ref_poses: ArrayLike) -> ErrorStats:
@@ -86,8 +93,9 @@ def ate(est_poses: ArrayLike, ref_poses: ArrayLike) -> ErrorStats:
     return ErrorStats.of(np.linalg.norm(aligned - ref[:, :2], axis=1))
 
 
-def relative_errors(est_poses: ArrayLike, ref_poses: ArrayLike,
-                    pairs: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+def relative_errors(
+    est_poses: ArrayLike, ref_poses: ArrayLike, pairs: NDArray[np.intp]
+) -> tuple[FloatArray, FloatArray]:
     """Translation (m) and rotation (rad) errors of the relative motions of pose pairs (i, j)."""
     est, ref = _poses(est_poses), _poses(ref_poses)
     _check(est, ref)
@@ -137,13 +145,21 @@ class TrajectoryErrors:
     path_length_m: float
 
     def as_dict(self) -> dict[str, object]:
-        return {"ate_m": self.ate_m.as_dict(), "rel_step_m": self.rel_step_m.as_dict(),
-                "rel_step_deg": {k: float(np.rad2deg(v)) if k != "n" else v
-                                 for k, v in self.rel_step_rad.as_dict().items()},
-                "rel_metre_m": self.rel_metre_m.as_dict(),
-                "rel_metre_deg": {k: float(np.rad2deg(v)) if k != "n" else v
-                                  for k, v in self.rel_metre_rad.as_dict().items()},
-                "end_point_m": self.end_point_m, "path_length_m": self.path_length_m}
+        return {
+            "ate_m": self.ate_m.as_dict(),
+            "rel_step_m": self.rel_step_m.as_dict(),
+            "rel_step_deg": {
+                k: float(np.rad2deg(v)) if k != "n" else v
+                for k, v in self.rel_step_rad.as_dict().items()
+            },
+            "rel_metre_m": self.rel_metre_m.as_dict(),
+            "rel_metre_deg": {
+                k: float(np.rad2deg(v)) if k != "n" else v
+                for k, v in self.rel_metre_rad.as_dict().items()
+            },
+            "end_point_m": self.end_point_m,
+            "path_length_m": self.path_length_m,
+        }
 
 
 def evaluate(est_poses: ArrayLike, ref_poses: ArrayLike, delta_m: float = 1.0) -> TrajectoryErrors:
@@ -153,7 +169,12 @@ def evaluate(est_poses: ArrayLike, ref_poses: ArrayLike, delta_m: float = 1.0) -
     st, sr = relative_errors(est, ref, step_pairs(len(ref)))
     mt, mr = relative_errors(est, ref, distance_pairs(ref, delta_m))
     length = float(np.sum(np.linalg.norm(np.diff(ref[:, :2], axis=0), axis=1)))
-    return TrajectoryErrors(ate_m=ate(est, ref), rel_step_m=ErrorStats.of(st),
-                            rel_step_rad=ErrorStats.of(sr), rel_metre_m=ErrorStats.of(mt),
-                            rel_metre_rad=ErrorStats.of(mr),
-                            end_point_m=end_point_error(est, ref), path_length_m=length)
+    return TrajectoryErrors(
+        ate_m=ate(est, ref),
+        rel_step_m=ErrorStats.of(st),
+        rel_step_rad=ErrorStats.of(sr),
+        rel_metre_m=ErrorStats.of(mt),
+        rel_metre_rad=ErrorStats.of(mr),
+        end_point_m=end_point_error(est, ref),
+        path_length_m=length,
+    )

@@ -30,8 +30,12 @@ MAX_TURN_RAD_S = 4.0
 TIME_CONSTANT_S = 0.5
 
 
-def clamp_motion(motion: ArrayLike, dt_s: float, max_speed_m_s: float = MAX_SPEED_M_S,
-                 max_turn_rad_s: float = MAX_TURN_RAD_S) -> FloatArray:
+def clamp_motion(
+    motion: ArrayLike,
+    dt_s: float,
+    max_speed_m_s: float = MAX_SPEED_M_S,
+    max_turn_rad_s: float = MAX_TURN_RAD_S,
+) -> FloatArray:
     """The motion [dx, dy, dtheta] over dt_s scaled down to the speed and turn-rate limits."""
     m = np.asarray(motion, dtype=float).copy()
     if not np.isfinite(dt_s) or dt_s <= 0.0:
@@ -46,9 +50,12 @@ def clamp_motion(motion: ArrayLike, dt_s: float, max_speed_m_s: float = MAX_SPEE
 class VelocityPrior:
     """The filtered velocity of the scanner and the prediction it gives."""
 
-    def __init__(self, max_speed_m_s: float = MAX_SPEED_M_S,
-                 max_turn_rad_s: float = MAX_TURN_RAD_S,
-                 time_constant_s: float = TIME_CONSTANT_S) -> None:
+    def __init__(
+        self,
+        max_speed_m_s: float = MAX_SPEED_M_S,
+        max_turn_rad_s: float = MAX_TURN_RAD_S,
+        time_constant_s: float = TIME_CONSTANT_S,
+    ) -> None:
         self.max_speed_m_s, self.max_turn_rad_s = max_speed_m_s, max_turn_rad_s
         self.time_constant_s = time_constant_s
         self.velocity = np.zeros(3)  # [vx, vy, omega] in the scanner frame
@@ -72,10 +79,10 @@ class VelocityPrior:
         """Update the velocity with the motion from T_last to T_new, observed at t_s."""
         dt = self.dt(t_s) if self.t_s is not None else 0.0
         if dt > 0.0:
-            step = clamp_motion(se2_relative(T_last, T_new), dt, self.max_speed_m_s,
-                                self.max_turn_rad_s)
-            gain = 1.0 - math.exp(-dt / self.time_constant_s) if self.time_constant_s > 0 \
-                else 1.0
+            step = clamp_motion(
+                se2_relative(T_last, T_new), dt, self.max_speed_m_s, self.max_turn_rad_s
+            )
+            gain = 1.0 - math.exp(-dt / self.time_constant_s) if self.time_constant_s > 0 else 1.0
             self.velocity = self.velocity + gain * (step / dt - self.velocity)
             self.last_dt_s = dt
         self.t_s = float(t_s)

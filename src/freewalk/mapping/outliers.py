@@ -30,8 +30,9 @@ def viewing_range_rad(points_xy: ArrayLike) -> tuple[float, float]:
     return (float(bearings.min()), float(bearings.max()))
 
 
-def in_viewing_range(points_xy: ArrayLike, view_rad: tuple[float, float],
-                     margin_rad: float = 0.0) -> BoolArray:
+def in_viewing_range(
+    points_xy: ArrayLike, view_rad: tuple[float, float], margin_rad: float = 0.0
+) -> BoolArray:
     """Mask of the points (in the viewing sensor's frame) whose bearing lies inside the view."""
     p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     lo, hi = view_rad[0] - margin_rad, view_rad[1] + margin_rad
@@ -44,8 +45,9 @@ def in_viewing_range(points_xy: ArrayLike, view_rad: tuple[float, float],
     return np.asarray(np.abs(rel) <= 0.5 * (hi - lo), dtype=bool)
 
 
-def reject_outside_view(points_xy: ArrayLike, view_rad: tuple[float, float],
-                        margin_rad: float = 0.0) -> FloatArray:
+def reject_outside_view(
+    points_xy: ArrayLike, view_rad: tuple[float, float], margin_rad: float = 0.0
+) -> FloatArray:
     """The points that lie inside the viewing range (the inliers for this iteration)."""
     p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     return p[in_viewing_range(p, view_rad, margin_rad)]

@@ -44,14 +44,13 @@ def target_normals(tree: cKDTree, k: int = 5) -> tuple[FloatArray, FloatArray]:
     # the 2x2 covariance's major axis in closed form; the normal is perpendicular to it
     phi = 0.5 * np.arctan2(2.0 * cxy, cxx - cyy)
     normals = np.column_stack([-np.sin(phi), np.cos(phi)])
-    spread = np.sqrt((cxx - cyy) ** 2 + 4.0 * cxy ** 2)
+    spread = np.sqrt((cxx - cyy) ** 2 + 4.0 * cxy**2)
     lam_max, lam_min = 0.5 * (cxx + cyy + spread), 0.5 * (cxx + cyy - spread)
     planarity = 1.0 - lam_min / np.maximum(lam_max, 1e-12)
     return normals, planarity
 
 
-def scan_normals(points_xy: ArrayLike, half_window: int = 2,
-                 max_gap_m: float = 0.3) -> FloatArray:
+def scan_normals(points_xy: ArrayLike, half_window: int = 2, max_gap_m: float = 0.3) -> FloatArray:
     """Normals of an ordered scan from the PCA of its +-half_window neighbours in beam order.
 
     Cheaper than ``target_normals`` (no neighbour search); neighbours across a gap wider
@@ -64,8 +63,9 @@ def scan_normals(points_xy: ArrayLike, half_window: int = 2,
     offsets = [o for o in range(-half_window, half_window + 1)]
     idx = np.clip(np.arange(n)[:, None] + np.asarray(offsets)[None, :], 0, n - 1)
     nb = p[idx]  # (n, w, 2)
-    ok = np.linalg.norm(nb - p[:, None, :], axis=2) <= max_gap_m * np.abs(
-        np.asarray(offsets))[None, :].clip(1)
+    ok = np.linalg.norm(nb - p[:, None, :], axis=2) <= max_gap_m * np.abs(np.asarray(offsets))[
+        None, :
+    ].clip(1)
     w = ok.astype(float)
     cnt = np.maximum(w.sum(axis=1, keepdims=True), 1.0)
     mean = (nb * w[:, :, None]).sum(axis=1) / cnt
@@ -88,11 +88,16 @@ def _solve_observable(A: FloatArray, b: FloatArray, ratio: float) -> FloatArray 
     return np.asarray(vecs[:, keep] @ ((vecs[:, keep].T @ g) / vals[keep]), dtype=float)
 
 
-def icp_point_to_line(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayLike,
-                      config: IcpConfig | None = None, tree: cKDTree | None = None,
-                      target_view_rad: tuple[float, float] | None = None,
-                      normals: FloatArray | None = None,
-                      degeneracy_ratio: float = 0.0) -> MatchResult:
+def icp_point_to_line(
+    source_xy: ArrayLike,
+    target_xy: ArrayLike,
+    T_init: ArrayLike,
+    config: IcpConfig | None = None,
+    tree: cKDTree | None = None,
+    target_view_rad: tuple[float, float] | None = None,
+    normals: FloatArray | None = None,
+    degeneracy_ratio: float = 0.0,
+) -> MatchResult:
     """Match source with target by the point-to-line metric, from T_init (T_target_source).
 
     ``degeneracy_ratio`` > 0 keeps the estimate unchanged along directions the geometry
@@ -104,12 +109,14 @@ def icp_point_to_line(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayL
     src = _finite(source_xy)
     tgt = np.asarray(tree.data, dtype=float) if tree is not None else _finite(target_xy)
     if len(src) < cfg.min_points or len(tgt) < max(cfg.min_points, 3):
-        return _failed(T, f"too few valid points (source {len(src)}, target {len(tgt)}, "
-                          f"need {cfg.min_points})")
+        return _failed(
+            T, f"too few valid points (source {len(src)}, target {len(tgt)}, need {cfg.min_points})"
+        )
     tree = tree if tree is not None else cKDTree(tgt)
     # down-sample the source as the point-to-point match does (III.E)
-    src = downsample_every(src, effective_step(len(src), cfg.downsample_step,
-                                               cfg.min_downsampled_points))
+    src = downsample_every(
+        src, effective_step(len(src), cfg.downsample_step, cfg.min_downsampled_points)
+    )
     n_t = normals if normals is not None else target_normals(tree)[0]
     view = target_view_rad if target_view_rad is not None else viewing_range_rad(tgt)
     res_sq, n_pairs, mean_d, frac, dtheta = np.inf, 0, np.inf, 0.0, 0.0
@@ -123,8 +130,9 @@ def icp_point_to_line(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayL
         if len(moved) < cfg.min_pairs:
             return _failed(T, f"only {len(moved)} source points inside the target's view", it)
         d, idx = tree.query(moved, k=1)
-        gate = min(cfg.max_pair_distance_m,
-                   max(cfg.trim_floor_m, cfg.trim_factor * float(np.median(d))))
+        gate = min(
+            cfg.max_pair_distance_m, max(cfg.trim_floor_m, cfg.trim_factor * float(np.median(d)))
+        )
         keep = d <= gate
         n_pairs = int(keep.sum())
         if n_pairs < cfg.min_pairs:
@@ -141,14 +149,24 @@ def icp_point_to_line(source_xy: ArrayLike, target_xy: ArrayLike, T_init: ArrayL
         T = se2_compose(dT, T)
         dtheta = float(dT[2]) if abs(dT[2]) > 1e-12 else dtheta
         r = (n * (se2_apply(dT, p) - q)).sum(axis=1)
-        res_sq = float(np.mean(r ** 2))
+        res_sq = float(np.mean(r**2))
         mean_d = float(np.mean(np.abs(r)))
         frac = n_pairs / len(moved)
         # stop when the update is negligible
-        if float(np.hypot(dT[0], dT[1])) <= cfg.step_tolerance_m and \
-                abs(float(dT[2])) <= cfg.step_tolerance_rad:
+        if (
+            float(np.hypot(dT[0], dT[1])) <= cfg.step_tolerance_m
+            and abs(float(dT[2])) <= cfg.step_tolerance_rad
+        ):
             converged = True
             break
-    return MatchResult(T_target_source=T, rmse_m=float(np.sqrt(res_sq)), n_pairs=n_pairs,
-                       iterations=it, converged=converged, ok=True, mean_distance_m=mean_d,
-                       inlier_fraction=float(frac), last_rotation_step_rad=dtheta)
+    return MatchResult(
+        T_target_source=T,
+        rmse_m=float(np.sqrt(res_sq)),
+        n_pairs=n_pairs,
+        iterations=it,
+        converged=converged,
+        ok=True,
+        mean_distance_m=mean_d,
+        inlier_fraction=float(frac),
+        last_rotation_step_rad=dtheta,
+    )

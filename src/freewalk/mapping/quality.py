@@ -60,8 +60,9 @@ class FreeSpace:
         p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
         near: FloatArray = self._near  # type: ignore[attr-defined]
         rho = np.hypot(p[:, 0], p[:, 1])
-        k = np.rint((np.arctan2(p[:, 1], p[:, 0]) - self.angle_min_rad)
-                    / self.angle_increment_rad).astype(np.int64)
+        k = np.rint(
+            (np.arctan2(p[:, 1], p[:, 0]) - self.angle_min_rad) / self.angle_increment_rad
+        ).astype(np.int64)
         inside = (k >= 0) & (k < len(near))
         limit = np.zeros(len(p))
         limit[inside] = near[k[inside]]
@@ -94,10 +95,16 @@ class ReverseCheck:
     target_xy: FloatArray  # the new scan's points (thinned), in the target frame
 
 
-def fit_quality(source_xy: ArrayLike, tree: cKDTree, T_target_source: ArrayLike,
-                view_rad: tuple[float, float] | None, cap_m: float = 0.3,
-                inlier_m: float = 0.1, free_space: FreeSpace | None = None,
-                reverse: ReverseCheck | None = None) -> FitQuality:
+def fit_quality(
+    source_xy: ArrayLike,
+    tree: cKDTree,
+    T_target_source: ArrayLike,
+    view_rad: tuple[float, float] | None,
+    cap_m: float = 0.3,
+    inlier_m: float = 0.1,
+    free_space: FreeSpace | None = None,
+    reverse: ReverseCheck | None = None,
+) -> FitQuality:
     """The bounded mean residual of the source moved by T, against the target tree."""
     T = np.asarray(T_target_source, dtype=float)
     moved = se2_apply(T, source_xy)
@@ -119,9 +126,13 @@ def fit_quality(source_xy: ArrayLike, tree: cKDTree, T_target_source: ArrayLike,
     if reverse is not None and len(reverse.target_xy):
         # the new scan's points seen from where the source was last scanned
         T_prev_target = se2_compose(se2_inverse(reverse.T_source_prev), se2_inverse(T))
-        rev = float(reverse.free_space.contains(se2_apply(T_prev_target,
-                                                          reverse.target_xy)).mean())
+        rev = float(reverse.free_space.contains(se2_apply(T_prev_target, reverse.target_xy)).mean())
     mean = float(d.mean())
-    return FitQuality(bounded_mean_m=mean, fraction=float(np.mean(d < inlier_m)),
-                      n_points=len(moved), free_fraction=free, reverse_free_fraction=rev,
-                      score_m=mean + cap_m * rev)
+    return FitQuality(
+        bounded_mean_m=mean,
+        fraction=float(np.mean(d < inlier_m)),
+        n_points=len(moved),
+        free_fraction=free,
+        reverse_free_fraction=rev,
+        score_m=mean + cap_m * rev,
+    )

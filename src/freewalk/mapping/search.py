@@ -66,11 +66,15 @@ class CoarseSearchConfig:
     fine_level: bool = True
 
 
-def likelihood_grid(target_xy: ArrayLike, cell_m: float, sigma_m: float,
-                    margin_m: float, free_space: FreeSpace | None = None,
-                    free_penalty: float = 1.0,
-                    view_rad: tuple[float, float] | None = None,
-                    ) -> tuple[FloatArray, FloatArray]:
+def likelihood_grid(
+    target_xy: ArrayLike,
+    cell_m: float,
+    sigma_m: float,
+    margin_m: float,
+    free_space: FreeSpace | None = None,
+    free_penalty: float = 1.0,
+    view_rad: tuple[float, float] | None = None,
+) -> tuple[FloatArray, FloatArray]:
     """(grid of likelihoods, its lower-left corner) over the target points' bounds.
 
     With ``free_space`` the cells the target scan saw as free score ``-free_penalty``;
@@ -86,21 +90,35 @@ def likelihood_grid(target_xy: ArrayLike, cell_m: float, sigma_m: float,
     d_m = distance_transform_edt(occupied) * cell_m
     grid = np.exp(-0.5 * (d_m / sigma_m) ** 2)
     if free_space is not None:
-        gx, gy = np.meshgrid(lo[0] + cell_m * (np.arange(shape[0]) + 0.5),
-                             lo[1] + cell_m * (np.arange(shape[1]) + 0.5), indexing="ij")
+        gx, gy = np.meshgrid(
+            lo[0] + cell_m * (np.arange(shape[0]) + 0.5),
+            lo[1] + cell_m * (np.arange(shape[1]) + 0.5),
+            indexing="ij",
+        )
         free = free_space.contains(np.column_stack([gx.reshape(-1), gy.reshape(-1)]))
         grid[free.reshape(grid.shape)] = -free_penalty
     if view_rad is not None:
-        gx, gy = np.meshgrid(lo[0] + cell_m * (np.arange(shape[0]) + 0.5),
-                             lo[1] + cell_m * (np.arange(shape[1]) + 0.5), indexing="ij")
+        gx, gy = np.meshgrid(
+            lo[0] + cell_m * (np.arange(shape[0]) + 0.5),
+            lo[1] + cell_m * (np.arange(shape[1]) + 0.5),
+            indexing="ij",
+        )
         cells = np.column_stack([gx.reshape(-1), gy.reshape(-1)])
         grid[~in_viewing_range(cells, view_rad).reshape(grid.shape)] = np.nan
     return grid, lo
 
 
-def _scores(src: FloatArray, grid: FloatArray, lo: FloatArray, cell_m: float,
-            T0: FloatArray, yaws: FloatArray, dx: IntArray, dy: IntArray,
-            min_fraction: float) -> FloatArray:
+def _scores(
+    src: FloatArray,
+    grid: FloatArray,
+    lo: FloatArray,
+    cell_m: float,
+    T0: FloatArray,
+    yaws: FloatArray,
+    dx: IntArray,
+    dy: IntArray,
+    min_fraction: float,
+) -> FloatArray:
     """Mean likelihood of the source for every (yaw, whole-cell shift) around T0.
 
     Points on nan cells (outside the target's view) or off the grid are left out; the
@@ -136,17 +154,27 @@ def _shifts(nx: int, ny: int) -> tuple[IntArray, IntArray]:
     return gx.reshape(-1).astype(np.int64), gy.reshape(-1).astype(np.int64)
 
 
-def _best_distinct(scores: FloatArray, T0: FloatArray, yaws: FloatArray, dx: IntArray,
-                   dy: IntArray, cell_m: float, n: int, config: CoarseSearchConfig,
-                   ) -> list[tuple[FloatArray, float]]:
+def _best_distinct(
+    scores: FloatArray,
+    T0: FloatArray,
+    yaws: FloatArray,
+    dx: IntArray,
+    dy: IntArray,
+    cell_m: float,
+    n: int,
+    config: CoarseSearchConfig,
+) -> list[tuple[FloatArray, float]]:
     """The n best poses, skipping any within nms_m and nms_rad of a better one."""
     out: list[tuple[FloatArray, float]] = []
     for flat in np.argsort(-scores, axis=None)[: 60 * n]:
         k, j = divmod(int(flat), len(dx))
         shift = np.array([dx[j] * cell_m, dy[j] * cell_m, 0.0])
         T = se2_compose(shift, se2_compose(np.array([0.0, 0.0, yaws[k]]), T0))
-        if any(np.linalg.norm(T[:2] - U[:2]) < config.nms_m
-               and abs(np.angle(np.exp(1j * (T[2] - U[2])))) < config.nms_rad for U, _ in out):
+        if any(
+            np.linalg.norm(T[:2] - U[:2]) < config.nms_m
+            and abs(np.angle(np.exp(1j * (T[2] - U[2])))) < config.nms_rad
+            for U, _ in out
+        ):
             continue
         out.append((T, float(scores[k, j])))
         if len(out) == n:
@@ -154,11 +182,14 @@ def _best_distinct(scores: FloatArray, T0: FloatArray, yaws: FloatArray, dx: Int
     return out
 
 
-def coarse_search(source_xy: ArrayLike, target_xy: ArrayLike, T_center: ArrayLike,
-                  config: CoarseSearchConfig = CoarseSearchConfig(),
-                  free_space: FreeSpace | None = None,
-                  view_rad: tuple[float, float] | None = None,
-                  ) -> list[tuple[FloatArray, float]]:
+def coarse_search(
+    source_xy: ArrayLike,
+    target_xy: ArrayLike,
+    T_center: ArrayLike,
+    config: CoarseSearchConfig = CoarseSearchConfig(),
+    free_space: FreeSpace | None = None,
+    view_rad: tuple[float, float] | None = None,
+) -> list[tuple[FloatArray, float]]:
     """The best poses T_target_source near T_center, with their scores (<= 1), best first.
 
     ``free_space`` (the target scan's, see ``quality.FreeSpace``) penalises poses that
@@ -179,24 +210,43 @@ def coarse_search(source_xy: ArrayLike, target_xy: ArrayLike, T_center: ArrayLik
         return [(T0.copy(), 0.0)]
     margin = max(config.x_window_m, config.y_window_m) + 3 * config.coarse_sigma_m
     # coarse level over the whole window
-    grid, lo = likelihood_grid(tgt, config.coarse_cell_m, config.coarse_sigma_m, margin,
-                               free_space, config.free_penalty, view_rad)
-    dx, dy = _shifts(round(config.x_window_m / config.coarse_cell_m),
-                     round(config.y_window_m / config.coarse_cell_m))
-    yaws = np.arange(-config.yaw_window_rad, config.yaw_window_rad + 1e-12,
-                     config.coarse_yaw_step_rad)
-    coarse = _best_distinct(_scores(src, grid, lo, config.coarse_cell_m, T0, yaws, dx, dy,
-                                    config.min_fraction),
-                            T0, yaws, dx, dy, config.coarse_cell_m, config.n_coarse, config)
+    grid, lo = likelihood_grid(
+        tgt,
+        config.coarse_cell_m,
+        config.coarse_sigma_m,
+        margin,
+        free_space,
+        config.free_penalty,
+        view_rad,
+    )
+    dx, dy = _shifts(
+        round(config.x_window_m / config.coarse_cell_m),
+        round(config.y_window_m / config.coarse_cell_m),
+    )
+    yaws = np.arange(
+        -config.yaw_window_rad, config.yaw_window_rad + 1e-12, config.coarse_yaw_step_rad
+    )
+    coarse = _best_distinct(
+        _scores(src, grid, lo, config.coarse_cell_m, T0, yaws, dx, dy, config.min_fraction),
+        T0,
+        yaws,
+        dx,
+        dy,
+        config.coarse_cell_m,
+        config.n_coarse,
+        config,
+    )
     if not config.fine_level:
-        return coarse[:config.n_best]
+        return coarse[: config.n_best]
     # fine level around each coarse candidate
-    grid, lo = likelihood_grid(tgt, config.cell_m, config.sigma_m, margin + 0.5,
-                               free_space, config.free_penalty, view_rad)
+    grid, lo = likelihood_grid(
+        tgt, config.cell_m, config.sigma_m, margin + 0.5, free_space, config.free_penalty, view_rad
+    )
     n_f = round(config.fine_window_m / config.cell_m)
     fdx, fdy = _shifts(n_f, n_f)
-    fyaws = np.arange(-config.fine_yaw_window_rad, config.fine_yaw_window_rad + 1e-12,
-                      config.fine_yaw_step_rad)
+    fyaws = np.arange(
+        -config.fine_yaw_window_rad, config.fine_yaw_window_rad + 1e-12, config.fine_yaw_step_rad
+    )
     fine: list[tuple[FloatArray, float]] = []
     for Tc, _ in coarse:
         s = _scores(src, grid, lo, config.cell_m, Tc, fyaws, fdx, fdy, config.min_fraction)
@@ -204,8 +254,11 @@ def coarse_search(source_xy: ArrayLike, target_xy: ArrayLike, T_center: ArrayLik
     fine.sort(key=lambda c: -c[1])
     out: list[tuple[FloatArray, float]] = []
     for T, sc in fine:
-        if any(np.linalg.norm(T[:2] - U[:2]) < config.nms_m
-               and abs(np.angle(np.exp(1j * (T[2] - U[2])))) < config.nms_rad for U, _ in out):
+        if any(
+            np.linalg.norm(T[:2] - U[:2]) < config.nms_m
+            and abs(np.angle(np.exp(1j * (T[2] - U[2])))) < config.nms_rad
+            for U, _ in out
+        ):
             continue
         out.append((T, sc))
-    return out[:config.n_best]
+    return out[: config.n_best]

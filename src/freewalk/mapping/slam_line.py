@@ -89,8 +89,10 @@ class LineSlamConfig:
 
     def __post_init__(self) -> None:
         if self.coarse_search not in ("auto", "always", "never"):
-            raise ConfigError(f"LineSlamConfig.coarse_search must be auto, always or never, "
-                              f"not {self.coarse_search!r}")
+            raise ConfigError(
+                f"LineSlamConfig.coarse_search must be auto, always or never, "
+                f"not {self.coarse_search!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -131,8 +133,7 @@ class LineSlam:
     def line_map(self, provenance: dict[str, object] | None = None) -> LineMap:
         """The map so far (frame: the first scan's, called ``map``)."""
         pts = np.vstack(self.points) if self.points else None
-        return LineMap(segments=self.segments.copy(), points=pts,
-                       provenance=dict(provenance or {}))
+        return LineMap(segments=self.segments.copy(), points=pts, provenance=dict(provenance or {}))
 
     def update(self, scan: LaserScan, merge: bool | None = None) -> SlamStep:
         """One cycle; ``merge`` forces (True) or forbids (False) the merge, None = keyframes."""
@@ -192,8 +193,10 @@ class LineSlam:
             consider(still)
             poor = not best.ok or best.mean_distance_m > cfg.poor_fit_m
         step = se2_relative(self._pose, best.T_target_source)
-        large = (float(np.hypot(step[0], step[1])) > cfg.search_above_m
-                 or abs(float(step[2])) > cfg.search_above_rad)
+        large = (
+            float(np.hypot(step[0], step[1])) > cfg.search_above_m
+            or abs(float(step[2])) > cfg.search_above_rad
+        )
         if cfg.coarse_search == "always" or poor or large:
             for T0 in self._search(points, prior):
                 consider(match_line_map(points, index, T0, cfg.icp))
@@ -215,8 +218,9 @@ class LineSlam:
         if self._last is not None:
             self._merge(*self._last, self._pose)
 
-    def _correct(self, points: FloatArray, new_lines: FloatArray, match: MatchResult
-                 ) -> tuple[FloatArray, float, int]:
+    def _correct(
+        self, points: FloatArray, new_lines: FloatArray, match: MatchResult
+    ) -> tuple[FloatArray, float, int]:
         assert self._index is not None
         T = match.T_target_source
         old_in_laser = transform_segments(se2_inverse(T), self.segments)
@@ -225,8 +229,11 @@ class LineSlam:
             return T, match.rmse_m, 0
         T_new = se2_compose(T, se2_inverse(dT))  # T_laser_map' = dT * T_laser_map
         check = residual_at(points, self._index, T_new, self.config.icp)
-        if (check.ok and check.rmse_m < match.rmse_m
-                and check.inlier_fraction >= match.inlier_fraction - 0.01):
+        if (
+            check.ok
+            and check.rmse_m < match.rmse_m
+            and check.inlier_fraction >= match.inlier_fraction - 0.01
+        ):
             return T_new, check.rmse_m, len(pairs)
         return T, match.rmse_m, 0
 
@@ -242,17 +249,25 @@ class LineSlam:
         d = se2_relative(self._last_merge, T)
         return bool(np.hypot(d[0], d[1]) >= cfg.merge_every_m or abs(d[2]) >= cfg.merge_every_rad)
 
-    def _merge(self, scan: LaserScan, points: FloatArray, new_lines: FloatArray,
-               T: FloatArray) -> None:
+    def _merge(
+        self, scan: LaserScan, points: FloatArray, new_lines: FloatArray, T: FloatArray
+    ) -> None:
         cfg = self.config
         new_map = transform_segments(T, new_lines)
         view = (scan.angle_min_rad, scan.angle_max_rad)
-        self.segments = merge_lines(self.segments, new_map, T, cfg.merge_rule, view,
-                                    scan.range_max_m, cfg.duplicate_m,
-                                    min_length_m=cfg.lines.min_length_m)
+        self.segments = merge_lines(
+            self.segments,
+            new_map,
+            T,
+            cfg.merge_rule,
+            view,
+            scan.range_max_m,
+            cfg.duplicate_m,
+            min_length_m=cfg.lines.min_length_m,
+        )
         self._index = SegmentIndex(self.segments, cfg.icp.sample_spacing_m)
         self._last_merge = T.copy()
-        self.points.append(se2_apply(T, points[::max(cfg.keep_points_every, 1)]))
+        self.points.append(se2_apply(T, points[:: max(cfg.keep_points_every, 1)]))
         while sum(len(p) for p in self.points) > cfg.max_points and len(self.points) > 1:
             self.points.pop(0)
 
@@ -261,26 +276,49 @@ class LineSlam:
         self._remember(scan.t_s, prior)
         return self._step(scan, False, reason, float("inf"), 0, 0, False)
 
-    def _step(self, scan: LaserScan, ok: bool, reason: str, rmse: float, restarts: int,
-              n_pairs: int, merged: bool) -> SlamStep:
-        return SlamStep(t_s=scan.t_s, T_map_laser=self._pose.copy(), ok=ok, reason=reason,
-                        rmse_m=rmse, restarts=restarts, n_pairs_corrected=n_pairs,
-                        merged=merged, n_segments=int(self.segments.shape[0]))
+    def _step(
+        self,
+        scan: LaserScan,
+        ok: bool,
+        reason: str,
+        rmse: float,
+        restarts: int,
+        n_pairs: int,
+        merged: bool,
+    ) -> SlamStep:
+        return SlamStep(
+            t_s=scan.t_s,
+            T_map_laser=self._pose.copy(),
+            ok=ok,
+            reason=reason,
+            rmse_m=rmse,
+            restarts=restarts,
+            n_pairs_corrected=n_pairs,
+            merged=merged,
+            n_segments=int(self.segments.shape[0]),
+        )
 
 
-def trajectory_of(scans: Sequence[LaserScan], steps: Sequence[SlamStep],
-                  frame: str = "map") -> Trajectory2D:
+def trajectory_of(
+    scans: Sequence[LaserScan], steps: Sequence[SlamStep], frame: str = "map"
+) -> Trajectory2D:
     """One pose per scan from the SLAM steps."""
     poses = np.array([s.T_map_laser for s in steps], dtype=float).reshape(-1, 3)
-    return Trajectory2D(t_s=np.array([s.t_s for s in scans], dtype=float), poses=poses,
-                        frame=frame, child_frame="laser",
-                        meta={"ok": [s.ok for s in steps]})
+    return Trajectory2D(
+        t_s=np.array([s.t_s for s in scans], dtype=float),
+        poses=poses,
+        frame=frame,
+        child_frame="laser",
+        meta={"ok": [s.ok for s in steps]},
+    )
 
 
-def run_line_slam(scans: Sequence[LaserScan], config: LineSlamConfig | None = None,
-                  on_progress: ProgressFn | None = None,
-                  T_init: ArrayLike | None = None
-                  ) -> tuple[LineMap, Trajectory2D, NDArray[np.bool_]]:
+def run_line_slam(
+    scans: Sequence[LaserScan],
+    config: LineSlamConfig | None = None,
+    on_progress: ProgressFn | None = None,
+    T_init: ArrayLike | None = None,
+) -> tuple[LineMap, Trajectory2D, NDArray[np.bool_]]:
     """Line SLAM over a recording: (map, one pose per scan, flagged scans)."""
     slam = LineSlam(config)
     if T_init is not None:
@@ -291,7 +329,11 @@ def run_line_slam(scans: Sequence[LaserScan], config: LineSlamConfig | None = No
         if on_progress is not None:
             on_progress(i + 1, len(scans))
     cfg = slam.config
-    prov: dict[str, object] = {"builder": "line-slam", "merge_rule": cfg.merge_rule,
-                               "scans": len(scans), "merged": int(sum(s.merged for s in steps))}
+    prov: dict[str, object] = {
+        "builder": "line-slam",
+        "merge_rule": cfg.merge_rule,
+        "scans": len(scans),
+        "merged": int(sum(s.merged for s in steps)),
+    }
     flags = np.array([not s.ok for s in steps], dtype=bool)
     return slam.line_map(prov), trajectory_of(scans, steps), flags

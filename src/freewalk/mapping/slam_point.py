@@ -66,8 +66,9 @@ class PointSlamConfig:
         the map keeps up when the carrier walks into space no match could cover.
     """
 
-    icp: IcpConfig = field(default_factory=lambda: IcpConfig(step_tolerance_m=1e-3,
-                                                             step_tolerance_rad=1e-3))
+    icp: IcpConfig = field(
+        default_factory=lambda: IcpConfig(step_tolerance_m=1e-3, step_tolerance_rad=1e-3)
+    )
     escape: EscapeConfig = field(default_factory=EscapeConfig)
     search: CoarseSearchConfig = field(default_factory=CoarseSearchConfig)
     merge: MergeConfig = field(default_factory=MergeConfig)
@@ -92,8 +93,9 @@ class PointSlamConfig:
         if self.polish not in ("point-to-line", "none"):
             raise ConfigError(f"polish must be point-to-line or none, not {self.polish!r}")
         if self.coarse_search not in ("auto", "always", "never"):
-            raise ConfigError(f"coarse_search must be auto, always or never, "
-                              f"not {self.coarse_search!r}")
+            raise ConfigError(
+                f"coarse_search must be auto, always or never, not {self.coarse_search!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -136,13 +138,14 @@ class PointSlam:
                 return self._flag(scan, self.T_map_laser, f"only {len(pts)} valid points")
             self.map_xy = se2_apply(self.T_map_laser, pts)
             self.map_born = np.zeros(len(pts), dtype=np.int64)
-            self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad,
-                                        scan.ranges_m)
-            return SlamStep(scan.t_s, self.T_map_laser.copy(), True,
-                            n_map_points=len(self.map_xy))
+            self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m)
+            return SlamStep(scan.t_s, self.T_map_laser.copy(), True, n_map_points=len(self.map_xy))
         # predict the pose with the last motion
-        prior = se2_compose(self.T_map_laser, self.velocity) if cfg.constant_velocity \
+        prior = (
+            se2_compose(self.T_map_laser, self.velocity)
+            if cfg.constant_velocity
             else self.T_map_laser.copy()
+        )
         if len(pts) < cfg.min_points:
             return self._keep_prior(scan, prior, f"only {len(pts)} valid points")
         # match the old map (source) with the new scan (target), from the prediction
@@ -151,24 +154,28 @@ class PointSlam:
         free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m)
         T_still = se2_inverse(self.T_map_laser)  # T_laser_map if the sensor did not move
         rev = self._reverse(pts)
-        best, q, restarts = icp_with_escape(src, pts, se2_inverse(prior), cfg.icp, cfg.escape,
-                                            tree, view, free, rev)
+        best, q, restarts = icp_with_escape(
+            src, pts, se2_inverse(prior), cfg.icp, cfg.escape, tree, view, free, rev
+        )
         searched = False
         poor = cfg.coarse_search == "auto" and (not best.ok or q.score_m > cfg.poor_fit_m)
         # a poor fit: try from standing still, then search around it (no prior)
         if poor and cfg.constant_velocity and np.any(self.velocity != 0):
-            res, rq, n = icp_with_escape(src, pts, T_still, cfg.icp, cfg.escape, tree, view,
-                                         free, rev)
+            res, rq, n = icp_with_escape(
+                src, pts, T_still, cfg.icp, cfg.escape, tree, view, free, rev
+            )
             restarts += n
             if res.ok and (not best.ok or rq.score_m < q.score_m):
                 best, q = res, rq
             poor = not best.ok or q.score_m > cfg.poor_fit_m
         # a large step is outside ICP's reliable basin: search as well (ours)
-        steps = np.array([se2_relative(self.T_map_laser, se2_inverse(best.T_target_source)),
-                          self.velocity])
+        steps = np.array(
+            [se2_relative(self.T_map_laser, se2_inverse(best.T_target_source)), self.velocity]
+        )
         large = cfg.coarse_search == "auto" and bool(
             np.any(np.hypot(steps[:, 0], steps[:, 1]) > cfg.search_above_m)
-            or np.any(np.abs(steps[:, 2]) > cfg.search_above_rad))
+            or np.any(np.abs(steps[:, 2]) > cfg.search_above_rad)
+        )
         if cfg.coarse_search == "always" or poor or large:
             searched = True
             best, q = self._search(src, pts, tree, view, free, rev, T_still, best, q)
@@ -177,30 +184,40 @@ class PointSlam:
         if not best.ok:
             return self._keep_prior(scan, prior, best.reason, best, q, searched)
         if q.score_m > cfg.fail_fit_m:
-            return self._keep_prior(scan, prior, f"poor fit: bounded mean residual "
-                                    f"{q.score_m:.3f} m", best, q, searched)
+            return self._keep_prior(
+                scan, prior, f"poor fit: bounded mean residual {q.score_m:.3f} m", best, q, searched
+            )
         # chain the pose (eq. 3.10) and merge by the three rules (III.D)
         T_new = chain_pose(np.zeros(3), best.T_target_source)  # inverse of T_laser_map
         self.velocity = se2_relative(self.T_map_laser, T_new)
         self.T_map_laser = T_new
         self._merge(pts, T_new, view)
         self._last_free = free
-        return SlamStep(scan.t_s, T_new.copy(), True, "", best, q, searched, restarts,
-                        len(self.map_xy))
+        return SlamStep(
+            scan.t_s, T_new.copy(), True, "", best, q, searched, restarts, len(self.map_xy)
+        )
 
-    def _merge(self, pts: FloatArray, T_map_laser: FloatArray,
-               view: tuple[float, float]) -> None:
+    def _merge(self, pts: FloatArray, T_map_laser: FloatArray, view: tuple[float, float]) -> None:
         """The three merge rules (III.D), and our optional age limit on old points."""
         keep = old_points_kept(self.map_xy, T_map_laser, view, self.config.merge)
         if self.config.max_age_scans is not None:
             keep &= self.map_born >= self.n_scans - self.config.max_age_scans
         self.map_xy = np.vstack([se2_apply(T_map_laser, pts), self.map_xy[keep]])
-        self.map_born = np.concatenate([np.full(len(pts), self.n_scans, dtype=np.int64),
-                                        self.map_born[keep]])
+        self.map_born = np.concatenate(
+            [np.full(len(pts), self.n_scans, dtype=np.int64), self.map_born[keep]]
+        )
 
-    def _polish(self, src: FloatArray, pts: FloatArray, tree: cKDTree,
-                view: tuple[float, float], free: FreeSpace, rev: ReverseCheck | None,
-                best: MatchResult, q: FitQuality) -> tuple[MatchResult, FitQuality]:
+    def _polish(
+        self,
+        src: FloatArray,
+        pts: FloatArray,
+        tree: cKDTree,
+        view: tuple[float, float],
+        free: FreeSpace,
+        rev: ReverseCheck | None,
+        best: MatchResult,
+        q: FitQuality,
+    ) -> tuple[MatchResult, FitQuality]:
         """Refine the match by point-to-line ICP; keep it unless it jumps away.
 
         The fit score is a point-to-point measure and prefers the biased point-to-point
@@ -208,13 +225,23 @@ class PointSlam:
         and polish_max_turn_rad of the match it starts from.
         """
         cfg = replace(self.config.icp, min_downsampled_points=self.config.polish_points)
-        res = icp_point_to_line(src, pts, best.T_target_source, cfg, tree, view,
-                                scan_normals(pts), self.config.polish_degeneracy)
+        res = icp_point_to_line(
+            src,
+            pts,
+            best.T_target_source,
+            cfg,
+            tree,
+            view,
+            scan_normals(pts),
+            self.config.polish_degeneracy,
+        )
         if not res.ok:
             return best, q
         d = se2_relative(best.T_target_source, res.T_target_source)
-        if float(np.hypot(d[0], d[1])) > self.config.polish_max_shift_m or \
-                abs(float(d[2])) > self.config.polish_max_turn_rad:
+        if (
+            float(np.hypot(d[0], d[1])) > self.config.polish_max_shift_m
+            or abs(float(d[2])) > self.config.polish_max_turn_rad
+        ):
             return best, q
         return res, q  # the fit of the match it polished (the score cannot tell them apart)
 
@@ -229,44 +256,67 @@ class PointSlam:
         d = np.linalg.norm(self.map_xy - prior[:2], axis=1)
         return self.map_xy[d <= self.config.crop_radius_m]
 
-    def _search(self, src: FloatArray, pts: FloatArray, tree: cKDTree,
-                view: tuple[float, float], free: FreeSpace, rev: ReverseCheck | None,
-                T_center: FloatArray,
-                best: MatchResult, q: FitQuality) -> tuple[MatchResult, FitQuality]:
+    def _search(
+        self,
+        src: FloatArray,
+        pts: FloatArray,
+        tree: cKDTree,
+        view: tuple[float, float],
+        free: FreeSpace,
+        rev: ReverseCheck | None,
+        T_center: FloatArray,
+        best: MatchResult,
+        q: FitQuality,
+    ) -> tuple[MatchResult, FitQuality]:
         """Refine each of the coarse search's best guesses by ICP; keep the best fit."""
         cap = self.config.escape.quality_cap_m
-        for T_guess, _score in coarse_search(src, pts, T_center, self.config.search, free,
-                                             view):
+        for T_guess, _score in coarse_search(src, pts, T_center, self.config.search, free, view):
             res = icp_point_to_point(src, pts, T_guess, self.config.icp, tree, view)
             if not res.ok:
                 continue
-            rq = fit_quality(src, tree, res.T_target_source, view, cap, free_space=free,
-                             reverse=rev)
+            rq = fit_quality(
+                src, tree, res.T_target_source, view, cap, free_space=free, reverse=rev
+            )
             if not best.ok or rq.score_m < q.score_m:
                 best, q = res, rq
         return best, q
 
-    def _keep_prior(self, scan: LaserScan, prior: FloatArray, reason: str,
-                    match: MatchResult | None = None, fit: FitQuality | None = None,
-                    searched: bool = False) -> SlamStep:
+    def _keep_prior(
+        self,
+        scan: LaserScan,
+        prior: FloatArray,
+        reason: str,
+        match: MatchResult | None = None,
+        fit: FitQuality | None = None,
+        searched: bool = False,
+    ) -> SlamStep:
         self.T_map_laser = prior
         pts = scan.points_xy()
         if self.config.merge_flagged and len(pts) >= self.config.min_points:
             # merge the unmatched scan at the prior, so the map follows into new space
             view = (scan.angle_min_rad, scan.angle_max_rad)
             self._merge(pts, prior, view)
-            self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad,
-                                        scan.ranges_m)
-        return SlamStep(scan.t_s, prior.copy(), False, reason, match, fit, searched,
-                        n_map_points=len(self.map_xy))
+            self._last_free = FreeSpace(scan.angle_min_rad, scan.angle_increment_rad, scan.ranges_m)
+        return SlamStep(
+            scan.t_s,
+            prior.copy(),
+            False,
+            reason,
+            match,
+            fit,
+            searched,
+            n_map_points=len(self.map_xy),
+        )
 
     def _flag(self, scan: LaserScan, pose: FloatArray, reason: str) -> SlamStep:
         return SlamStep(scan.t_s, pose.copy(), False, reason, n_map_points=len(self.map_xy))
 
 
-def run_point_slam(scans: Sequence[LaserScan], config: PointSlamConfig | None = None,
-                   on_progress: Callable[[int, int], None] | None = None,
-                   ) -> tuple[Trajectory2D, FloatArray, list[SlamStep]]:
+def run_point_slam(
+    scans: Sequence[LaserScan],
+    config: PointSlamConfig | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> tuple[Trajectory2D, FloatArray, list[SlamStep]]:
     """Run the cycle over scans: (trajectory T_map_laser, point map, per-scan steps).
 
     The flags are the returned steps' ``ok`` and ``reason``.
@@ -277,8 +327,11 @@ def run_point_slam(scans: Sequence[LaserScan], config: PointSlamConfig | None = 
         steps.append(slam.update(scan))
         if on_progress is not None:
             on_progress(i + 1, len(scans))
-    traj = Trajectory2D(t_s=np.array([s.t_s for s in steps], dtype=float),
-                        poses=np.array([s.T_map_laser for s in steps], dtype=float).reshape(-1, 3),
-                        frame="map", child_frame="laser",
-                        meta={"mode": "point", "flagged": int(sum(not s.ok for s in steps))})
+    traj = Trajectory2D(
+        t_s=np.array([s.t_s for s in steps], dtype=float),
+        poses=np.array([s.T_map_laser for s in steps], dtype=float).reshape(-1, 3),
+        frame="map",
+        child_frame="laser",
+        meta={"mode": "point", "flagged": int(sum(not s.ok for s in steps))},
+    )
     return traj, slam.map_xy.copy(), steps

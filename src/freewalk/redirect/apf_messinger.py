@@ -68,9 +68,13 @@ class MessingerApfController:
     needs_scan = False
     needs_pose = True
 
-    def __init__(self, limits: Limits, room: RoomBoundary | None = None,
-                 config: MessingerApfConfig | None = None,
-                 resetter: Resetter | None = None) -> None:
+    def __init__(
+        self,
+        limits: Limits,
+        room: RoomBoundary | None = None,
+        config: MessingerApfConfig | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
         self.limits = limits
         self.room = room
         self.config = config or MessingerApfConfig()
@@ -124,5 +128,6 @@ class MessingerApfController:
             rot_c = (1.0 - t) * rot_c + t * big_m  # proximity scaling
         rot_c = min(rot_c, big_m, math.radians(lim.walk_cap_deg_s))
         rot_r = max(lim.baseline_rad_s, lim.turning_rate_rad_s(motion.angular_speed_rad_s, d))
-        return Steering(d * max(rot_c, rot_r), gains={"curvature": rot_c, "rotation": rot_r},
-                        target_rad=theta)
+        return Steering(
+            d * max(rot_c, rot_r), gains={"curvature": rot_c, "rotation": rot_r}, target_rad=theta
+        )

@@ -62,8 +62,13 @@ class ThomasApfController:
     needs_scan = False
     needs_pose = True
 
-    def __init__(self, limits: Limits, room: RoomBoundary | None = None,
-                 config: ThomasApfConfig | None = None, resetter: Resetter | None = None) -> None:
+    def __init__(
+        self,
+        limits: Limits,
+        room: RoomBoundary | None = None,
+        config: ThomasApfConfig | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
         self.limits = limits
         self.room = room
         self.config = config or ThomasApfConfig()
@@ -79,8 +84,9 @@ class ThomasApfController:
         # Negative gradient of the push potential.
         ng, dist, q = push_gradient(xy, room.segments)
         grad_rad = math.atan2(float(ng[1]), float(ng[0]))
-        reset = self.resetter.check_pose(xy, heading, room, gradient_rad=grad_rad,
-                                         nearest=(dist, q))
+        reset = self.resetter.check_pose(
+            xy, heading, room, gradient_rad=grad_rad, nearest=(dist, q)
+        )
         if reset is not None:
             return Steering(0.0, reset=reset, target_rad=grad_rad - heading)
         theta = math.atan2(math.sin(grad_rad - heading), math.cos(grad_rad - heading))
@@ -90,5 +96,9 @@ class ThomasApfController:
         rot_r = self.limits.turning_rate_rad_s(motion.angular_speed_rad_s, d)
         against = math.cos(theta) < 0.0 and motion.linear_speed_m_s > 0.0
         gt = self.config.translation_gain_against if against else 1.0
-        return Steering(d * max(rot_c, rot_r), gains={"curvature": rot_c, "rotation": rot_r},
-                        target_rad=theta, translation_gain=gt)
+        return Steering(
+            d * max(rot_c, rot_r),
+            gains={"curvature": rot_c, "rotation": rot_r},
+            target_rad=theta,
+            translation_gain=gt,
+        )

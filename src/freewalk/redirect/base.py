@@ -62,8 +62,13 @@ class RoomBoundary:
 
     @classmethod
     def from_plan(cls, plan: FloorPlan) -> RoomBoundary:
-        return cls(segments=plan.boundary_segments(), polygon=plan.walk_area,
-                   center_xy=plan.center, obstacles=tuple(plan.obstacles), name=plan.name)
+        return cls(
+            segments=plan.boundary_segments(),
+            polygon=plan.walk_area,
+            center_xy=plan.center,
+            obstacles=tuple(plan.obstacles),
+            name=plan.name,
+        )
 
     @classmethod
     def from_polygon(cls, polygon: FloatArray, name: str = "room") -> RoomBoundary:
@@ -186,8 +191,9 @@ class Controller(Protocol):
     def reset_state(self) -> None: ...
 
 
-def rotate_world_about_user(T_virtual_world_map: FloatArray, T_map_base: FloatArray,
-                            dyaw_rad: float) -> FloatArray:
+def rotate_world_about_user(
+    T_virtual_world_map: FloatArray, T_map_base: FloatArray, dyaw_rad: float
+) -> FloatArray:
     """One frame of injection: rotate the virtual world CCW by dyaw about the user.
 
     Returns the new ``T_virtual_world_map`` (map -> virtual_world).  The user's

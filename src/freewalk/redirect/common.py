@@ -11,8 +11,9 @@ from freewalk.redirect.base import Observation, RoomBoundary, Steering, UserMoti
 from freewalk.redirect.limits import Limits
 
 
-def pose_room(name: str, room: RoomBoundary | None, obs: Observation,
-              motion: UserMotion) -> tuple[np.ndarray, float, RoomBoundary]:
+def pose_room(
+    name: str, room: RoomBoundary | None, obs: Observation, motion: UserMotion
+) -> tuple[np.ndarray, float, RoomBoundary]:
     """(xy, heading, room) for an absolute controller; ConfigError when either is missing."""
     boundary = obs.room if obs.room is not None else room
     if boundary is None:
@@ -24,8 +25,9 @@ def pose_room(name: str, room: RoomBoundary | None, obs: Observation,
     return np.asarray(T[:2], dtype=float), heading, boundary
 
 
-def outside_room(xy: np.ndarray, heading: float, room: RoomBoundary, limits: Limits,
-                 motion: UserMotion) -> Steering:
+def outside_room(
+    xy: np.ndarray, heading: float, room: RoomBoundary, limits: Limits, motion: UserMotion
+) -> Steering:
     """Defined behaviour for a user outside the room: steer to the centre, flag the fault.
 
     The rate is the largest the limits allow for this motion (at least the baseline),
@@ -33,9 +35,15 @@ def outside_room(xy: np.ndarray, heading: float, room: RoomBoundary, limits: Lim
     """
     th = bearing_rad(heading, xy, room.center_xy)
     s = 1.0 if th >= 0.0 else -1.0
-    rate = max(limits.baseline_rad_s, limits.walking_rate_rad_s(motion.linear_speed_m_s),
-               limits.turning_rate_rad_s(motion.angular_speed_rad_s, s))
+    rate = max(
+        limits.baseline_rad_s,
+        limits.walking_rate_rad_s(motion.linear_speed_m_s),
+        limits.turning_rate_rad_s(motion.angular_speed_rad_s, s),
+    )
     if not math.isfinite(rate):
         rate = limits.baseline_rad_s
-    return Steering(injected_yaw_rate_rad_s=s * rate * abs(math.sin(th / 2.0)), target_rad=th,
-                    fault="outside-room")
+    return Steering(
+        injected_yaw_rate_rad_s=s * rate * abs(math.sin(th / 2.0)),
+        target_rad=th,
+        fault="outside-room",
+    )

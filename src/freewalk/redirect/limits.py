@@ -71,11 +71,22 @@ class Limits:
         return max(self.walk_cap_deg_s, self.turn_cap_deg_s, self.baseline_deg_s) * DEG
 
 
-DISSERTATION = Limits("dissertation", curvature_deg_per_m=13.0, rotation_gain_with=0.2,
-                      rotation_gain_against=0.2, baseline_deg_s=1.0)
-IMPERCEPTIBLE = Limits("imperceptible", curvature_deg_per_m=180.0 / math.pi / 7.5,
-                       rotation_gain_with=0.49, rotation_gain_against=0.2, baseline_deg_s=1.0,
-                       walk_cap_deg_s=15.0, turn_cap_deg_s=30.0)
+DISSERTATION = Limits(
+    "dissertation",
+    curvature_deg_per_m=13.0,
+    rotation_gain_with=0.2,
+    rotation_gain_against=0.2,
+    baseline_deg_s=1.0,
+)
+IMPERCEPTIBLE = Limits(
+    "imperceptible",
+    curvature_deg_per_m=180.0 / math.pi / 7.5,
+    rotation_gain_with=0.49,
+    rotation_gain_against=0.2,
+    baseline_deg_s=1.0,
+    walk_cap_deg_s=15.0,
+    turn_cap_deg_s=30.0,
+)
 PRESETS: dict[str, Limits] = {"dissertation": DISSERTATION, "imperceptible": IMPERCEPTIBLE}
 
 
@@ -86,5 +97,6 @@ def get_limits(limits: str | Limits) -> Limits:
     try:
         return PRESETS[limits]
     except KeyError:
-        raise ConfigError(f"unknown limits preset '{limits}'; choose one of "
-                          f"{', '.join(PRESETS)}") from None
+        raise ConfigError(
+            f"unknown limits preset '{limits}'; choose one of {', '.join(PRESETS)}"
+        ) from None

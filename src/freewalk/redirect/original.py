@@ -52,8 +52,13 @@ class OriginalController:
     needs_scan = False
     needs_pose = True
 
-    def __init__(self, limits: Limits, room: RoomBoundary | None = None,
-                 config: OriginalConfig | None = None, resetter: Resetter | None = None) -> None:
+    def __init__(
+        self,
+        limits: Limits,
+        room: RoomBoundary | None = None,
+        config: OriginalConfig | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
         self.config = config or OriginalConfig()
         self.name = "original-multi" if self.config.multiple_targets else "original"
         self.limits = limits
@@ -110,5 +115,6 @@ class OriginalController:
         # Clamp to the threshold.
         cap = math.radians(self.config.clamp_deg_s)
         rate = max(-cap, min(cap, rate))
-        return Steering(rate, gains={"baseline": base, "walking": walk, "turning": turn},
-                        target_rad=theta)
+        return Steering(
+            rate, gains={"baseline": base, "walking": walk, "turning": turn}, target_rad=theta
+        )

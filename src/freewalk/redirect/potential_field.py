@@ -61,8 +61,12 @@ class PotentialFieldController:
     needs_scan = True
     needs_pose = False
 
-    def __init__(self, limits: Limits, config: PotentialFieldConfig | None = None,
-                 resetter: Resetter | None = None) -> None:
+    def __init__(
+        self,
+        limits: Limits,
+        config: PotentialFieldConfig | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
         self.limits = limits
         self.config = config or PotentialFieldConfig()
         self.resetter = resetter or Resetter()
@@ -79,8 +83,9 @@ class PotentialFieldController:
         key = (scan.angle_min_rad, scan.angle_increment_rad, scan.n_beams)
         if self._trig is None or self._trig[0] != key:
             a = scan.angle_min_rad + scan.angle_increment_rad * np.arange(scan.n_beams)
-            half = max(math.radians(self.config.front_halfwidth_deg),
-                       0.5 * abs(scan.angle_increment_rad))
+            half = max(
+                math.radians(self.config.front_halfwidth_deg), 0.5 * abs(scan.angle_increment_rad)
+            )
             self._trig = (key, np.cos(a), np.sin(a), np.abs(a) <= half + 1e-12)
         return self._trig[1], self._trig[2], self._trig[3]
 
@@ -121,11 +126,19 @@ class PotentialFieldController:
         rate = max(base, walk, turn) * coeff
         if coeff != 0.0:
             self._last_sign = 1.0 if coeff > 0 else -1.0
-        return Steering(rate, gains={"baseline": base, "walking": walk, "turning": turn},
-                        target_rad=theta)
+        return Steering(
+            rate, gains={"baseline": base, "walking": walk, "turning": turn}, target_rad=theta
+        )
 
-    def _override(self, theta0: float, rr: np.ndarray, valid: np.ndarray,
-                  front_mask: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> float:
+    def _override(
+        self,
+        theta0: float,
+        rr: np.ndarray,
+        valid: np.ndarray,
+        front_mask: np.ndarray,
+        cos_a: np.ndarray,
+        sin_a: np.ndarray,
+    ) -> float:
         """The target angle after the two conditions of Fig. 72 (near first, then front)."""
         cfg = self.config
         fm = front_mask & valid

@@ -30,8 +30,16 @@ from freewalk.redirect.s2c import S2CController
 from freewalk.redirect.s2o import S2OController
 from freewalk.sim.floorplan import FloorPlan
 
-CONTROLLERS = ("none", "original", "original-multi", "potential-field", "s2c", "s2o",
-               "apf-thomas", "apf-messinger")
+CONTROLLERS = (
+    "none",
+    "original",
+    "original-multi",
+    "potential-field",
+    "s2c",
+    "s2o",
+    "apf-thomas",
+    "apf-messinger",
+)
 ABSOLUTE = tuple(c for c in CONTROLLERS if c != "potential-field")
 
 
@@ -42,8 +50,9 @@ class NoRedirection:
     needs_scan = False
     needs_pose = True
 
-    def __init__(self, limits: Limits, room: RoomBoundary | None = None,
-                 resetter: Resetter | None = None) -> None:
+    def __init__(
+        self, limits: Limits, room: RoomBoundary | None = None, resetter: Resetter | None = None
+    ) -> None:
         self.limits = limits
         self.room = room
         self.resetter = resetter or Resetter()
@@ -58,9 +67,13 @@ class NoRedirection:
         return Steering(0.0, reset=self.resetter.check_pose(xy, heading, room))
 
 
-def make_controller(name: str, limits: str | Limits = "dissertation",
-                    room: FloorPlan | RoomBoundary | None = None,
-                    reset: str = "2:1", reset_buffer_m: float = 0.5) -> Controller:
+def make_controller(
+    name: str,
+    limits: str | Limits = "dissertation",
+    room: FloorPlan | RoomBoundary | None = None,
+    reset: str = "2:1",
+    reset_buffer_m: float = 0.5,
+) -> Controller:
     """A controller by name with the given limits preset, room and reset strategy.
 
     ``room`` (a FloorPlan, RoomBoundary or polygon) is required by the absolute

@@ -56,8 +56,9 @@ class ResetConfig:
 
     def __post_init__(self) -> None:
         if self.kind not in RESET_KINDS:
-            raise ConfigError(f"unknown reset '{self.kind}'; choose one of "
-                              f"{', '.join(RESET_KINDS)}")
+            raise ConfigError(
+                f"unknown reset '{self.kind}'; choose one of {', '.join(RESET_KINDS)}"
+            )
 
 
 class Resetter:
@@ -66,9 +67,14 @@ class Resetter:
     def __init__(self, config: ResetConfig | None = None) -> None:
         self.config = config or ResetConfig()
 
-    def check_pose(self, xy: np.ndarray, heading_rad: float, room: RoomBoundary,
-                   gradient_rad: float | None = None,
-                   nearest: tuple[float, np.ndarray] | None = None) -> ResetRequest | None:
+    def check_pose(
+        self,
+        xy: np.ndarray,
+        heading_rad: float,
+        room: RoomBoundary,
+        gradient_rad: float | None = None,
+        nearest: tuple[float, np.ndarray] | None = None,
+    ) -> ResetRequest | None:
         """A reset when the pose is within the buffer of an edge and heading into it."""
         dist, q = nearest if nearest is not None else room.nearest(xy)
         if dist > self.config.buffer_m:
@@ -93,8 +99,14 @@ class Resetter:
         close = np.isfinite(r) & (r <= self.config.corner_radius_m)
         return self._request(0.0, away, None, gradient_rad, [float(x) for x in a[close]])
 
-    def _request(self, heading: float, away: float, center: float | None,
-                 gradient: float | None, walls: list[float]) -> ResetRequest:
+    def _request(
+        self,
+        heading: float,
+        away: float,
+        center: float | None,
+        gradient: float | None,
+        walls: list[float],
+    ) -> ResetRequest:
         """The turn for this strategy; ``walls`` = directions of the walls within the corner
         radius.  Corner rule (our choice, for every controller alike): when the chosen
         heading would face one of those walls, face away from all of them instead -- a
@@ -108,8 +120,9 @@ class Resetter:
         two_one = kind == "2:1" or (kind == "reset-to-center" and center is None)
         new_heading = heading + math.pi if two_one else target
         if any(math.cos(w - new_heading) > 0.0 for w in walls):
-            away_all = math.atan2(-sum(math.sin(w) for w in walls),
-                                  -sum(math.cos(w) for w in walls))
+            away_all = math.atan2(
+                -sum(math.sin(w) for w in walls), -sum(math.cos(w) for w in walls)
+            )
             return self._turn(kind if not two_one else "2:1", heading, away_all, "corner")
         if two_one:
             turn = math.pi * (sign(_wrap(away - heading)) or 1.0)
@@ -147,8 +160,9 @@ class ResetExecution:
         return real_yaw_change_rad * (1.0 - self._ratio)
 
 
-def turn_away_request(xy: np.ndarray, heading_rad: float, room: RoomBoundary,
-                      kind: str = "forced") -> ResetRequest:
+def turn_away_request(
+    xy: np.ndarray, heading_rad: float, room: RoomBoundary, kind: str = "forced"
+) -> ResetRequest:
     """A reset that turns the user to face straight away from the nearest wall (>= 30 deg)."""
     dist, q = room.nearest(xy)
     if dist > 1e-9:

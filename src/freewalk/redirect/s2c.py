@@ -64,8 +64,13 @@ class SteerToController:
     needs_scan = False
     needs_pose = True
 
-    def __init__(self, limits: Limits, room: RoomBoundary | None = None,
-                 config: SteerToConfig | None = None, resetter: Resetter | None = None) -> None:
+    def __init__(
+        self,
+        limits: Limits,
+        room: RoomBoundary | None = None,
+        config: SteerToConfig | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
         self.limits = limits
         self.room = room
         self.config = config or SteerToConfig()

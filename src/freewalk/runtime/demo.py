@@ -80,8 +80,9 @@ class DemoConfig:
             raise ConfigError("the mapping walk needs a positive length and mapping_every >= 1")
 
 
-def build_room_map(plan: FloorPlan, length_m: float, every: int, seed: int,
-                   on_progress: ProgressFn | None = None) -> LineMap:
+def build_room_map(
+    plan: FloorPlan, length_m: float, every: int, seed: int, on_progress: ProgressFn | None = None
+) -> LineMap:
     """The line map of the room from a simulated mapping walk, in the room frame."""
     walk = simulate_walk(plan, kind="loop", length_m=length_m, seed=seed + 1000)
     scans = walk.scans[::every]
@@ -89,14 +90,23 @@ def build_room_map(plan: FloorPlan, length_m: float, every: int, seed: int,
     assert walk.ground_truth is not None
     # Register the map (first scan's frame) to the room by the walk's known start pose.
     registered = line_map.transformed(walk.ground_truth.poses[0])
-    prov = {**registered.provenance, "mapping_walk": f"loop {length_m:g} m, every {every} scans",
-            "registered_by": "the mapping walk's known start pose"}
-    return LineMap(segments=registered.segments, points=registered.points,
-                   frame="map", units="m", provenance=prov)
+    prov = {
+        **registered.provenance,
+        "mapping_walk": f"loop {length_m:g} m, every {every} scans",
+        "registered_by": "the mapping walk's known start pose",
+    }
+    return LineMap(
+        segments=registered.segments,
+        points=registered.points,
+        frame="map",
+        units="m",
+        provenance=prov,
+    )
 
 
-def session_meta(cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, float]
-                 ) -> dict[str, Any]:
+def session_meta(
+    cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, float]
+) -> dict[str, Any]:
     """What a replay needs to rebuild the same session (stored in the bag and the folder).
 
     Localisation: absolute controllers steer on the pose, so they get a fix every 8th
@@ -106,36 +116,60 @@ def session_meta(cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, fl
     """
     needs_pose = bool(make_controller(cfg.controller, cfg.limits, room=plan).needs_pose)
     every = cfg.localize_every_n_scans or (8 if needs_pose else 20)
-    return {"schema": SESSION_SCHEMA, "freewalk_version": __version__, "room": plan.name,
-            "room_plan": json.loads(room_to_json(plan)), "controller": cfg.controller,
-            "limits": cfg.limits, "reset": cfg.reset, "reset_buffer_m": cfg.reset_buffer_m,
-            "seed": cfg.seed, "minutes": cfg.minutes, "display_rate_hz": cfg.display_rate_hz,
-            "start_pose": list(start), "localize_every_n_scans": every,
-            "localize_while_turning": "predict" if needs_pose else "skip",
-            "latency_frames": cfg.latency_frames, "walker": cfg.walker, "tf_every": cfg.tf_every,
-            "faults": [f.to_text() for f in cfg.faults], "map": "map.json"}
+    return {
+        "schema": SESSION_SCHEMA,
+        "freewalk_version": __version__,
+        "room": plan.name,
+        "room_plan": json.loads(room_to_json(plan)),
+        "controller": cfg.controller,
+        "limits": cfg.limits,
+        "reset": cfg.reset,
+        "reset_buffer_m": cfg.reset_buffer_m,
+        "seed": cfg.seed,
+        "minutes": cfg.minutes,
+        "display_rate_hz": cfg.display_rate_hz,
+        "start_pose": list(start),
+        "localize_every_n_scans": every,
+        "localize_while_turning": "predict" if needs_pose else "skip",
+        "latency_frames": cfg.latency_frames,
+        "walker": cfg.walker,
+        "tf_every": cfg.tf_every,
+        "faults": [f.to_text() for f in cfg.faults],
+        "map": "map.json",
+    }
 
 
-def build_session(meta: dict[str, Any], plan: FloorPlan | None, line_map: LineMap,
-                  sinks: list[SessionSink]) -> Session:
+def build_session(
+    meta: dict[str, Any], plan: FloorPlan | None, line_map: LineMap, sinks: list[SessionSink]
+) -> Session:
     """The session a meta record describes (the demo and the replay build it alike)."""
     room = None if plan is None else RoomBoundary.from_plan(plan)
-    controller = make_controller(str(meta["controller"]), str(meta["limits"]),
-                                 room=plan, reset=str(meta["reset"]),
-                                 reset_buffer_m=float(meta["reset_buffer_m"]))
-    schedule = LocalizationSchedule(every_n_scans=int(meta["localize_every_n_scans"]),
-                                    latency_frames=int(meta["latency_frames"]),
-                                    while_turning=str(meta.get("localize_while_turning",
-                                                               "predict")))
+    controller = make_controller(
+        str(meta["controller"]),
+        str(meta["limits"]),
+        room=plan,
+        reset=str(meta["reset"]),
+        reset_buffer_m=float(meta["reset_buffer_m"]),
+    )
+    schedule = LocalizationSchedule(
+        every_n_scans=int(meta["localize_every_n_scans"]),
+        latency_frames=int(meta["latency_frames"]),
+        while_turning=str(meta.get("localize_while_turning", "predict")),
+    )
     start = tuple(float(v) for v in meta["start_pose"])
     localizer = AmortisedLocalizer(Localizer(line_map, T_init=start), schedule)
-    config = SessionConfig(display_rate_hz=float(meta["display_rate_hz"]),
-                           start_pose=(start[0], start[1], start[2]))
+    config = SessionConfig(
+        display_rate_hz=float(meta["display_rate_hz"]), start_pose=(start[0], start[1], start[2])
+    )
     return Session(controller, config=config, localizer=localizer, room=room, sinks=sinks)
 
 
-def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink] | None = None,
-             on_progress: ProgressFn | None = None) -> dict[str, Any]:
+def run_demo(
+    cfg: DemoConfig,
+    out_dir: str | Path,
+    extra_sinks: list[SessionSink] | None = None,
+    on_progress: ProgressFn | None = None,
+) -> dict[str, Any]:
     """Map the room, run the closed-loop session, write the run folder; returns the summary."""
     out = Path(out_dir)
     if (out / "session").exists():
@@ -145,8 +179,9 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
     if not plan.contains(start[:2])[0]:
         raise ConfigError(f"start pose ({start[0]:g}, {start[1]:g}) is outside room {plan.name}")
     # Bad names fail now, before the mapping walk.
-    make_controller(cfg.controller, cfg.limits, room=plan, reset=cfg.reset,
-                    reset_buffer_m=cfg.reset_buffer_m)
+    make_controller(
+        cfg.controller, cfg.limits, room=plan, reset=cfg.reset, reset_buffer_m=cfg.reset_buffer_m
+    )
     n_frames = int(cfg.minutes * 60.0 * cfg.display_rate_hz) + 1
     n_map = len(range(0, round(cfg.mapping_length_m / 1.3 / 0.025) + 1, cfg.mapping_every))
     total = n_map + n_frames
@@ -155,8 +190,7 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
         if on_progress is not None:
             on_progress(done, total)
 
-    line_map = build_room_map(plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed,
-                              map_progress)
+    line_map = build_room_map(plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed, map_progress)
     out.mkdir(parents=True, exist_ok=True)
     write_map(out / "map.json", line_map)
     line_map = read_map(out / "map.json")  # what a replay will read, to the last bit
@@ -164,13 +198,18 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
     meta = session_meta(cfg, plan, start)
     write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
     duration_s = cfg.minutes * 60.0
-    source = ClosedLoopSource(plan, start, duration_s, seed=cfg.seed,
-                              config=ClosedLoopConfig(walker=cfg.walker))
+    source = ClosedLoopSource(
+        plan, start, duration_s, seed=cfg.seed, config=ClosedLoopConfig(walker=cfg.walker)
+    )
     wrapped = FaultInjectingSource(source, cfg.faults, seed=cfg.seed) if cfg.faults else source
     sinks: list[SessionSink] = list(extra_sinks or [])
     if cfg.record:
-        sinks.insert(0, BagRecorderProcess(out / "session", meta, cfg.tf_every,
-                                    truth=lambda: source.person.T_map_base))
+        sinks.insert(
+            0,
+            BagRecorderProcess(
+                out / "session", meta, cfg.tf_every, truth=lambda: source.person.T_map_base
+            ),
+        )
     session = build_session(meta, plan, line_map, sinks)
 
     def on_frame(pose: VirtualPose) -> None:
@@ -184,8 +223,9 @@ def run_demo(cfg: DemoConfig, out_dir: str | Path, extra_sinks: list[SessionSink
         session.close()
     elapsed = time.perf_counter() - t0
     truth_t, truth_poses = source.truth()
-    extra: dict[str, Any] = {"config": {k: v for k, v in asdict(cfg).items() if k != "faults"},
-                             "faults_injected": dict(getattr(wrapped, "injected", {}))}
+    extra: dict[str, Any] = {
+        "config": {k: v for k, v in asdict(cfg).items() if k != "faults"},
+        "faults_injected": dict(getattr(wrapped, "injected", {})),
+    }
     run = SessionRun(poses, session, elapsed, truth_t, truth_poses, extra)
     return write_outputs(out, run, plan, line_map, meta)
-

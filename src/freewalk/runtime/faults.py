@@ -26,10 +26,22 @@ from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.session import SensorEvent, SensorSource
 from freewalk.sensors.messages import ImuSample, LaserScan
 
-KINDS = ("laser-unplug", "foot-dropout", "head-dropout", "corrupt-laser", "corrupt-foot",
-         "corrupt-head")
-_STREAM = {"laser-unplug": "laser", "foot-dropout": "foot", "head-dropout": "head",
-           "corrupt-laser": "laser", "corrupt-foot": "foot", "corrupt-head": "head"}
+KINDS = (
+    "laser-unplug",
+    "foot-dropout",
+    "head-dropout",
+    "corrupt-laser",
+    "corrupt-foot",
+    "corrupt-head",
+)
+_STREAM = {
+    "laser-unplug": "laser",
+    "foot-dropout": "foot",
+    "head-dropout": "head",
+    "corrupt-laser": "laser",
+    "corrupt-foot": "foot",
+    "corrupt-head": "head",
+}
 _SPEC = re.compile(r"^([a-z-]+)@([0-9.]+)\+([0-9.]+)(?::([0-9.]+))?$")
 
 
@@ -46,8 +58,9 @@ class Fault:
         if self.kind not in KINDS:
             raise ConfigError(f"unknown fault '{self.kind}'; choose one of {', '.join(KINDS)}")
         if self.duration_s < 0 or self.start_s < 0 or not 0.0 <= self.rate <= 1.0:
-            raise ConfigError(f"fault {self.kind}: start and duration must be >= 0 s and the "
-                              f"rate in [0, 1]")
+            raise ConfigError(
+                f"fault {self.kind}: start and duration must be >= 0 s and the rate in [0, 1]"
+            )
 
     @property
     def stream(self) -> str:
@@ -65,8 +78,10 @@ def parse_fault(text: str) -> Fault:
     """'KIND@START+DURATION[:RATE]' -> Fault; ConfigError naming the problem."""
     m = _SPEC.match(text.strip())
     if m is None:
-        raise ConfigError(f"fault '{text}' is not KIND@START+DURATION[:RATE] "
-                          f"(e.g. laser-unplug@60+5); kinds: {', '.join(KINDS)}")
+        raise ConfigError(
+            f"fault '{text}' is not KIND@START+DURATION[:RATE] "
+            f"(e.g. laser-unplug@60+5); kinds: {', '.join(KINDS)}"
+        )
     kind, start, duration, rate = m.groups()
     try:
         return Fault(kind, float(start), float(duration), 1.0 if rate is None else float(rate))

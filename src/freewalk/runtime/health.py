@@ -46,8 +46,11 @@ class StreamHealth:
     def __init__(self, config: HealthConfig | None = None) -> None:
         self.config = config or HealthConfig()
         c = self.config
-        self.timeout_s = {"foot": c.foot_timeout_s, "head": c.head_timeout_s,
-                          "laser": c.laser_timeout_s}
+        self.timeout_s = {
+            "foot": c.foot_timeout_s,
+            "head": c.head_timeout_s,
+            "laser": c.laser_timeout_s,
+        }
         self.last_t: dict[str, float] = {}
         self.out = {s: False for s in STREAMS}
         self._out_since: dict[str, float] = {}
@@ -113,8 +116,10 @@ class StreamHealth:
         if np.all(np.isnan(r)):
             return False  # a failed sweep: nothing to steer on
         finite = r[np.isfinite(r)]
-        return not (finite.size and (float(finite.min()) < 0.0
-                                     or float(finite.max()) > self.config.range_limit_m))
+        return not (
+            finite.size
+            and (float(finite.min()) < 0.0 or float(finite.max()) > self.config.range_limit_m)
+        )
 
     def check(self, t_s: float) -> None:
         """Start or end outages at frame time t_s (a stream never seen is out from the start)."""
@@ -126,8 +131,9 @@ class StreamHealth:
                 self._out_since[stream] = t_s
                 if last > -math.inf:
                     self._count(f"{stream}_outage")
-                    log.warning("%s stream stopped at t=%.2f s; %s", stream, last,
-                                _FALLBACK[stream])
+                    log.warning(
+                        "%s stream stopped at t=%.2f s; %s", stream, last, _FALLBACK[stream]
+                    )
             elif not late and self.out[stream]:
                 self.out[stream] = False
                 if stream in self._out_since and self.faults.get(f"{stream}_outage"):

@@ -68,10 +68,19 @@ class DeviceSource:
         self.devices.clear()
 
 
-def run_live(laser: str | None, foot_imu: str | None, head_imu: str | None, map_path: str,
-             start_pose: tuple[float, float, float], out_dir: str, controller: str =
-             "potential-field", limits: str = "dissertation", minutes: float = 10.0,
-             room: str | None = None, extra_sinks: list[Any] | None = None) -> dict[str, Any]:
+def run_live(
+    laser: str | None,
+    foot_imu: str | None,
+    head_imu: str | None,
+    map_path: str,
+    start_pose: tuple[float, float, float],
+    out_dir: str,
+    controller: str = "potential-field",
+    limits: str = "dissertation",
+    minutes: float = 10.0,
+    room: str | None = None,
+    extra_sinks: list[Any] | None = None,
+) -> dict[str, Any]:
     """A session on live devices (the ports of ``freewalk record``), written like a demo run.
 
     The run folder holds the same files as the demo's (no truth), so ``freewalk replay``
@@ -99,22 +108,37 @@ def run_live(laser: str | None, foot_imu: str | None, head_imu: str | None, map_
     line_map = read_map(map_path)
     plan = load_room(room) if room else None
     meta: dict[str, Any] = {
-        "schema": SESSION_SCHEMA, "room": plan.name if plan else None,
+        "schema": SESSION_SCHEMA,
+        "room": plan.name if plan else None,
         "room_plan": json.loads(room_to_json(plan)) if plan else None,
-        "controller": controller, "limits": limits, "reset": "2:1", "reset_buffer_m": 1.0,
-        "minutes": minutes, "display_rate_hz": 60.0, "start_pose": list(start_pose),
-        "localize_every_n_scans": 8, "localize_while_turning": "predict",
-        "latency_frames": 12, "tf_every": 3, "faults": [], "map": "map.json",
-        "devices": {"laser": laser, "foot_imu": foot_imu, "head_imu": head_imu}}
-    sources = _open_sources(RecordConfig(out=out / "session", laser=laser, foot_imu=foot_imu,
-                                         head_imu=head_imu))
+        "controller": controller,
+        "limits": limits,
+        "reset": "2:1",
+        "reset_buffer_m": 1.0,
+        "minutes": minutes,
+        "display_rate_hz": 60.0,
+        "start_pose": list(start_pose),
+        "localize_every_n_scans": 8,
+        "localize_while_turning": "predict",
+        "latency_frames": 12,
+        "tf_every": 3,
+        "faults": [],
+        "map": "map.json",
+        "devices": {"laser": laser, "foot_imu": foot_imu, "head_imu": head_imu},
+    }
+    sources = _open_sources(
+        RecordConfig(out=out / "session", laser=laser, foot_imu=foot_imu, head_imu=head_imu)
+    )
     stream_of = {"laser": "laser", "foot_imu": "foot", "head_imu": "head"}
     source = DeviceSource({stream_of[s.name]: s.driver for s in sources})
     out.mkdir(parents=True, exist_ok=True)
     write_map(out / "map.json", line_map)
     write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
-    sinks: list[Any] = [BagRecorderProcess(out / "session", meta), *(extra_sinks or []),
-                        RealtimePacer()]
+    sinks: list[Any] = [
+        BagRecorderProcess(out / "session", meta),
+        *(extra_sinks or []),
+        RealtimePacer(),
+    ]
     session = build_session(meta, plan, read_map(out / "map.json"), sinks)
     t0 = time.perf_counter()
     try:

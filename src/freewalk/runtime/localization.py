@@ -67,8 +67,9 @@ class AmortisedLocalizer:
         self._jobs: queue.Queue[_Job | None] = queue.Queue()
         self._thread: threading.Thread | None = None
         if self.schedule.threaded and self.schedule.latency_frames > 0:
-            self._thread = threading.Thread(target=self._work, name="freewalk-localize",
-                                            daemon=True)
+            self._thread = threading.Thread(
+                target=self._work, name="freewalk-localize", daemon=True
+            )
             self._thread.start()
 
     def _run(self, job: _Job) -> None:
@@ -83,15 +84,20 @@ class AmortisedLocalizer:
             assert job.done is not None
             job.done.set()
 
-    def offer(self, frame: int, scan: LaserScan, T_map_base: FloatArray | None,
-              T_odom_base: FloatArray) -> None:
+    def offer(
+        self, frame: int, scan: LaserScan, T_map_base: FloatArray | None, T_odom_base: FloatArray
+    ) -> None:
         """A new scan at this frame; every n-th one is localised from the prior T_map_base
         (None: the localiser's own constant-velocity prediction)."""
         self._scans += 1
         if (self._scans - 1) % max(1, self.schedule.every_n_scans):
             return
-        job = _Job(frame, scan, None if T_map_base is None else np.array(T_map_base, dtype=float),
-                   np.array(T_odom_base, dtype=float))
+        job = _Job(
+            frame,
+            scan,
+            None if T_map_base is None else np.array(T_map_base, dtype=float),
+            np.array(T_odom_base, dtype=float),
+        )
         self.counts["submitted"] += 1
         if self._thread is None:
             self._run(job)

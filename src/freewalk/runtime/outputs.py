@@ -51,20 +51,27 @@ class SessionRun:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def virtual(self) -> Trajectory2D:
-        return Trajectory2D(t_s=np.array([p.t_s for p in self.poses]),
-                            poses=np.array([p.T_virtual_world_base for p in self.poses]),
-                            frame="virtual_world", child_frame="base_link")
+        return Trajectory2D(
+            t_s=np.array([p.t_s for p in self.poses]),
+            poses=np.array([p.T_virtual_world_base for p in self.poses]),
+            frame="virtual_world",
+            child_frame="base_link",
+        )
 
     def real(self) -> Trajectory2D:
-        return Trajectory2D(t_s=np.array([p.t_s for p in self.poses]),
-                            poses=np.array([p.T_map_base for p in self.poses]),
-                            frame="map", child_frame="base_link")
+        return Trajectory2D(
+            t_s=np.array([p.t_s for p in self.poses]),
+            poses=np.array([p.T_map_base for p in self.poses]),
+            frame="map",
+            child_frame="base_link",
+        )
 
     def truth(self) -> Trajectory2D | None:
         if self.truth_t_s is None or self.truth_poses is None or not len(self.truth_t_s):
             return None
-        return Trajectory2D(t_s=self.truth_t_s, poses=self.truth_poses, frame="map",
-                            child_frame="base_link_truth")
+        return Trajectory2D(
+            t_s=self.truth_t_s, poses=self.truth_poses, frame="map", child_frame="base_link_truth"
+        )
 
 
 def wall_distances(plan: FloorPlan, xy: FloatArray) -> FloatArray:
@@ -89,9 +96,12 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
     duration = float(virtual.t_s[-1] - virtual.t_s[0]) if len(virtual) > 1 else 0.0
     out: dict[str, Any] = {
         "schema": SUMMARY_SCHEMA,
-        "room": meta.get("room"), "controller": meta.get("controller"),
-        "limits": meta.get("limits"), "seed": meta.get("seed"),
-        "duration_s": duration, "frames": len(run.poses),
+        "room": meta.get("room"),
+        "controller": meta.get("controller"),
+        "limits": meta.get("limits"),
+        "seed": meta.get("seed"),
+        "duration_s": duration,
+        "frames": len(run.poses),
         "virtual_distance_m": virtual.path_length_m(),
         "real_distance_m": (truth or real).path_length_m(),
         "real_distance_estimated_m": real.path_length_m(),
@@ -116,14 +126,13 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
     out["frame_ms_max"] = _percentile_ms(s.frame_s, 100)
     out["frame_cpu_ms_p50"] = _percentile_ms(s.frame_cpu_s, 50)
     out["frame_cpu_ms_p99"] = _percentile_ms(s.frame_cpu_s, 99)
-    out["faults"] = {k: (round(v, 3) if k.endswith("_s") else int(v))
-                     for k, v in s.faults.items()}
+    out["faults"] = {k: (round(v, 3) if k.endswith("_s") else int(v)) for k, v in s.faults.items()}
     if truth is not None:
         # The truth at the estimate's times (a replay has it at the TF rate only).
         tx = np.interp(real.t_s, truth.t_s, truth.poses[:, 0])
         ty = np.interp(real.t_s, truth.t_s, truth.poses[:, 1])
         err = np.hypot(real.poses[:, 0] - tx, real.poses[:, 1] - ty)
-        out["real_estimate_rmse_m"] = float(np.sqrt(np.mean(err ** 2)))
+        out["real_estimate_rmse_m"] = float(np.sqrt(np.mean(err**2)))
         out["real_estimate_max_error_m"] = float(err.max())
     if plan is not None:
         vxy = virtual.positions_xy
@@ -147,8 +156,14 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
     return out
 
 
-def write_outputs(out_dir: Path, run: SessionRun, plan: FloorPlan | None, line_map: LineMap,
-                  meta: dict[str, Any], title: str = "") -> dict[str, Any]:
+def write_outputs(
+    out_dir: Path,
+    run: SessionRun,
+    plan: FloorPlan | None,
+    line_map: LineMap,
+    meta: dict[str, Any],
+    title: str = "",
+) -> dict[str, Any]:
     """Write the trajectories, paths.png and summary.json; returns the summary."""
     from freewalk.viz.paths import plot_paths
 
@@ -162,9 +177,16 @@ def write_outputs(out_dir: Path, run: SessionRun, plan: FloorPlan | None, line_m
     lines = [p.to_json() for p in run.poses[::every]]
     write_text_atomic(out_dir / "virtual_poses.jsonl", "\n".join(lines) + "\n")
     summary = summarize(run, plan, meta)
-    plot_paths(real.positions_xy, virtual.positions_xy, line_map.segments,
-               out_dir / "paths.png",
-               title=title or (f"{meta.get('controller')} in {meta.get('room')}: real (blue) "
-                               f"and virtual (red) paths over the line map"))
+    plot_paths(
+        real.positions_xy,
+        virtual.positions_xy,
+        line_map.segments,
+        out_dir / "paths.png",
+        title=title
+        or (
+            f"{meta.get('controller')} in {meta.get('room')}: real (blue) "
+            f"and virtual (red) paths over the line map"
+        ),
+    )
     write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
     return summary

@@ -57,8 +57,12 @@ class ResetState:
     remaining_rad: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        return {"active": self.active, "kind": self.kind, "count": self.count,
-                "remaining_rad": self.remaining_rad}
+        return {
+            "active": self.active,
+            "kind": self.kind,
+            "count": self.count,
+            "remaining_rad": self.remaining_rad,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,8 +93,11 @@ class VirtualPose:
     def to_dict(self) -> dict[str, Any]:
         """The documented JSON object (module docstring)."""
         return {
-            "schema": SCHEMA, "frame": self.frame, "t_s": self.t_s,
-            "frame_id": "virtual_world", "child_frame_id": "base_link",
+            "schema": SCHEMA,
+            "frame": self.frame,
+            "t_s": self.t_s,
+            "frame_id": "virtual_world",
+            "child_frame_id": "base_link",
             "position_m": [float(v) for v in self.position_m],
             "yaw_rad": self.yaw_rad,
             "head_quaternion_wxyz": [float(v) for v in self.head_q],
@@ -99,9 +106,9 @@ class VirtualPose:
             "injected_yaw_total_rad": self.injected_yaw_total_rad,
             "reset": self.reset.to_dict(),
             "T_virtual_world_map": [float(v) for v in self.T_virtual_world_map],
-            "T_map_base": None if self.T_map_base is None
-            else [float(v) for v in self.T_map_base],
-            "in_stance": self.in_stance, "walking_enabled": self.walking_enabled,
+            "T_map_base": None if self.T_map_base is None else [float(v) for v in self.T_map_base],
+            "in_stance": self.in_stance,
+            "walking_enabled": self.walking_enabled,
             "steering_ok": self.steering_ok,
         }
 
@@ -133,23 +140,33 @@ def pose_from_dict(obj: Any, source: str = "<pose>") -> VirtualPose:
         raise FormatError(f"not a {SCHEMA} object", path=source)
     try:
         reset_obj = obj["reset"]
-        reset = ResetState(active=bool(reset_obj["active"]), kind=str(reset_obj["kind"]),
-                           count=int(reset_obj["count"]),
-                           remaining_rad=float(reset_obj["remaining_rad"]))
+        reset = ResetState(
+            active=bool(reset_obj["active"]),
+            kind=str(reset_obj["kind"]),
+            count=int(reset_obj["count"]),
+            remaining_rad=float(reset_obj["remaining_rad"]),
+        )
         t_map_base = obj.get("T_map_base")
         pose = VirtualPose(
-            t_s=float(obj["t_s"]), frame=int(obj["frame"]),
-            position_m=_floats(obj, "position_m", 3, source), yaw_rad=float(obj["yaw_rad"]),
+            t_s=float(obj["t_s"]),
+            frame=int(obj["frame"]),
+            position_m=_floats(obj, "position_m", 3, source),
+            yaw_rad=float(obj["yaw_rad"]),
             head_q=_floats(obj, "head_quaternion_wxyz", 4, source),
             injected_yaw_rate_rad_s=float(obj["injected_yaw_rate_rad_s"]),
-            injected_yaw_total_rad=float(obj["injected_yaw_total_rad"]), reset=reset,
+            injected_yaw_total_rad=float(obj["injected_yaw_total_rad"]),
+            reset=reset,
             T_virtual_world_map=_floats(obj, "T_virtual_world_map", 3, source),
             T_map_base=None if t_map_base is None else _floats(obj, "T_map_base", 3, source),
-            in_stance=bool(obj["in_stance"]), walking_enabled=bool(obj["walking_enabled"]),
-            steering_ok=bool(obj["steering_ok"]), eye_height_m=float(obj["eye_height_m"]))
+            in_stance=bool(obj["in_stance"]),
+            walking_enabled=bool(obj["walking_enabled"]),
+            steering_ok=bool(obj["steering_ok"]),
+            eye_height_m=float(obj["eye_height_m"]),
+        )
     except (KeyError, TypeError, ValueError) as exc:
-        raise FormatError(f"pose object is missing or has a bad field ({exc})",
-                          path=source) from exc
+        raise FormatError(
+            f"pose object is missing or has a bad field ({exc})", path=source
+        ) from exc
     if not math.isfinite(pose.t_s) or not math.isfinite(pose.yaw_rad):
         raise FormatError("t_s and yaw_rad must be finite", path=source)
     return pose

@@ -76,8 +76,11 @@ def _open_sources(c: RecordConfig) -> list[_Source]:
             d.open()
             sources.append(_Source("/scan", "laser", d, "scan"))
         if c.foot_imu:
-            d = MicrostrainDriver(MicrostrainConfig(port=c.foot_imu, rate_hz=c.foot_rate_hz,
-                                                    reconnect=False, frame_id="foot_imu"))
+            d = MicrostrainDriver(
+                MicrostrainConfig(
+                    port=c.foot_imu, rate_hz=c.foot_rate_hz, reconnect=False, frame_id="foot_imu"
+                )
+            )
             d.open()
             sources.append(_Source("/imu/foot", "foot_imu", d, "imu"))
         if c.head_imu == "isense":
@@ -85,9 +88,15 @@ def _open_sources(c: RecordConfig) -> list[_Source]:
             t.open()
             sources.append(_Source("/imu/head", "head_imu", t, "isense"))
         elif c.head_imu:
-            d = MicrostrainDriver(MicrostrainConfig(port=c.head_imu, rate_hz=c.head_rate_hz,
-                                                    orientation=True, reconnect=False,
-                                                    frame_id="head_imu"))
+            d = MicrostrainDriver(
+                MicrostrainConfig(
+                    port=c.head_imu,
+                    rate_hz=c.head_rate_hz,
+                    orientation=True,
+                    reconnect=False,
+                    frame_id="head_imu",
+                )
+            )
             d.open()
             sources.append(_Source("/imu/head", "head_imu", d, "imu"))
     except BaseException:
@@ -99,16 +108,15 @@ def _open_sources(c: RecordConfig) -> list[_Source]:
 
 def _identity(s: _Source) -> dict[str, object]:
     info = getattr(s.driver, "info", None)
-    out: dict[str, object] = {"topic": s.topic, "port": getattr(s.driver.config, "port",
-                                                                 "isense")}
+    out: dict[str, object] = {"topic": s.topic, "port": getattr(s.driver.config, "port", "isense")}
     if info is not None:
-        out.update({k: v for k, v in vars(info).items()
-                    if isinstance(v, str | int | float | dict)})
+        out.update({k: v for k, v in vars(info).items() if isinstance(v, str | int | float | dict)})
     return out
 
 
-def record(config: RecordConfig, stop: threading.Event | None = None,
-           progress: ProgressFn | None = None) -> RecordResult:
+def record(
+    config: RecordConfig, stop: threading.Event | None = None, progress: ProgressFn | None = None
+) -> RecordResult:
     """Record until duration, Ctrl-C, ``stop`` or an unplug; the bag is always closed."""
     if not (config.laser or config.foot_imu or config.head_imu):
         raise ConfigError("nothing to record: give --laser, --foot-imu and/or --head-imu")
@@ -120,21 +128,33 @@ def record(config: RecordConfig, stop: threading.Event | None = None,
     stopped_by = "duration"
     try:
         with BagWriter(config.out, flush_interval_s=config.flush_interval_s) as bag:
-            bag.write_json("/freewalk/devices", time.time(),
-                           {"devices": [_identity(s) for s in sources]})
+            bag.write_json(
+                "/freewalk/devices", time.time(), {"devices": [_identity(s) for s in sources]}
+            )
             stopped_by = _loop(sources, bag, config, stop, t0, progress)
             counts = dict(bag.counts)
     finally:
         for s in sources:
             s.driver.close()
-    return RecordResult(out=config.out, duration_s=time.monotonic() - t0, counts=counts,
-                        stopped_by=stopped_by,
-                        device_stats={s.name: s.driver.stats.as_dict() for s in sources
-                                      if hasattr(s.driver, "stats")})
+    return RecordResult(
+        out=config.out,
+        duration_s=time.monotonic() - t0,
+        counts=counts,
+        stopped_by=stopped_by,
+        device_stats={
+            s.name: s.driver.stats.as_dict() for s in sources if hasattr(s.driver, "stats")
+        },
+    )
 
 
-def _loop(sources: list[_Source], bag: BagWriter, c: RecordConfig, stop: threading.Event,
-          t0: float, progress: ProgressFn | None) -> str:
+def _loop(
+    sources: list[_Source],
+    bag: BagWriter,
+    c: RecordConfig,
+    stop: threading.Event,
+    t0: float,
+    progress: ProgressFn | None,
+) -> str:
     serial = {s.driver.fileno(): s for s in sources if s.kind != "isense"}
     polled = [s for s in sources if s.kind == "isense"]
     period = 1.0 / 180.0 if polled else 0.2

@@ -80,25 +80,45 @@ def _text(value: str) -> bytes:
 
 def _read_text(buf: memoryview, at: int) -> tuple[str, int]:
     (n,) = struct.unpack_from("<H", buf, at)
-    return bytes(buf[at + 2:at + 2 + n]).decode("utf-8"), at + 2 + n
+    return bytes(buf[at + 2 : at + 2 + n]).decode("utf-8"), at + 2 + n
 
 
 def pack_scan(topic: str, scan: LaserScan) -> bytes:
     """A LaserScan record; ranges as float32 (what the bag stores)."""
-    body = (_text(topic) + _text(scan.frame_id)
-            + _SCAN.pack(scan.t_s, scan.angle_min_rad, scan.angle_increment_rad,
-                         scan.range_min_m, scan.range_max_m, scan.time_increment_s,
-                         scan.scan_time_s, scan.n_beams)
-            + np.asarray(scan.ranges_m, dtype="<f4").tobytes())
+    body = (
+        _text(topic)
+        + _text(scan.frame_id)
+        + _SCAN.pack(
+            scan.t_s,
+            scan.angle_min_rad,
+            scan.angle_increment_rad,
+            scan.range_min_m,
+            scan.range_max_m,
+            scan.time_increment_s,
+            scan.scan_time_s,
+            scan.n_beams,
+        )
+        + np.asarray(scan.ranges_m, dtype="<f4").tobytes()
+    )
     return _HEAD.pack(_KIND_SCAN, len(body)) + body
 
 
 def pack_imu(topic: str, s: ImuSample) -> bytes:
     mag = (0.0, 0.0, 0.0) if s.mag_t is None else tuple(s.mag_t.tolist())
     q = (1.0, 0.0, 0.0, 0.0) if s.quaternion is None else tuple(s.quaternion.tolist())
-    body = (_text(topic) + _text(s.frame_id)
-            + _IMU.pack(s.t_s, *s.accel_m_s2.tolist(), *s.gyro_rad_s.tolist(),
-                        s.mag_t is not None, *mag, s.quaternion is not None, *q))
+    body = (
+        _text(topic)
+        + _text(s.frame_id)
+        + _IMU.pack(
+            s.t_s,
+            *s.accel_m_s2.tolist(),
+            *s.gyro_rad_s.tolist(),
+            s.mag_t is not None,
+            *mag,
+            s.quaternion is not None,
+            *q,
+        )
+    )
     return _HEAD.pack(_KIND_IMU, len(body)) + body
 
 
@@ -130,23 +150,41 @@ def _write_record(writer: Any, kind: int, buf: memoryview) -> None:
     if kind == _KIND_JSON:
         topic, at = _read_text(buf, 0)
         t, n = struct.unpack_from("<dI", buf, at)
-        writer.write_json(topic, t, json.loads(bytes(buf[at + 12:at + 12 + n])))
+        writer.write_json(topic, t, json.loads(bytes(buf[at + 12 : at + 12 + n])))
         return
     a, at = _read_text(buf, 0)
     b, at = _read_text(buf, at)
     if kind == _KIND_SCAN:
         v = _SCAN.unpack_from(buf, at)
-        ranges = np.frombuffer(buf[at + _SCAN.size:], dtype="<f4", count=v[7])
-        writer.write_scan(a, LaserScan(t_s=v[0], angle_min_rad=v[1], angle_increment_rad=v[2],
-                                       ranges_m=ranges.astype(np.float64), range_min_m=v[3],
-                                       range_max_m=v[4], time_increment_s=v[5],
-                                       scan_time_s=v[6], frame_id=b), frame_id=b)
+        ranges = np.frombuffer(buf[at + _SCAN.size :], dtype="<f4", count=v[7])
+        writer.write_scan(
+            a,
+            LaserScan(
+                t_s=v[0],
+                angle_min_rad=v[1],
+                angle_increment_rad=v[2],
+                ranges_m=ranges.astype(np.float64),
+                range_min_m=v[3],
+                range_max_m=v[4],
+                time_increment_s=v[5],
+                scan_time_s=v[6],
+                frame_id=b,
+            ),
+            frame_id=b,
+        )
     elif kind == _KIND_IMU:
         v = _IMU.unpack_from(buf, at)
-        writer.write_imu(a, ImuSample(
-            t_s=v[0], accel_m_s2=np.array(v[1:4]), gyro_rad_s=np.array(v[4:7]),
-            mag_t=np.array(v[8:11]) if v[7] else None,
-            quaternion=np.array(v[12:16]) if v[11] else None, frame_id=b))
+        writer.write_imu(
+            a,
+            ImuSample(
+                t_s=v[0],
+                accel_m_s2=np.array(v[1:4]),
+                gyro_rad_s=np.array(v[4:7]),
+                mag_t=np.array(v[8:11]) if v[7] else None,
+                quaternion=np.array(v[12:16]) if v[11] else None,
+                frame_id=b,
+            ),
+        )
     elif kind == _KIND_TF:
         v = _TF.unpack_from(buf, at)
         writer.write_tf(v[0], a, b, v[1:8])
@@ -165,15 +203,22 @@ def writer_main(path: str) -> int:
 class BagRecorderProcess:
     """A session sink that records through a writer subprocess (see the module docstring)."""
 
-    def __init__(self, path: str | Path, meta: dict[str, Any], tf_every: int = 3,
-                 truth: Callable[[], FloatArray | None] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        meta: dict[str, Any],
+        tf_every: int = 3,
+        truth: Callable[[], FloatArray | None] | None = None,
+    ) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise InputError("exists already; give a new output folder", path=self.path)
         self.tf_every = max(1, tf_every)
         self.truth = truth
-        self._proc = subprocess.Popen([sys.executable, "-m", "freewalk.runtime.recorder",
-                                       str(self.path)], stdin=subprocess.PIPE)
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "freewalk.runtime.recorder", str(self.path)],
+            stdin=subprocess.PIPE,
+        )
         self._buf = bytearray(pack_json(SESSION_TOPIC, 0.0, meta))
         self.lost = False
 
@@ -192,8 +237,9 @@ class BagRecorderProcess:
             if pose.T_map_base is not None:
                 buf += pack_tf(t, "map", "base_link", _tf(*pose.T_map_base.tolist()))
             p = pose.position_m
-            buf += pack_tf(t, "virtual_world", "base_link_virtual",
-                           _tf(float(p[0]), float(p[1]), pose.yaw_rad))
+            buf += pack_tf(
+                t, "virtual_world", "base_link_virtual", _tf(float(p[0]), float(p[1]), pose.yaw_rad)
+            )
             truth = self.truth() if self.truth is not None else None
             if truth is not None:
                 buf += pack_tf(t, "map", "base_link_truth", _tf(*truth.tolist()))
@@ -230,8 +276,13 @@ class BagRecorderProcess:
 class BagRecorder:
     """A session sink writing the sensor events and the poses to a ROS 2 bag folder."""
 
-    def __init__(self, path: str | Path, meta: dict[str, Any], tf_every: int = 3,
-                 truth: Callable[[], FloatArray | None] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        meta: dict[str, Any],
+        tf_every: int = 3,
+        truth: Callable[[], FloatArray | None] | None = None,
+    ) -> None:
         from freewalk.logs.rosbag import BagWriter
 
         self.path = Path(path)
@@ -260,8 +311,9 @@ class BagRecorder:
         if pose.T_map_base is not None:
             w.write_tf(t, "map", "base_link", _tf(*(float(v) for v in pose.T_map_base)))
         p = pose.position_m
-        w.write_tf(t, "virtual_world", "base_link_virtual",
-                   _tf(float(p[0]), float(p[1]), pose.yaw_rad))
+        w.write_tf(
+            t, "virtual_world", "base_link_virtual", _tf(float(p[0]), float(p[1]), pose.yaw_rad)
+        )
         truth = self.truth() if self.truth is not None else None
         if truth is not None:
             w.write_tf(t, "map", "base_link_truth", _tf(*(float(v) for v in truth)))

@@ -54,13 +54,14 @@ class RecordingSource:
         j = self._i
         while j < len(self.events) and self.events[j][1].t_s <= t_s:
             j += 1
-        out = self.events[self._i:j]
+        out = self.events[self._i : j]
         self._i = j
         return out
 
 
-def read_session_bag(bag: Path) -> tuple[dict[str, Any], list[SensorEvent],
-                                         tuple[np.ndarray, np.ndarray]]:
+def read_session_bag(
+    bag: Path,
+) -> tuple[dict[str, Any], list[SensorEvent], tuple[np.ndarray, np.ndarray]]:
     """(session meta, sensor events, (truth t_s, truth poses)) of a session bag."""
     if not bag.exists():
         raise InputError("no session bag here (expected the folder RUN/session)", path=bag)
@@ -77,16 +78,24 @@ def read_session_bag(bag: Path) -> tuple[dict[str, Any], list[SensorEvent],
         elif isinstance(item, TfSample) and item.child == "base_link_truth":
             w, _, _, z = (float(v) for v in item.quaternion)
             truth_t.append(item.t_s)
-            truth.append([float(item.translation_m[0]), float(item.translation_m[1]),
-                          float(2.0 * np.arctan2(z, w))])
+            truth.append(
+                [
+                    float(item.translation_m[0]),
+                    float(item.translation_m[1]),
+                    float(2.0 * np.arctan2(z, w)),
+                ]
+            )
     if meta is None:
         raise FormatError(f"no {SESSION_TOPIC} record: not a freewalk session bag", path=bag)
     return meta, events, (np.array(truth_t), np.array(truth).reshape(-1, 3))
 
 
-def replay(run_dir: str | Path, out_dir: str | Path | None = None,
-           sinks: list[SessionSink] | None = None,
-           on_progress: ProgressFn | None = None) -> dict[str, Any]:
+def replay(
+    run_dir: str | Path,
+    out_dir: str | Path | None = None,
+    sinks: list[SessionSink] | None = None,
+    on_progress: ProgressFn | None = None,
+) -> dict[str, Any]:
     """Rerun RUN/session through the session loop; write RUN/replay (or out_dir).
 
     Returns the replay's summary with ``identical``: for each compared trajectory
@@ -116,11 +125,22 @@ def replay(run_dir: str | Path, out_dir: str | Path | None = None,
     finally:
         session.close()
     elapsed = time.perf_counter() - t0
-    result = SessionRun(poses, session, elapsed, truth_t if len(truth_t) else None,
-                        truth_poses if len(truth_t) else None,
-                        {"replay_of": str(run), "events": len(events)})
-    summary = write_outputs(out, result, plan, line_map, meta,
-                            title=f"replay of {run.name}: real (blue) and virtual (red) paths")
+    result = SessionRun(
+        poses,
+        session,
+        elapsed,
+        truth_t if len(truth_t) else None,
+        truth_poses if len(truth_t) else None,
+        {"replay_of": str(run), "events": len(events)},
+    )
+    summary = write_outputs(
+        out,
+        result,
+        plan,
+        line_map,
+        meta,
+        title=f"replay of {run.name}: real (blue) and virtual (red) paths",
+    )
     identical = {}
     for name in COMPARED:
         a, b = run / name, out / name

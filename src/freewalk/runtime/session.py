@@ -134,8 +134,11 @@ def compose(a: Pose, b: Pose) -> Pose:
     """T_a_c = T_a_b * T_b_c on plain floats (``freewalk.geometry.se2.se2_compose``, eq. 3.10-3.11;
     numpy is slow on 3-vectors and the loop composes several poses per frame)."""
     c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1],
-            math.remainder(a[2] + b[2], _TWO_PI))
+    return (
+        a[0] + c * b[0] - s * b[1],
+        a[1] + s * b[0] + c * b[1],
+        math.remainder(a[2] + b[2], _TWO_PI),
+    )
 
 
 def inverse(a: Pose) -> Pose:
@@ -165,9 +168,15 @@ def head_quaternion(yaw_rad: float, roll_rad: float, pitch_rad: float) -> FloatA
 class Session:
     """The per-frame loop: ``step(t_s, events)`` once per display frame, or ``run(source)``."""
 
-    def __init__(self, controller: Controller, locomotion: LocomotionInterface | None = None,
-                 config: SessionConfig | None = None, localizer: AmortisedLocalizer | None = None,
-                 room: RoomBoundary | None = None, sinks: Sequence[SessionSink] = ()) -> None:
+    def __init__(
+        self,
+        controller: Controller,
+        locomotion: LocomotionInterface | None = None,
+        config: SessionConfig | None = None,
+        localizer: AmortisedLocalizer | None = None,
+        room: RoomBoundary | None = None,
+        sinks: Sequence[SessionSink] = (),
+    ) -> None:
         self.config = config or SessionConfig()
         self.controller = controller
         self.locomotion = locomotion or LocomotionInterface()
@@ -228,26 +237,39 @@ class Session:
         # Localisation fixes due now (map -> odom).
         if self.localizer is not None:
             for T_map_odom in self.localizer.collect(self.frame):
-                self.T_map_odom = (float(T_map_odom[0]), float(T_map_odom[1]),
-                                   float(T_map_odom[2]))
+                self.T_map_odom = (float(T_map_odom[0]), float(T_map_odom[1]), float(T_map_odom[2]))
         T_map_base = compose(self.T_map_odom, self.T_odom_base)
         if self.localizer is not None and self._new_scan is not None:
             # While turning, the localiser predicts from its own last fixes instead of
             # the dead reckoning, whose step-wise body yaw lags the turn.
             turning = t_s < self._turning_until_s
             if not (turning and self.localizer.schedule.while_turning == "skip"):
-                self.localizer.offer(self.frame, self._new_scan,
-                                     None if turning else np.array(T_map_base),
-                                     np.array(self.T_odom_base))
+                self.localizer.offer(
+                    self.frame,
+                    self._new_scan,
+                    None if turning else np.array(T_map_base),
+                    np.array(self.T_odom_base),
+                )
         self._new_scan = None
         # Redirection: a reset in progress, or the controller's injected rate.
         speed = math.hypot(dx, dy) / dt if dt > 0 else 0.0
-        motion = UserMotion(t_s=t_s, dt_s=dt, linear_speed_m_s=speed,
-                            angular_speed_rad_s=dyaw / dt if dt > 0 else 0.0,
-                            heading_rad=float(T_map_base[2]))
+        motion = UserMotion(
+            t_s=t_s,
+            dt_s=dt,
+            linear_speed_m_s=speed,
+            angular_speed_rad_s=dyaw / dt if dt > 0 else 0.0,
+            heading_rad=float(T_map_base[2]),
+        )
         rate = self._redirect(motion, T_map_base, dyaw)
-        pose = self._pose(t_s, lf.head_roll_rad, lf.head_pitch_rad, lf.head_yaw_rel_body_rad,
-                          rate, T_map_base, lf.in_stance)
+        pose = self._pose(
+            t_s,
+            lf.head_roll_rad,
+            lf.head_pitch_rad,
+            lf.head_yaw_rel_body_rad,
+            rate,
+            T_map_base,
+            lf.in_stance,
+        )
         self.frame_s.append(time.perf_counter() - t0)
         self.frame_cpu_s.append(time.thread_time() - c0)
         self.frame += 1
@@ -298,8 +320,12 @@ class Session:
             return world / motion.dt_s if motion.dt_s > 0 else 0.0
         # Resets come first: a wall ahead in the scan resets whatever the controller
         # (absolute ones steer on an estimated pose that may be off by a metre).
-        if (self.config.scan_safety_reset and not self.health.out["laser"]
-                and self._scan is not None and not self.controller.needs_scan):
+        if (
+            self.config.scan_safety_reset
+            and not self.health.out["laser"]
+            and self._scan is not None
+            and not self.controller.needs_scan
+        ):
             request = self._resetter.check_scan(self._scan)
             if request is not None:
                 self._count_fault("safety_reset_from_scan")
@@ -321,8 +347,9 @@ class Session:
 
     def _steer(self, motion: UserMotion, T_map_base: Pose) -> Steering:
         if not self.health.out["laser"]:
-            return self.controller.step(motion, Observation(scan=self._scan,
-                                                            T_map_base=np.array(T_map_base)))
+            return self.controller.step(
+                motion, Observation(scan=self._scan, T_map_base=np.array(T_map_base))
+            )
         # No laser: the baseline rotation only; resets from the dead-reckoned pose.
         reset = None
         room = self.room if self.room is not None else getattr(self.controller, "room", None)
@@ -340,27 +367,52 @@ class Session:
     def _count_fault(self, key: str) -> None:
         self.health.faults[key] = self.health.faults.get(key, 0.0) + 1.0
 
-    def _pose(self, t_s: float, roll: float, pitch: float, head_yaw_rel: float, rate: float,
-              T_map_base: Pose, in_stance: bool) -> VirtualPose:
+    def _pose(
+        self,
+        t_s: float,
+        roll: float,
+        pitch: float,
+        head_yaw_rel: float,
+        rate: float,
+        T_map_base: Pose,
+        in_stance: bool,
+    ) -> VirtualPose:
         T_vw_base = compose(self.T_vw_odom, self.T_odom_base)
         T_vw_map = compose(self.T_vw_odom, inverse(self.T_map_odom))
         ex = self._execution
-        reset = ResetState(active=ex is not None, kind="" if ex is None else ex.request.kind,
-                           count=int(self.counts["resets"]),
-                           remaining_rad=0.0 if ex is None else ex.direction * ex.remaining_rad)
+        reset = ResetState(
+            active=ex is not None,
+            kind="" if ex is None else ex.request.kind,
+            count=int(self.counts["resets"]),
+            remaining_rad=0.0 if ex is None else ex.direction * ex.remaining_rad,
+        )
         yaw = float(T_vw_base[2])
         return VirtualPose(
-            t_s=t_s, frame=self.frame, position_m=np.array([T_vw_base[0], T_vw_base[1], 0.0]),
-            yaw_rad=yaw, head_q=head_quaternion(yaw + head_yaw_rel, roll, pitch),
-            injected_yaw_rate_rad_s=float(rate), injected_yaw_total_rad=self.injected_total_rad,
-            reset=reset, T_virtual_world_map=np.array(T_vw_map), T_map_base=np.array(T_map_base),
-            in_stance=in_stance, walking_enabled=not self.health.out["foot"],
-            steering_ok=not self.health.out["laser"], eye_height_m=self.config.eye_height_m)
+            t_s=t_s,
+            frame=self.frame,
+            position_m=np.array([T_vw_base[0], T_vw_base[1], 0.0]),
+            yaw_rad=yaw,
+            head_q=head_quaternion(yaw + head_yaw_rel, roll, pitch),
+            injected_yaw_rate_rad_s=float(rate),
+            injected_yaw_total_rad=self.injected_total_rad,
+            reset=reset,
+            T_virtual_world_map=np.array(T_vw_map),
+            T_map_base=np.array(T_map_base),
+            in_stance=in_stance,
+            walking_enabled=not self.health.out["foot"],
+            steering_ok=not self.health.out["laser"],
+            eye_height_m=self.config.eye_height_m,
+        )
 
     # ---- the whole loop ----------------------------------------------------------------------
 
-    def run(self, source: SensorSource, duration_s: float, t0_s: float = 0.0,
-            on_frame: Callable[[VirtualPose], None] | None = None) -> list[VirtualPose]:
+    def run(
+        self,
+        source: SensorSource,
+        duration_s: float,
+        t0_s: float = 0.0,
+        on_frame: Callable[[VirtualPose], None] | None = None,
+    ) -> list[VirtualPose]:
         """Run frames from t0_s until duration_s has passed or the source is finished."""
         poses: list[VirtualPose] = []
         t0_ns = round(t0_s * 1e9)

@@ -50,12 +50,16 @@ def _f32(x: float) -> float:
 def canonical_scan(scan: LaserScan) -> LaserScan:
     """A LaserScan with the precision of sensor_msgs/LaserScan (float32 fields, ns stamp)."""
     return LaserScan(
-        t_s=canonical_time(scan.t_s), angle_min_rad=_f32(scan.angle_min_rad),
+        t_s=canonical_time(scan.t_s),
+        angle_min_rad=_f32(scan.angle_min_rad),
         angle_increment_rad=_f32(scan.angle_increment_rad),
         ranges_m=np.asarray(scan.ranges_m, dtype=np.float32).astype(np.float64),
-        range_min_m=_f32(scan.range_min_m), range_max_m=_f32(scan.range_max_m),
-        time_increment_s=_f32(scan.time_increment_s), scan_time_s=_f32(scan.scan_time_s),
-        frame_id=scan.frame_id)
+        range_min_m=_f32(scan.range_min_m),
+        range_max_m=_f32(scan.range_max_m),
+        time_increment_s=_f32(scan.time_increment_s),
+        scan_time_s=_f32(scan.scan_time_s),
+        frame_id=scan.frame_id,
+    )
 
 
 def canonical_imu(sample: ImuSample) -> ImuSample:
@@ -85,23 +89,39 @@ class ClosedLoopConfig:
 class ClosedLoopSource:
     """A SensorSource driven by the poses the session shows (see the module docstring)."""
 
-    def __init__(self, plan: FloorPlan, start_pose: Sequence[float], duration_s: float,
-                 seed: int = 0, config: ClosedLoopConfig | None = None,
-                 path: VirtualPath | None = None, laser_config: LaserConfig | None = None) -> None:
+    def __init__(
+        self,
+        plan: FloorPlan,
+        start_pose: Sequence[float],
+        duration_s: float,
+        seed: int = 0,
+        config: ClosedLoopConfig | None = None,
+        path: VirtualPath | None = None,
+        laser_config: LaserConfig | None = None,
+    ) -> None:
         self.config = cfg = config or ClosedLoopConfig()
         self.plan = plan
         self.duration_s = float(duration_s)
         start = np.asarray(start_pose, dtype=float)
-        self.person = WalkingPerson(seed=seed, foot_rate_hz=cfg.foot_rate_hz,
-                                    head_rate_hz=cfg.head_rate_hz, start_pose=start)
+        self.person = WalkingPerson(
+            seed=seed,
+            foot_rate_hz=cfg.foot_rate_hz,
+            head_rate_hz=cfg.head_rate_hz,
+            start_pose=start,
+        )
         self.laser = SimulatedLaser(plan, laser_config, seed=seed + 101)
-        self.walker: HumanWalker | ToolkitWalker = (HumanWalker() if cfg.walker == "human"
-                                                    else ToolkitWalker())
+        self.walker: HumanWalker | ToolkitWalker = (
+            HumanWalker() if cfg.walker == "human" else ToolkitWalker()
+        )
         speed = getattr(self.walker, "speed_m_s", 1.0)
         if path is None:
-            path = random_turns(max(50.0, 1.5 * speed * self.duration_s + 50.0),
-                                segment_m=cfg.path_segment_m, turn_deg=cfg.path_turn_deg,
-                                seed=seed, name="random")
+            path = random_turns(
+                max(50.0, 1.5 * speed * self.duration_s + 50.0),
+                segment_m=cfg.path_segment_m,
+                turn_deg=cfg.path_turn_deg,
+                seed=seed,
+                name="random",
+            )
         self.path = path
         # The virtual world coincides with the map at the start: place the path there.
         self.waypoints_xy = place_path(path.waypoints_xy, start)

@@ -80,8 +80,19 @@ class StreamConfig:
 def osc_arguments(pose: VirtualPose) -> list[tuple[Any, str]]:
     """The OSC argument list (value, type tag) of one pose, in schema order."""
     p, q, T = pose.position_m, pose.head_q, pose.T_virtual_world_map
-    floats = [p[0], p[1], p[2], pose.yaw_rad, q[0], q[1], q[2], q[3], pose.eye_height_m,
-              pose.injected_yaw_rate_rad_s, pose.injected_yaw_total_rad]
+    floats = [
+        p[0],
+        p[1],
+        p[2],
+        pose.yaw_rad,
+        q[0],
+        q[1],
+        q[2],
+        q[3],
+        pose.eye_height_m,
+        pose.injected_yaw_rate_rad_s,
+        pose.injected_yaw_total_rad,
+    ]
     args: list[tuple[Any, str]] = [(int(pose.frame), "i"), (float(pose.t_s), "d")]
     args += [(float(v), "f") for v in floats]
     args += [(int(pose.reset.active), "i"), (int(pose.reset.count), "i")]
@@ -148,13 +159,15 @@ class _WebSocketServer:
         self._ready = threading.Event()
         self._error: BaseException | None = None
         self.port = port
-        self._thread = threading.Thread(target=self._run, args=(host, port),
-                                        name="freewalk-websocket", daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, args=(host, port), name="freewalk-websocket", daemon=True
+        )
         self._thread.start()
         self._ready.wait(timeout=5.0)
         if self._error is not None:
-            raise ConfigError(f"cannot listen for WebSocket clients on {host}:{port}: "
-                              f"{self._error}")
+            raise ConfigError(
+                f"cannot listen for WebSocket clients on {host}:{port}: {self._error}"
+            )
 
     def _run(self, host: str, port: int) -> None:
         asyncio.set_event_loop(self._loop)
@@ -179,8 +192,15 @@ class _WebSocketServer:
         self._clients[websocket] = queue
         self.connections += 1
         try:
-            await websocket.send(json.dumps({"schema": STREAM_SCHEMA, "hello": True,
-                                             "pose_schema": "freewalk.virtual_pose/1"}))
+            await websocket.send(
+                json.dumps(
+                    {
+                        "schema": STREAM_SCHEMA,
+                        "hello": True,
+                        "pose_schema": "freewalk.virtual_pose/1",
+                    }
+                )
+            )
             # A reader ends when the client starts closing; the handler then returns and
             # the server completes the close at once.
             closed = asyncio.ensure_future(self._drain(websocket))
@@ -241,8 +261,11 @@ class PoseStream:
     def __init__(self, config: StreamConfig) -> None:
         self.config = config
         self._osc = None if config.osc is None else _OscSender(*config.osc, config.queue_size)
-        self._ws = (None if config.websocket is None
-                    else _WebSocketServer(*config.websocket, config.queue_size))
+        self._ws = (
+            None
+            if config.websocket is None
+            else _WebSocketServer(*config.websocket, config.queue_size)
+        )
 
     @property
     def websocket_port(self) -> int | None:
@@ -266,12 +289,16 @@ class PoseStream:
         """Counts: sent, dropped (queue full), errors, client connections and disconnects."""
         out: dict[str, int] = {}
         if self._osc is not None:
-            out.update(osc_sent=self._osc.sent, osc_dropped=self._osc.dropped,
-                       osc_errors=self._osc.errors)
+            out.update(
+                osc_sent=self._osc.sent, osc_dropped=self._osc.dropped, osc_errors=self._osc.errors
+            )
         if self._ws is not None:
-            out.update(websocket_sent=self._ws.sent, websocket_dropped=self._ws.dropped,
-                       websocket_connections=self._ws.connections,
-                       websocket_disconnects=self._ws.disconnects)
+            out.update(
+                websocket_sent=self._ws.sent,
+                websocket_dropped=self._ws.dropped,
+                websocket_connections=self._ws.connections,
+                websocket_disconnects=self._ws.disconnects,
+            )
         return out
 
     def close(self) -> None:
@@ -284,9 +311,11 @@ def to_unity(pose: VirtualPose) -> dict[str, Any]:
     """The head camera in Unity's frame (left-handed, y up, z forward, metres)."""
     x, y, z = (float(v) for v in pose.position_m)
     w, qx, qy, qz = (float(v) for v in pose.head_q)
-    return {"position": [-y, z + pose.eye_height_m, x],
-            "rotation_xyzw": [qy, -qz, -qx, w],
-            "body_yaw_deg": -math.degrees(pose.yaw_rad)}
+    return {
+        "position": [-y, z + pose.eye_height_m, x],
+        "rotation_xyzw": [qy, -qz, -qx, w],
+        "body_yaw_deg": -math.degrees(pose.yaw_rad),
+    }
 
 
 def to_unreal(pose: VirtualPose) -> dict[str, Any]:
@@ -294,11 +323,16 @@ def to_unreal(pose: VirtualPose) -> dict[str, Any]:
     x, y, z = (float(v) for v in pose.position_m)
     w, qx, qy, qz = (float(v) for v in pose.head_q)
     roll, pitch, yaw = (float(v) for v in q_to_euler(pose.head_q))
-    return {"location_cm": [100.0 * x, -100.0 * y, 100.0 * (z + pose.eye_height_m)],
-            "quat_xyzw": [-qx, qy, -qz, w],
-            "rotator_deg": {"pitch": -math.degrees(pitch), "yaw": -math.degrees(yaw),
-                            "roll": math.degrees(roll)},
-            "body_yaw_deg": -math.degrees(pose.yaw_rad)}
+    return {
+        "location_cm": [100.0 * x, -100.0 * y, 100.0 * (z + pose.eye_height_m)],
+        "quat_xyzw": [-qx, qy, -qz, w],
+        "rotator_deg": {
+            "pitch": -math.degrees(pitch),
+            "yaw": -math.degrees(yaw),
+            "roll": math.degrees(roll),
+        },
+        "body_yaw_deg": -math.degrees(pose.yaw_rad),
+    }
 
 
 class RealtimePacer:

@@ -100,8 +100,9 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
             self._start_md()
         except ProtocolError as exc:
             self.link.close()
-            raise DeviceError(f"{self.config.port}: the scanner's replies are corrupt: {exc}") \
-                from exc
+            raise DeviceError(
+                f"{self.config.port}: the scanner's replies are corrupt: {exc}"
+            ) from exc
         except DeviceError:
             self.link.close()
             raise
@@ -122,14 +123,20 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
                 return baud
             except ProtocolError as exc:
                 heard += str(exc).encode()
-        what = ("nothing answered" if not heard else
-                f"something answered that does not speak SCIP 2.0 ({bytes(heard[:24])!r}...)")
-        raise DeviceError(f"{self.config.port}: not a Hokuyo SCIP 2.0 scanner: {what} at "
-                          f"{', '.join(map(str, self.config.baudrates))} baud (wrong port, "
-                          "wrong device or wrong baud rate?)")
+        what = (
+            "nothing answered"
+            if not heard
+            else f"something answered that does not speak SCIP 2.0 ({bytes(heard[:24])!r}...)"
+        )
+        raise DeviceError(
+            f"{self.config.port}: not a Hokuyo SCIP 2.0 scanner: {what} at "
+            f"{', '.join(map(str, self.config.baudrates))} baud (wrong port, "
+            "wrong device or wrong baud rate?)"
+        )
 
-    def _command(self, cmd: bytes, ok: tuple[bytes, ...] = (b"00",),
-                 timeout_s: float | None = None) -> scip.Reply:
+    def _command(
+        self, cmd: bytes, ok: tuple[bytes, ...] = (b"00",), timeout_s: float | None = None
+    ) -> scip.Reply:
         """Send one command and wait for its reply block (others are skipped)."""
         self.link.write(cmd + b"\n")
         end = time.monotonic() + (timeout_s or self.config.reply_timeout_s)
@@ -137,16 +144,19 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
         while time.monotonic() < end:
             buf += self.link.read(0.02)
             while (i := buf.find(b"\n\n")) >= 0:
-                block, buf = bytes(buf[:i]), buf[i + 2:]
+                block, buf = bytes(buf[:i]), buf[i + 2 :]
                 if block.split(b"\n", 1)[0] != cmd:
                     continue  # a scan or a stale reply
                 reply = scip.parse_block(block)
                 if reply.status not in ok:
-                    raise ProtocolError(f"{cmd.decode()} refused with status "
-                                        f"{reply.status.decode(errors='replace')}")
+                    raise ProtocolError(
+                        f"{cmd.decode()} refused with status "
+                        f"{reply.status.decode(errors='replace')}"
+                    )
                 return reply
-        raise ProtocolError(f"no reply to {cmd.decode()} within the timeout; heard "
-                            f"{bytes(buf[:32])!r}")
+        raise ProtocolError(
+            f"no reply to {cmd.decode()} within the timeout; heard {bytes(buf[:32])!r}"
+        )
 
     def _time_sync(self) -> float:
         """Host-minus-device clock offset (s) from the fastest TM1 round trip."""
@@ -183,7 +193,7 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
         out: list[LaserScan] = []
         while (i := self._buf.find(b"\n\n")) >= 0:
             block = bytes(self._buf[:i])
-            del self._buf[:i + 2]
+            del self._buf[: i + 2]
             scan = self._parse_scan(block)
             if scan is not None:
                 out.append(scan)
@@ -220,12 +230,16 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
         t_s = self.info.clock_offset_s + self._unwrap(ts_ms) / 1000.0
         first = c.start_step + (c.cluster - 1) / 2.0  # a cluster's angle is its centre
         return LaserScan(
-            t_s=t_s, angle_min_rad=g.step_angle_rad(first),
+            t_s=t_s,
+            angle_min_rad=g.step_angle_rad(first),
             angle_increment_rad=g.step_angle_rad(c.cluster) - g.step_angle_rad(0),
-            ranges_m=g.ranges_m(codes), range_min_m=g.spec_min_mm / 1000.0,
+            ranges_m=g.ranges_m(codes),
+            range_min_m=g.spec_min_mm / 1000.0,
             range_max_m=g.spec_max_mm / 1000.0,
-            time_increment_s=g.time_increment_s * c.cluster, scan_time_s=g.scan_time_s,
-            frame_id=c.frame_id)
+            time_increment_s=g.time_increment_s * c.cluster,
+            scan_time_s=g.scan_time_s,
+            frame_id=c.frame_id,
+        )
 
     def scans(self, duration_s: float | None = None) -> Iterator[LaserScan]:
         """Scans until duration_s (or forever); reconnects after an unplug when configured."""

@@ -42,19 +42,34 @@ ISD_MAX_BUTTONS = 8
 ISD_MAX_CHANNELS = 10
 ISD_MAX_AUX_INPUTS = 4
 ISD_EULER, ISD_QUATERNION = 1, 2
-_u8, _i16, _i32, _u32, _f32 = (ctypes.c_ubyte, ctypes.c_short, ctypes.c_int, ctypes.c_uint,
-                               ctypes.c_float)
+_u8, _i16, _i32, _u32, _f32 = (
+    ctypes.c_ubyte,
+    ctypes.c_short,
+    ctypes.c_int,
+    ctypes.c_uint,
+    ctypes.c_float,
+)
 
 
 class StationState(ctypes.Structure):
     """ISD_STATION_STATE_TYPE."""
 
-    _fields_ = [("TrackingStatus", _u8), ("NewData", _u8), ("CommIntegrity", _u8),
-                ("bReserved3", _u8), ("Orientation", _f32 * 4), ("Position", _f32 * 3),
-                ("TimeStamp", _f32), ("ButtonState", _i32 * ISD_MAX_BUTTONS),
-                ("AnalogData", _i16 * ISD_MAX_CHANNELS), ("AuxInputs", _u8 * ISD_MAX_AUX_INPUTS),
-                ("lReserved", _i32 * 3), ("dwReserved", _u32 * 4), ("StillTime", _f32),
-                ("fReserved", _f32 * 3)]
+    _fields_ = [
+        ("TrackingStatus", _u8),
+        ("NewData", _u8),
+        ("CommIntegrity", _u8),
+        ("bReserved3", _u8),
+        ("Orientation", _f32 * 4),
+        ("Position", _f32 * 3),
+        ("TimeStamp", _f32),
+        ("ButtonState", _i32 * ISD_MAX_BUTTONS),
+        ("AnalogData", _i16 * ISD_MAX_CHANNELS),
+        ("AuxInputs", _u8 * ISD_MAX_AUX_INPUTS),
+        ("lReserved", _i32 * 3),
+        ("dwReserved", _u32 * 4),
+        ("StillTime", _f32),
+        ("fReserved", _f32 * 3),
+    ]
 
 
 class TrackingData(ctypes.Structure):
@@ -66,17 +81,36 @@ class TrackingData(ctypes.Structure):
 class StationInfo(ctypes.Structure):
     """ISD_STATION_INFO_TYPE."""
 
-    _fields_ = [("ID", _u32), ("State", _i32), ("Compass", _i32), ("InertiaCube", _i32),
-                ("Enhancement", _u32), ("Sensitivity", _u32), ("Prediction", _u32),
-                ("AngleFormat", _u32), ("TimeStamped", _i32), ("GetInputs", _i32),
-                ("GetEncoderData", _i32), ("bReserved1", _i32), ("CoordFrame", _u32),
-                ("AccelSensitivity", _u32), ("dwReserved3", _u32), ("dwReserved4", _u32),
-                ("TipOffset", _f32 * 3), ("fReserved4", _f32), ("GetCameraData", _i32),
-                ("GetAuxInputs", _i32), ("bReserved3", _i32), ("bReserved4", _i32)]
+    _fields_ = [
+        ("ID", _u32),
+        ("State", _i32),
+        ("Compass", _i32),
+        ("InertiaCube", _i32),
+        ("Enhancement", _u32),
+        ("Sensitivity", _u32),
+        ("Prediction", _u32),
+        ("AngleFormat", _u32),
+        ("TimeStamped", _i32),
+        ("GetInputs", _i32),
+        ("GetEncoderData", _i32),
+        ("bReserved1", _i32),
+        ("CoordFrame", _u32),
+        ("AccelSensitivity", _u32),
+        ("dwReserved3", _u32),
+        ("dwReserved4", _u32),
+        ("TipOffset", _f32 * 3),
+        ("fReserved4", _f32),
+        ("GetCameraData", _i32),
+        ("GetAuxInputs", _i32),
+        ("bReserved3", _i32),
+        ("bReserved4", _i32),
+    ]
 
 
-INSTALL_HINT = ("install the InterSense SDK and put libisense.so on LD_LIBRARY_PATH, or set "
-                "FREEWALK_ISENSE_LIB=/path/to/libisense.so")
+INSTALL_HINT = (
+    "install the InterSense SDK and put libisense.so on LD_LIBRARY_PATH, or set "
+    "FREEWALK_ISENSE_LIB=/path/to/libisense.so"
+)
 
 
 @dataclass(frozen=True)
@@ -93,15 +127,24 @@ class IsenseConfig:
 
 def load_library(path: str | None = None) -> ctypes.CDLL:
     """The isense library, or DependencyError saying what to install."""
-    tried = [p for p in (path, os.environ.get("FREEWALK_ISENSE_LIB"),
-                         ctypes.util.find_library("isense"), "libisense.so") if p]
+    tried = [
+        p
+        for p in (
+            path,
+            os.environ.get("FREEWALK_ISENSE_LIB"),
+            ctypes.util.find_library("isense"),
+            "libisense.so",
+        )
+        if p
+    ]
     for candidate in tried:
         try:
             return ctypes.CDLL(candidate)
         except OSError:
             continue
-    raise DependencyError(f"the InterSense isense library was not found (tried "
-                          f"{', '.join(tried)}): {INSTALL_HINT}")
+    raise DependencyError(
+        f"the InterSense isense library was not found (tried {', '.join(tried)}): {INSTALL_HINT}"
+    )
 
 
 def _bind(lib: ctypes.CDLL) -> dict[str, Any]:
@@ -109,12 +152,17 @@ def _bind(lib: ctypes.CDLL) -> dict[str, Any]:
         for name in names:
             if hasattr(lib, name):
                 return getattr(lib, name)
-        raise DeviceError(f"{lib._name}: is not InterSense's isense library (no {names[0]}); "
-                          + INSTALL_HINT)
+        raise DeviceError(
+            f"{lib._name}: is not InterSense's isense library (no {names[0]}); " + INSTALL_HINT
+        )
 
-    f = {"open": fn("ISD_OpenTracker"), "close": fn("ISD_CloseTracker"),
-         "data": fn("ISD_GetTrackingData", "ISD_GetData"),
-         "get_station": fn("ISD_GetStationConfig"), "set_station": fn("ISD_SetStationConfig")}
+    f = {
+        "open": fn("ISD_OpenTracker"),
+        "close": fn("ISD_CloseTracker"),
+        "data": fn("ISD_GetTrackingData", "ISD_GetData"),
+        "get_station": fn("ISD_GetStationConfig"),
+        "set_station": fn("ISD_SetStationConfig"),
+    }
     f["open"].argtypes = [ctypes.c_void_p, _u32, _i32, _i32]
     f["open"].restype = _i32
     f["close"].argtypes = [_i32]
@@ -144,24 +192,29 @@ class IsenseTracker:
         handle = int(self._f["open"](None, c.comm_port, 0, 0))
         if handle <= 0:
             where = "any port" if c.comm_port == 0 else f"port {c.comm_port}"
-            raise DeviceError(f"no InterSense tracker answered on {where} (ISD_OpenTracker "
-                              f"returned {handle}): is it plugged in and powered?")
+            raise DeviceError(
+                f"no InterSense tracker answered on {where} (ISD_OpenTracker "
+                f"returned {handle}): is it plugged in and powered?"
+            )
         self.handle = handle
         info = StationInfo()
         if self._f["get_station"](handle, ctypes.byref(info), c.station, 0):
             info.AngleFormat, info.TimeStamped = ISD_QUATERNION, 1
             info.Prediction = c.prediction_ms
             if not self._f["set_station"](handle, ctypes.byref(info), c.station, 0):
-                raise DeviceError(f"InterSense station {c.station}: cannot select quaternion "
-                                  "output (ISD_SetStationConfig failed)")
+                raise DeviceError(
+                    f"InterSense station {c.station}: cannot select quaternion "
+                    "output (ISD_SetStationConfig failed)"
+                )
 
     def read(self) -> ImuSample | None:
         """The station's latest orientation, or None when it has no new data."""
         if self._f is None or self.handle <= 0:
             raise DeviceError("InterSense tracker is not open")
         if not self._f["data"](self.handle, ctypes.byref(self._data)):
-            raise DeviceError("InterSense tracker stopped answering (ISD_GetTrackingData "
-                              "failed: unplugged?)")
+            raise DeviceError(
+                "InterSense tracker stopped answering (ISD_GetTrackingData failed: unplugged?)"
+            )
         st = self._data.Station[self.config.station - 1]
         if not st.NewData:
             return None
@@ -174,9 +227,13 @@ class IsenseTracker:
             self._offset_s = now - float(st.TimeStamp)
         self.samples_read += 1
         nan3 = np.full(3, np.nan)
-        return ImuSample(t_s=self._offset_s + float(st.TimeStamp), accel_m_s2=nan3,
-                         gyro_rad_s=nan3.copy(), quaternion=q_enu_flu_from_ned_frd(q / norm),
-                         frame_id=self.config.frame_id)
+        return ImuSample(
+            t_s=self._offset_s + float(st.TimeStamp),
+            accel_m_s2=nan3,
+            gyro_rad_s=nan3.copy(),
+            quaternion=q_enu_flu_from_ned_frd(q / norm),
+            frame_id=self.config.frame_id,
+        )
 
     def samples(self, duration_s: float | None = None) -> Iterator[ImuSample]:
         """Poll at poll_hz until duration_s (or forever)."""

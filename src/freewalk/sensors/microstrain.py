@@ -88,18 +88,22 @@ class MicrostrainDriver(ReconnectingStream[ImuSample]):
         try:
             baud, model = self._identify()
             c = self.config
-            sampling = mp.parse_sampling(self._request(
-                mp.cmd_sampling(c.decimation, orientation=c.orientation), mp.SAMPLING))
+            sampling = mp.parse_sampling(
+                self._request(mp.cmd_sampling(c.decimation, orientation=c.orientation), mp.SAMPLING)
+            )
             bias = None
             if c.gyro_bias_ms:
-                bias = mp.parse_gyro_bias(self._request(
-                    mp.cmd_gyro_bias(c.gyro_bias_ms), mp.GYRO_BIAS,
-                    timeout_s=c.gyro_bias_ms / 1000.0 + 1.0)).tolist()
+                bias = mp.parse_gyro_bias(
+                    self._request(
+                        mp.cmd_gyro_bias(c.gyro_bias_ms),
+                        mp.GYRO_BIAS,
+                        timeout_s=c.gyro_bias_ms / 1000.0 + 1.0,
+                    )
+                ).tolist()
             self._request(mp.cmd_continuous(self.data_cmd), mp.CONTINUOUS)
         except ProtocolError as exc:
             self.link.close()
-            raise DeviceError(f"{self.config.port}: the IMU's replies are corrupt: {exc}") \
-                from exc
+            raise DeviceError(f"{self.config.port}: the IMU's replies are corrupt: {exc}") from exc
         except DeviceError:
             self.link.close()
             raise
@@ -117,14 +121,15 @@ class MicrostrainDriver(ReconnectingStream[ImuSample]):
             heard += len(self.link.read_for(0.03))
             self.link.reset_input()
             try:
-                return baud, mp.parse_device_id(self._request(mp.cmd_device_id(2),
-                                                              mp.DEVICE_ID))
+                return baud, mp.parse_device_id(self._request(mp.cmd_device_id(2), mp.DEVICE_ID))
             except ProtocolError:
                 heard += 1
         what = "nothing answered" if not heard else "something answered, not in its protocol"
-        raise DeviceError(f"{self.config.port}: not a MicroStrain 3DM-GX3 IMU: {what} at "
-                          f"{', '.join(map(str, self.config.baudrates))} baud (wrong port, "
-                          "wrong device or wrong baud rate?)")
+        raise DeviceError(
+            f"{self.config.port}: not a MicroStrain 3DM-GX3 IMU: {what} at "
+            f"{', '.join(map(str, self.config.baudrates))} baud (wrong port, "
+            "wrong device or wrong baud rate?)"
+        )
 
     def _request(self, cmd: bytes, reply_cmd: int, timeout_s: float | None = None) -> bytes:
         """Send a command; return the first valid reply of the expected length."""
@@ -136,11 +141,12 @@ class MicrostrainDriver(ReconnectingStream[ImuSample]):
             buf += self.link.read(0.02)
             i = buf.find(bytes([reply_cmd]))
             while 0 <= i <= len(buf) - size:
-                if mp.valid(bytes(buf[i:i + size])):
-                    return bytes(buf[i:i + size])
+                if mp.valid(bytes(buf[i : i + size])):
+                    return bytes(buf[i : i + size])
                 i = buf.find(bytes([reply_cmd]), i + 1)
-        raise ProtocolError(f"no valid 0x{reply_cmd:02X} reply within the timeout "
-                            f"({len(buf)} bytes heard)")
+        raise ProtocolError(
+            f"no valid 0x{reply_cmd:02X} reply within the timeout ({len(buf)} bytes heard)"
+        )
 
     def stop(self) -> None:
         if self.link.is_open:
@@ -165,8 +171,10 @@ class MicrostrainDriver(ReconnectingStream[ImuSample]):
         q = [None] * len(b) if b.R_enu_flu is None else [q_from_matrix(R) for R in b.R_enu_flu]
         fid = self.config.frame_id
         self.stats.packets += len(b)
-        return [ImuSample(t[i], b.accel_m_s2[i], b.gyro_rad_s[i], b.mag_t[i], q[i], fid)
-                for i in range(len(b))]
+        return [
+            ImuSample(t[i], b.accel_m_s2[i], b.gyro_rad_s[i], b.mag_t[i], q[i], fid)
+            for i in range(len(b))
+        ]
 
     def samples(self, duration_s: float | None = None) -> Iterator[ImuSample]:
         """Samples until duration_s (or forever); reconnects after an unplug when configured."""

@@ -45,8 +45,19 @@ DEVICE_ID = 0xEA
 FIRMWARE = 0xE9
 
 # reply lengths in bytes, by command byte
-REPLY_LEN = {0xC2: 31, 0xC8: 67, ACCEL_RATE_MAG: 43, ACCEL_RATE_MAG_ORIENT: 79, 0xCE: 19,
-             0xCF: 31, CONTINUOUS: 8, GYRO_BIAS: 19, SAMPLING: 19, DEVICE_ID: 20, FIRMWARE: 7}
+REPLY_LEN = {
+    0xC2: 31,
+    0xC8: 67,
+    ACCEL_RATE_MAG: 43,
+    ACCEL_RATE_MAG_ORIENT: 79,
+    0xCE: 19,
+    0xCF: 31,
+    CONTINUOUS: 8,
+    GYRO_BIAS: 19,
+    SAMPLING: 19,
+    DEVICE_ID: 20,
+    FIRMWARE: 7,
+}
 DATA_FORMATS = {ACCEL_RATE_MAG: ">B9fIH", ACCEL_RATE_MAG_ORIENT: ">B18fIH"}
 
 
@@ -84,13 +95,22 @@ def cmd_device_id(selector: int = 2) -> bytes:
     return bytes([DEVICE_ID, selector])
 
 
-def cmd_sampling(decimation: int, orientation: bool = False, coning_sculling: bool = True,
-                 filter_window: int = 15, mag_window: int = 17, write: bool = True) -> bytes:
+def cmd_sampling(
+    decimation: int,
+    orientation: bool = False,
+    coning_sculling: bool = True,
+    filter_window: int = 15,
+    mag_window: int = 17,
+    write: bool = True,
+) -> bytes:
     """0xDB sampling settings: rate = 1000 / decimation Hz (flags: bit0 orientation, bit1
     coning and sculling); the 10 trailing bytes are left zero."""
     flags = (1 if orientation else 0) | (2 if coning_sculling else 0)
-    return (bytes([SAMPLING, 0xA8, 0xB9, 1 if write else 0])
-            + struct.pack(">HHBB", decimation, flags, filter_window, mag_window) + bytes(10))
+    return (
+        bytes([SAMPLING, 0xA8, 0xB9, 1 if write else 0])
+        + struct.pack(">HHBB", decimation, flags, filter_window, mag_window)
+        + bytes(10)
+    )
 
 
 @dataclass(frozen=True)
@@ -128,8 +148,10 @@ def parse_gyro_bias(reply: bytes) -> NDArray[np.float64]:
 
 def _check(reply: bytes, cmd: int) -> None:
     if len(reply) != REPLY_LEN[cmd] or reply[0] != cmd:
-        raise ProtocolError(f"expected a {REPLY_LEN[cmd]}-byte 0x{cmd:02X} reply, got "
-                            f"{len(reply)} bytes starting {reply[:4].hex()}")
+        raise ProtocolError(
+            f"expected a {REPLY_LEN[cmd]}-byte 0x{cmd:02X} reply, got "
+            f"{len(reply)} bytes starting {reply[:4].hex()}"
+        )
     if not valid(reply):
         raise ProtocolError(f"checksum error in the 0x{cmd:02X} reply")
 
@@ -176,9 +198,14 @@ def to_sample(p: RawPacket, t_s: float, frame_id: str = "foot_imu") -> ImuSample
     q = None
     if p.M is not None:
         q = q_from_matrix(R_enu_flu_from_ned_frd(p.M.T))  # R_ned_frd = M^T
-    return ImuSample(t_s=t_s, accel_m_s2=frd_to_flu(p.accel_g * G),
-                     gyro_rad_s=frd_to_flu(p.gyro_rad_s),
-                     mag_t=frd_to_flu(p.mag_gauss * GAUSS_T), quaternion=q, frame_id=frame_id)
+    return ImuSample(
+        t_s=t_s,
+        accel_m_s2=frd_to_flu(p.accel_g * G),
+        gyro_rad_s=frd_to_flu(p.gyro_rad_s),
+        mag_t=frd_to_flu(p.mag_gauss * GAUSS_T),
+        quaternion=q,
+        frame_id=frame_id,
+    )
 
 
 class TimerUnwrapper:
@@ -217,16 +244,25 @@ def decode_batch(rows: NDArray[np.uint8]) -> PacketBatch:
     """(k, size) valid packets -> PacketBatch (vectorised form of parse_packet + to_sample)."""
     k, size = rows.shape
     n_floats = (size - 7) // 4
-    f = np.frombuffer(np.ascontiguousarray(rows[:, 1:1 + 4 * n_floats]).tobytes(),
-                      dtype=">f4").astype(np.float64).reshape(k, n_floats)
-    ticks = np.frombuffer(np.ascontiguousarray(rows[:, size - 6:size - 2]).tobytes(),
-                          dtype=">u4").astype(np.int64)
+    f = (
+        np.frombuffer(np.ascontiguousarray(rows[:, 1 : 1 + 4 * n_floats]).tobytes(), dtype=">f4")
+        .astype(np.float64)
+        .reshape(k, n_floats)
+    )
+    ticks = np.frombuffer(
+        np.ascontiguousarray(rows[:, size - 6 : size - 2]).tobytes(), dtype=">u4"
+    ).astype(np.int64)
     R = None
     if n_floats == 18:  # R_enu_flu = P M^T diag(1, -1, -1)
         M = f[:, 9:18].reshape(k, 3, 3)
         R = np.einsum("ij,nkj->nik", _P, M) * _FLU
-    return PacketBatch(accel_m_s2=f[:, 0:3] * (G * _FLU), gyro_rad_s=f[:, 3:6] * _FLU,
-                       mag_t=f[:, 6:9] * (GAUSS_T * _FLU), timer_ticks=ticks, R_enu_flu=R)
+    return PacketBatch(
+        accel_m_s2=f[:, 0:3] * (G * _FLU),
+        gyro_rad_s=f[:, 3:6] * _FLU,
+        mag_t=f[:, 6:9] * (GAUSS_T * _FLU),
+        timer_ticks=ticks,
+        R_enu_flu=R,
+    )
 
 
 class PacketStream:
@@ -258,8 +294,9 @@ class PacketStream:
         while len(buf) - pos >= size:
             m = self._aligned_run(pos)
             if m:
-                chunks.append(np.frombuffer(bytes(buf[pos:pos + m * size]),
-                                            dtype=np.uint8).reshape(m, size))
+                chunks.append(
+                    np.frombuffer(bytes(buf[pos : pos + m * size]), dtype=np.uint8).reshape(m, size)
+                )
                 pos += m * size
                 self._in_sync = True
                 continue
@@ -276,11 +313,11 @@ class PacketStream:
         """How many valid packets follow one another from pos."""
         size = self.size
         k = (len(self._buf) - pos) // size
-        rows = np.frombuffer(bytes(self._buf[pos:pos + k * size]), dtype=np.uint8).reshape(k,
-                                                                                          size)
+        rows = np.frombuffer(bytes(self._buf[pos : pos + k * size]), dtype=np.uint8).reshape(
+            k, size
+        )
         sums = (rows[:, :-2].astype(np.int64) @ self._weights) & 0xFFFF
-        ok = (rows[:, 0] == self.cmd) & (sums == rows[:, -2].astype(np.int64) * 256
-                                         + rows[:, -1])
+        ok = (rows[:, 0] == self.cmd) & (sums == rows[:, -2].astype(np.int64) * 256 + rows[:, -1])
         bad = np.flatnonzero(~ok)
         return int(k if bad.size == 0 else bad[0])
 
@@ -306,7 +343,7 @@ class PacketStream:
         buf, size = self._buf, self.size
         i = buf.find(bytes([self.cmd]), lo, hi)
         while i >= 0:
-            if i + size <= len(buf) and valid(bytes(buf[i:i + size])):
+            if i + size <= len(buf) and valid(bytes(buf[i : i + size])):
                 return i
             i = buf.find(bytes([self.cmd]), i + 1, hi)
         return None

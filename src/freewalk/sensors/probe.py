@@ -51,7 +51,7 @@ def _microstrain(link: SerialLink, timeout_s: float) -> tuple[str | None, int]:
     i = data.find(bytes([mp.DEVICE_ID]))
     while 0 <= i <= len(data) - mp.REPLY_LEN[mp.DEVICE_ID]:
         try:
-            return f"microstrain: {mp.parse_device_id(data[i:i + 20])}", len(data)
+            return f"microstrain: {mp.parse_device_id(data[i : i + 20])}", len(data)
         except ProtocolError:
             i = data.find(bytes([mp.DEVICE_ID]), i + 1)
     return None, len(data)

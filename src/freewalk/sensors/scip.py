@@ -88,15 +88,16 @@ def encode_array(values: NDArray[np.int64], n_chars: int) -> bytes:
     chars = (((v[:, None] >> shifts) & 0x3F) + 0x30).astype(np.uint8).tobytes()
     out = bytearray()
     for i in range(0, len(chars), LINE_PAYLOAD):
-        out += with_checksum(chars[i:i + LINE_PAYLOAD]) + b"\n"
+        out += with_checksum(chars[i : i + LINE_PAYLOAD]) + b"\n"
     return bytes(out)
 
 
 # --------------------------------------------------------------------------- commands
 
 
-def md_command(start: int = 0, end: int = 1080, cluster: int = 1, interval: int = 0,
-               count: int = 0) -> bytes:
+def md_command(
+    start: int = 0, end: int = 1080, cluster: int = 1, interval: int = 0, count: int = 0
+) -> bytes:
     """``MD`` continuous 3-char distance streaming (count 0 = until QT)."""
     return b"MD%04d%04d%02d%01d%02d\n" % (start, end, cluster, interval, count)
 
@@ -165,10 +166,15 @@ class ScanGeometry:
     @staticmethod
     def from_pp(p: dict[str, str]) -> ScanGeometry:
         try:
-            return ScanGeometry(dmin_mm=int(p["DMIN"]), dmax_mm=int(p["DMAX"]),
-                                ares=int(p["ARES"]), amin=int(p["AMIN"]),
-                                amax=int(p["AMAX"]), afrt=int(p["AFRT"]),
-                                scan_rpm=int(p["SCAN"]))
+            return ScanGeometry(
+                dmin_mm=int(p["DMIN"]),
+                dmax_mm=int(p["DMAX"]),
+                ares=int(p["ARES"]),
+                amin=int(p["AMIN"]),
+                amax=int(p["AMAX"]),
+                afrt=int(p["AFRT"]),
+                scan_rpm=int(p["SCAN"]),
+            )
         except (KeyError, ValueError) as exc:
             raise ProtocolError(f"PP reply lacks or garbles {exc}: {p}") from exc
 

@@ -41,8 +41,12 @@ class SerialLink:
     def open(self) -> None:
         serial = require("serial", "serial")
         try:
-            self._ser = serial.Serial(self.port, self.baudrate, timeout=0,  # type: ignore[attr-defined]
-                                      write_timeout=1.0)
+            self._ser = serial.Serial(
+                self.port,
+                self.baudrate,
+                timeout=0,  # type: ignore[attr-defined]
+                write_timeout=1.0,
+            )
         except (OSError, ValueError, serial.SerialException) as exc:  # type: ignore[attr-defined]
             raise DeviceError(f"{self.port}: cannot open the serial port ({exc})") from exc
         self.reset_input()

@@ -66,8 +66,10 @@ class ReconnectingStream(Generic[T]):
                 return
             except DeviceError as exc:
                 if time.monotonic() > end:
-                    raise DeviceError(f"{self.config.port}: gone, and not back within "
-                                      f"{self.config.reconnect_timeout_s:g} s ({exc})") from exc
+                    raise DeviceError(
+                        f"{self.config.port}: gone, and not back within "
+                        f"{self.config.reconnect_timeout_s:g} s ({exc})"
+                    ) from exc
                 time.sleep(0.2)
 
     def _reconnecting_stream(self, duration_s: float | None) -> Iterator[T]:

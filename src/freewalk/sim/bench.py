@@ -38,16 +38,27 @@ def parse_start(text: str | None) -> np.ndarray | None:
     try:
         x, y, h = (float(p) for p in parts)
     except ValueError:
-        raise ConfigError(f"--start must be 'x,y,heading_deg' in metres and degrees, "
-                          f"got '{text}'") from None
+        raise ConfigError(
+            f"--start must be 'x,y,heading_deg' in metres and degrees, got '{text}'"
+        ) from None
     return np.array([x, y, math.radians(h)])
 
 
-def simulate(room: str, controller: str, limits: str = "dissertation", path: str = "random",
-             paths: int = 1, length_m: float | None = None, seed: int = 0,
-             walker: str = "toolkit", reset: str = "2:1", beams: int = 1081,
-             start: np.ndarray | None = None, reset_buffer_m: float = 0.5,
-             on_progress: Callable[[int, int], None] | None = None) -> SimulationReport:
+def simulate(
+    room: str,
+    controller: str,
+    limits: str = "dissertation",
+    path: str = "random",
+    paths: int = 1,
+    length_m: float | None = None,
+    seed: int = 0,
+    walker: str = "toolkit",
+    reset: str = "2:1",
+    beams: int = 1081,
+    start: np.ndarray | None = None,
+    reset_buffer_m: float = 0.5,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> SimulationReport:
     """Run ``paths`` seeded virtual paths (seed, seed + 1, ...) and summarise them."""
     if paths < 1:
         raise ConfigError(f"--paths must be at least 1, got {paths}")
@@ -58,14 +69,23 @@ def simulate(room: str, controller: str, limits: str = "dissertation", path: str
     results: list[RunResult] = []
     for i in range(paths):
         vp = make_path(path, length_m, seed=seed + i)
-        results.append(simulate_run(plan, ctrl, vp, walker=walk, start=start, config=cfg,
-                                    seed=seed + i))
+        results.append(
+            simulate_run(plan, ctrl, vp, walker=walk, start=start, config=cfg, seed=seed + i)
+        )
         if on_progress is not None:
             on_progress(i + 1, paths)
     runs = [dict(r.metrics, seed=seed + i) for i, r in enumerate(results)]
     report = {
-        "room": plan.name, "controller": controller, "limits": limits, "path": path,
-        "walker": walker, "reset": reset, "laser_beams": beams if ctrl.needs_scan else None,
-        "dt_s": cfg.dt_s, "seed": seed, "runs": runs, "summary": summarize(runs),
+        "room": plan.name,
+        "controller": controller,
+        "limits": limits,
+        "path": path,
+        "walker": walker,
+        "reset": reset,
+        "laser_beams": beams if ctrl.needs_scan else None,
+        "dt_s": cfg.dt_s,
+        "seed": seed,
+        "runs": runs,
+        "summary": summarize(runs),
     }
     return SimulationReport(report=report, results=results)

@@ -37,8 +37,9 @@ FloatArray = NDArray[np.float64]
 KINDS = ("loop", "random")
 
 
-def _rounded_rectangle(cx: float, cy: float, w: float, h: float, rc: float,
-                       s: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _rounded_rectangle(
+    cx: float, cy: float, w: float, h: float, rc: float, s: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Points and headings at arc lengths s along a counter-clockwise rounded rectangle."""
     a, b = w / 2 - rc, h / 2 - rc  # half lengths of the straight parts
     arc = math.pi * rc / 2
@@ -68,8 +69,9 @@ def _rounded_rectangle(cx: float, cy: float, w: float, h: float, rc: float,
     return xy, th
 
 
-def loop_path(plan: FloorPlan, length_m: float, margin_m: float,
-              s: FloatArray) -> tuple[FloatArray, FloatArray]:
+def loop_path(
+    plan: FloorPlan, length_m: float, margin_m: float, s: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """The loop's points and headings at arc lengths s (see the module doc).
 
     The loop is shrunk until it stays in the walkable area (clear of obstacles by
@@ -88,8 +90,9 @@ def loop_path(plan: FloorPlan, length_m: float, margin_m: float,
     lo_s, hi_s = 0.01, 1.0  # bisect the scale so that one lap is length_m / laps
     for _ in range(60):
         mid = 0.5 * (lo_s + hi_s)
-        lo_s, hi_s = (mid, hi_s) if perimeter(mid * wmax, mid * hmax) < length_m / laps \
-            else (lo_s, mid)
+        lo_s, hi_s = (
+            (mid, hi_s) if perimeter(mid * wmax, mid * hmax) < length_m / laps else (lo_s, mid)
+        )
     scale = lo_s
     probe = np.linspace(0.0, length_m / laps, 400)
     while scale > 0.05:
@@ -115,33 +118,46 @@ def _free_heading(plan: FloorPlan, p: FloatArray, h: float, margin_m: float) -> 
     return None
 
 
-def random_path(plan: FloorPlan, n: int, dt: float, speed: float, margin_m: float,
-                rng: np.random.Generator) -> tuple[FloatArray, FloatArray]:
+def random_path(
+    plan: FloorPlan, n: int, dt: float, speed: float, margin_m: float, rng: np.random.Generator
+) -> tuple[FloatArray, FloatArray]:
     """A wandering walk of n steps (see the module doc)."""
     xy, th = np.zeros((n, 2)), np.zeros(n)
     p = plan.center.astype(float).copy()
-    if (not bool(plan.contains(p[None])[0])
-            or float(plan.distance_to_boundary(p[None])[0]) < margin_m):
+    if (
+        not bool(plan.contains(p[None])[0])
+        or float(plan.distance_to_boundary(p[None])[0]) < margin_m
+    ):
         # the centroid is in furniture or a doorway: start at the most open spot
-        grid = np.stack(np.meshgrid(*(np.linspace(a, b, 25) for a, b in
-                                      zip(plan.walk_area.min(0), plan.walk_area.max(0),
-                                          strict=True))), -1).reshape(-1, 2)
+        grid = np.stack(
+            np.meshgrid(
+                *(
+                    np.linspace(a, b, 25)
+                    for a, b in zip(plan.walk_area.min(0), plan.walk_area.max(0), strict=True)
+                )
+            ),
+            -1,
+        ).reshape(-1, 2)
         ok = grid[plan.contains(grid)]
         p = ok[np.argmax(plan.distance_to_boundary(ok))].astype(float)
     h, om = float(rng.uniform(-np.pi, np.pi)), 0.0
     margin = min(margin_m, 0.5 * float(plan.distance_to_boundary(p[None])[0]))
     for i in range(n):
         ahead = p + np.array([[0.5], [1.0], [2.0]]) * np.array([math.cos(h), math.sin(h)])
-        blocked = (not plan.contains(ahead).all()
-                   or float(plan.distance_to_boundary(ahead).min()) < margin)
+        blocked = (
+            not plan.contains(ahead).all() or float(plan.distance_to_boundary(ahead).min()) < margin
+        )
         if blocked:  # turn towards the nearest free heading, at up to 2 rad/s
             free = _free_heading(plan, p, h, margin)
             target = free if free is not None else h + np.pi
             om = float(np.clip(wrap_angle(target - h) / dt, -2.0, 2.0))
             near = ahead[:1]
-            stop = (free is None or abs(wrap_angle(target - h)) > np.pi / 2
-                    or not bool(plan.contains(near)[0])
-                    or float(plan.distance_to_boundary(near)[0]) < 0.5 * margin)
+            stop = (
+                free is None
+                or abs(wrap_angle(target - h)) > np.pi / 2
+                or not bool(plan.contains(near)[0])
+                or float(plan.distance_to_boundary(near)[0]) < 0.5 * margin
+            )
         else:
             om += -om / 2.0 * dt + 0.4 * math.sqrt(2 * dt / 2.0) * float(rng.standard_normal())
             stop = False
@@ -152,9 +168,16 @@ def random_path(plan: FloorPlan, n: int, dt: float, speed: float, margin_m: floa
     return xy, th
 
 
-def simulate_walk(plan: FloorPlan, kind: str = "loop", length_m: float = 100.0, seed: int = 0,
-                  laser_config: LaserConfig | None = None, speed_m_s: float = 1.3,
-                  margin_m: float = 1.0, sway: bool = True) -> LaserLog:
+def simulate_walk(
+    plan: FloorPlan,
+    kind: str = "loop",
+    length_m: float = 100.0,
+    seed: int = 0,
+    laser_config: LaserConfig | None = None,
+    speed_m_s: float = 1.3,
+    margin_m: float = 1.0,
+    sway: bool = True,
+) -> LaserLog:
     """Scans of a walk through the room with the true scanner poses (ground_truth)."""
     if kind not in KINDS:
         raise ConfigError(f"unknown walk kind {kind!r}; choose one of {', '.join(KINDS)}")
@@ -185,6 +208,15 @@ def simulate_walk(plan: FloorPlan, kind: str = "loop", length_m: float = 100.0, 
         twist = np.array([c * d[0] + s_ * d[1], -s_ * d[0] + c * d[1], wrap_angle(d[2] * dt) / dt])
         scans.append(laser.scan(float(t[i]), poses[i], twist if cfg.skew else None))
     gt = Trajectory2D(t_s=t, poses=poses, frame="map", child_frame="laser")
-    return LaserLog(scans=scans, source=f"sim:{plan.name}", ground_truth=gt,
-                    meta={"kind": kind, "length_m": length_m, "seed": seed,
-                          "speed_m_s": speed_m_s, "room": plan.name})
+    return LaserLog(
+        scans=scans,
+        source=f"sim:{plan.name}",
+        ground_truth=gt,
+        meta={
+            "kind": kind,
+            "length_m": length_m,
+            "seed": seed,
+            "speed_m_s": speed_m_s,
+            "room": plan.name,
+        },
+    )

@@ -134,5 +134,4 @@ class FloorPlan:
 
     def distance_to_boundary(self, points_xy: ArrayLike) -> FloatArray:
         """Distance (m) from each point to the nearest edge of the walkable area or obstacle."""
-        return point_segment_distances(np.asarray(points_xy, dtype=float),
-                                       self.boundary_segments())
+        return point_segment_distances(np.asarray(points_xy, dtype=float), self.boundary_segments())

@@ -64,27 +64,27 @@ DEG = math.pi / 180.0
 class GaitParams:
     """The walker's body, gait and head motion (values of normal adult walking)."""
 
-    cadence_steps_hz: float = 1.8          # steps per second, both feet (issue 3 §3)
-    stance_fraction: float = 0.6           # of the instrumented foot's gait cycle
-    clearance_m: float = 0.12              # peak foot height in swing
-    toe_off_tilt_deg: float = 28.0         # forward step: peak tilt toward the step
+    cadence_steps_hz: float = 1.8  # steps per second, both feet (issue 3 §3)
+    stance_fraction: float = 0.6  # of the instrumented foot's gait cycle
+    clearance_m: float = 0.12  # peak foot height in swing
+    toe_off_tilt_deg: float = 28.0  # forward step: peak tilt toward the step
     back_tilt_deg: float = 16.0
     side_tilt_deg: float = 14.0
-    in_place_tilt_deg: float = 12.0        # heel lift of a step on the spot (turn in place)
-    in_place_threshold_m: float = 0.1      # shorter footprint moves are "in_place" steps
-    tilt_lead: float = 0.1                 # share of the swing the tilt leads/trails the move
-    foot_lateral_m: float = -0.1           # the right foot, under the right hip (+y is left)
+    in_place_tilt_deg: float = 12.0  # heel lift of a step on the spot (turn in place)
+    in_place_threshold_m: float = 0.1  # shorter footprint moves are "in_place" steps
+    tilt_lead: float = 0.1  # share of the swing the tilt leads/trails the move
+    foot_lateral_m: float = -0.1  # the right foot, under the right hip (+y is left)
     speed_lag_s: float = 0.3
     turn_lag_s: float = 0.2
     head_height_m: float = 1.65
-    bob_amplitude_m: float = 0.02          # at 1.2 m/s; scales with speed
+    bob_amplitude_m: float = 0.02  # at 1.2 m/s; scales with speed
     bob_pitch_deg: float = 1.5
     sway_roll_deg: float = 1.0
     head_yaw_limit_deg: float = 80.0
-    jitter: float = 0.04                   # relative step-to-step variation
+    jitter: float = 0.04  # relative step-to-step variation
     move_threshold_m_s: float = 0.05
     turn_threshold_rad_s: float = 0.05
-    foot_tolerance_m: float = 0.15         # keep stepping until the foot is this close
+    foot_tolerance_m: float = 0.15  # keep stepping until the foot is this close
     foot_yaw_tolerance_deg: float = 4.0
 
 
@@ -99,8 +99,8 @@ class StepTruth:
     end_xy_m: tuple[float, float]
     yaw_start_rad: float
     yaw_end_rad: float
-    delta_foot_m: tuple[float, float]      # (forward, left) in the foot's heading at start
-    direction: str                          # forward | backward | left | right | in_place
+    delta_foot_m: tuple[float, float]  # (forward, left) in the foot's heading at start
+    direction: str  # forward | backward | left | right | in_place
 
     @property
     def length_m(self) -> float:
@@ -151,9 +151,9 @@ class _Swing:
     dy: float
     yaw0: float
     dyaw: float
-    ax: float                 # tilt axis in the foot's heading frame
+    ax: float  # tilt axis in the foot's heading frame
     ay: float
-    amp: float                # A of theta(s) = A sin^2(pi s) cos(pi s)
+    amp: float  # A of theta(s) = A sin^2(pi s) cos(pi s)
     clearance: float
     step: StepTruth
 
@@ -161,32 +161,54 @@ class _Swing:
 class WalkingPerson:
     """A closed-loop walker: ``advance(dt, speed, turn_rate)`` -> new IMU samples + truth."""
 
-    def __init__(self, seed: int = 0, foot_rate_hz: float = 200.0, head_rate_hz: float = 100.0,
-                 start_pose: tuple[float, float, float] | FloatArray = (0.0, 0.0, 0.0),
-                 params: GaitParams | None = None, foot_spec: ImuSpec = GX3_25,
-                 head_spec: ImuSpec = INERTIACUBE2_PLUS, noise: bool = True,
-                 mag_field_enu_t: Vec3 = EARTH_FIELD_ENU_T,
-                 disturbances: tuple[MagneticDisturbance, ...] = (),
-                 record_truth: bool = False) -> None:
+    def __init__(
+        self,
+        seed: int = 0,
+        foot_rate_hz: float = 200.0,
+        head_rate_hz: float = 100.0,
+        start_pose: tuple[float, float, float] | FloatArray = (0.0, 0.0, 0.0),
+        params: GaitParams | None = None,
+        foot_spec: ImuSpec = GX3_25,
+        head_spec: ImuSpec = INERTIACUBE2_PLUS,
+        noise: bool = True,
+        mag_field_enu_t: Vec3 = EARTH_FIELD_ENU_T,
+        disturbances: tuple[MagneticDisturbance, ...] = (),
+        record_truth: bool = False,
+    ) -> None:
         if not (foot_rate_hz > 0 and head_rate_hz > 0):
-            raise ConfigError(f"IMU rates must be positive, got foot {foot_rate_hz} Hz and "
-                              f"head {head_rate_hz} Hz")
+            raise ConfigError(
+                f"IMU rates must be positive, got foot {foot_rate_hz} Hz and head {head_rate_hz} Hz"
+            )
         self.p = params or GaitParams()
         self.foot_rate_hz = float(foot_rate_hz)
         self.head_rate_hz = float(head_rate_hz)
         self._rng = np.random.default_rng(seed)
-        self._foot_imu = ImuSynth(foot_spec, foot_rate_hz, seed * 7919 + 1, "foot_imu",
-                                  mag_field_enu_t, disturbances, noise)
-        self._head_imu = ImuSynth(head_spec, head_rate_hz, seed * 7919 + 2, "head_imu",
-                                  mag_field_enu_t, disturbances, noise)
+        self._foot_imu = ImuSynth(
+            foot_spec,
+            foot_rate_hz,
+            seed * 7919 + 1,
+            "foot_imu",
+            mag_field_enu_t,
+            disturbances,
+            noise,
+        )
+        self._head_imu = ImuSynth(
+            head_spec,
+            head_rate_hz,
+            seed * 7919 + 2,
+            "head_imu",
+            mag_field_enu_t,
+            disturbances,
+            noise,
+        )
         x, y, yaw = (float(v) for v in start_pose)
         self.t_s = 0.0
         self._x, self._y, self._yaw = x, y, yaw
-        self._vf = self._vl = self._w = 0.0          # body-frame velocity, turn rate
-        self._af = self._al = 0.0                    # body-frame acceleration (for the head)
+        self._vf = self._vl = self._w = 0.0  # body-frame velocity, turn rate
+        self._af = self._al = 0.0  # body-frame acceleration (for the head)
         self._head_rel = 0.0
-        self._phase = 0.0                            # gait cycle phase (cycles), for bobbing
-        self._cmd = (0.0, 0.0, 0.0, 0.0)             # speed, turn, head yaw rate, direction
+        self._phase = 0.0  # gait cycle phase (cycles), for bobbing
+        self._cmd = (0.0, 0.0, 0.0, 0.0)  # speed, turn, head yaw rate, direction
         self._t_cycle = 2.0 / self.p.cadence_steps_hz
         fx, fy = self._nominal_foot(x, y, yaw)
         self._fx, self._fy, self._fz, self._fyaw = fx, fy, 0.0, yaw
@@ -205,8 +227,14 @@ class WalkingPerson:
 
     # ---- public ---------------------------------------------------------------------------
 
-    def advance(self, dt_s: float, speed_m_s: float, turn_rate_rad_s: float,
-                head_yaw_rate_rad_s: float = 0.0, walk_direction_rad: float = 0.0) -> PersonStep:
+    def advance(
+        self,
+        dt_s: float,
+        speed_m_s: float,
+        turn_rate_rad_s: float,
+        head_yaw_rate_rad_s: float = 0.0,
+        walk_direction_rad: float = 0.0,
+    ) -> PersonStep:
         """Walk the commanded motion for dt_s; return the samples of that interval + truth.
 
         speed_m_s may be negative (= walking backward); walk_direction_rad turns the walking
@@ -214,13 +242,20 @@ class WalkingPerson:
         """
         if not (dt_s >= 0.0 and math.isfinite(dt_s)):
             raise InputError(f"dt_s must be a finite non-negative number, got {dt_s}")
-        for name, v in (("speed_m_s", speed_m_s), ("turn_rate_rad_s", turn_rate_rad_s),
-                        ("head_yaw_rate_rad_s", head_yaw_rate_rad_s),
-                        ("walk_direction_rad", walk_direction_rad)):
+        for name, v in (
+            ("speed_m_s", speed_m_s),
+            ("turn_rate_rad_s", turn_rate_rad_s),
+            ("head_yaw_rate_rad_s", head_yaw_rate_rad_s),
+            ("walk_direction_rad", walk_direction_rad),
+        ):
             if not math.isfinite(v):
                 raise InputError(f"{name} must be finite, got {v}")
-        self._cmd = (float(speed_m_s), float(turn_rate_rad_s), float(head_yaw_rate_rad_s),
-                     float(walk_direction_rad))
+        self._cmd = (
+            float(speed_m_s),
+            float(turn_rate_rad_s),
+            float(head_yaw_rate_rad_s),
+            float(walk_direction_rad),
+        )
         t_end = self.t_s + dt_s
         foot: list[ImuSample] = []
         head: list[ImuSample] = []
@@ -241,12 +276,17 @@ class WalkingPerson:
         self._body_to(t_end)
         qh = self._head_q()
         return PersonStep(
-            t_s=self.t_s, foot=foot, head=head,
+            t_s=self.t_s,
+            foot=foot,
+            head=head,
             T_map_base=np.array([self._x, self._y, _wrap(self._yaw)]),
-            q_map_head=np.array(qh), head_yaw_rel_body_rad=self._head_rel,
+            q_map_head=np.array(qh),
+            head_yaw_rel_body_rad=self._head_rel,
             in_stance=self._swing is None,
             foot_xyz_m=np.array([self._fx, self._fy, self._fz]),
-            foot_yaw_rad=_wrap(self._fyaw), steps=list(self._new_steps))
+            foot_yaw_rad=_wrap(self._fyaw),
+            steps=list(self._new_steps),
+        )
 
     @property
     def T_map_base(self) -> FloatArray:
@@ -256,9 +296,17 @@ class WalkingPerson:
         """Recorded truth (record_truth=True): per foot sample and per head sample."""
         f = np.array(self._truth_f, dtype=float).reshape(-1, 13)
         h = np.array(self._truth_h, dtype=float).reshape(-1, 6)
-        return {"t_foot_s": f[:, 0], "body_pose": f[:, 1:4], "foot_xyz_m": f[:, 4:7],
-                "foot_q": f[:, 7:11], "in_stance": f[:, 11], "foot_yaw_rad": f[:, 12],
-                "t_head_s": h[:, 0], "head_q": h[:, 1:5], "head_yaw_rel_body_rad": h[:, 5]}
+        return {
+            "t_foot_s": f[:, 0],
+            "body_pose": f[:, 1:4],
+            "foot_xyz_m": f[:, 4:7],
+            "foot_q": f[:, 7:11],
+            "in_stance": f[:, 11],
+            "foot_yaw_rad": f[:, 12],
+            "t_head_s": h[:, 0],
+            "head_q": h[:, 1:5],
+            "head_yaw_rel_body_rad": h[:, 5],
+        }
 
     # ---- body -------------------------------------------------------------------------------
 
@@ -342,27 +390,38 @@ class WalkingPerson:
         dx, dy = x1 - self._fx, y1 - self._fy
         dyaw = _wrap(byaw - self._fyaw)
         c, s = math.cos(self._fyaw), math.sin(self._fyaw)
-        df, dl = c * dx + s * dy, -s * dx + c * dy          # in the foot's heading frame
+        df, dl = c * dx + s * dy, -s * dx + c * dy  # in the foot's heading frame
         n = math.hypot(df, dl)
         if n < p.in_place_threshold_m:
             label, uf, ul, tilt = "in_place", 1.0, 0.0, p.in_place_tilt_deg
         else:
             uf, ul = df / n, dl / n
             if abs(df) >= abs(dl):
-                label, tilt = ("forward", p.toe_off_tilt_deg) if df > 0 else (
-                    "backward", p.back_tilt_deg)
+                label, tilt = (
+                    ("forward", p.toe_off_tilt_deg) if df > 0 else ("backward", p.back_tilt_deg)
+                )
             else:
                 label, tilt = ("left" if dl > 0 else "right"), p.side_tilt_deg
         tilt *= 1.0 + j * float(self._rng.uniform(-1.0, 1.0))
         # Peak of sin^2 cos is 2/(3 sqrt 3) at tan^2(pi s) = 2.
         amp = tilt * DEG / (2.0 / (3.0 * math.sqrt(3.0)))
-        step = StepTruth(self._n_steps, t, t + T, (self._fx, self._fy), (x1, y1),
-                         self._fyaw, self._fyaw + dyaw, (df, dl), label)
+        step = StepTruth(
+            self._n_steps,
+            t,
+            t + T,
+            (self._fx, self._fy),
+            (x1, y1),
+            self._fyaw,
+            self._fyaw + dyaw,
+            (df, dl),
+            label,
+        )
         self._n_steps += 1
         clearance = p.clearance_m * (1.0 + j * float(self._rng.uniform(-1.0, 1.0)))
         # Tilt axis e_z x d = (-d_l, d_f) in the foot's heading frame.
-        self._swing = _Swing(t, T, self._fx, self._fy, dx, dy, self._fyaw, dyaw, -ul, uf,
-                             amp, clearance, step)
+        self._swing = _Swing(
+            t, T, self._fx, self._fy, dx, dy, self._fyaw, dyaw, -ul, uf, amp, clearance, step
+        )
 
     def _land(self) -> None:
         sw = self._swing
@@ -386,8 +445,8 @@ class WalkingPerson:
         Tu = sw.T * (1.0 - 2.0 * lead)
         u = min(1.0, max(0.0, (s - lead) / (1.0 - 2.0 * lead)))
         u2, u3 = u * u, u * u * u
-        hs = u3 * (10.0 - 15.0 * u + 6.0 * u2)                     # min-jerk position
-        hdd = (60.0 * u - 180.0 * u2 + 120.0 * u3) / (Tu * Tu)      # its second derivative
+        hs = u3 * (10.0 - 15.0 * u + 6.0 * u2)  # min-jerk position
+        hdd = (60.0 * u - 180.0 * u2 + 120.0 * u3) / (Tu * Tu)  # its second derivative
         zs = 64.0 * u3 * (1.0 - u) ** 3
         zdd = 64.0 * (6.0 * u - 36.0 * u2 + 60.0 * u3 - 30.0 * u2 * u2) / (Tu * Tu)
         self._fx, self._fy = sw.x0 + sw.dx * hs, sw.y0 + sw.dy * hs
@@ -402,15 +461,30 @@ class WalkingPerson:
     def _foot_sample(self, t: float) -> ImuSample:
         if self._swing is not None and t >= self._swing.t0 + self._swing.T:
             self._land()
-        if (self._swing is None and t - self._stance_start >= self._stance_s()
-                and self._needs_step()):
+        if (
+            self._swing is None
+            and t - self._stance_start >= self._stance_s()
+            and self._needs_step()
+        ):
             self._start_swing(t)
         q, a = self._foot_pose(t)
         w = _rate(self._qf_prev, q, 1.0 / self.foot_rate_hz)
         self._qf_prev = q
         if self.record_truth:
-            self._truth_f.append((t, self._x, self._y, _wrap(self._yaw), self._fx, self._fy,
-                                  self._fz, *q, float(self._swing is None), self._fyaw))
+            self._truth_f.append(
+                (
+                    t,
+                    self._x,
+                    self._y,
+                    _wrap(self._yaw),
+                    self._fx,
+                    self._fy,
+                    self._fz,
+                    *q,
+                    float(self._swing is None),
+                    self._fyaw,
+                )
+            )
         return self._foot_imu.sample(t, q, w, a, (self._fx, self._fy))
 
     # ---- head ---------------------------------------------------------------------------------
@@ -438,9 +512,15 @@ class WalkingPerson:
         af, al = self._af - self._w * self._vl, self._al + self._w * self._vf
         c, s = math.cos(self._yaw), math.sin(self._yaw)
         wb = 4.0 * math.pi / self._t_cycle
-        az = -self._walk_scale() * p.bob_amplitude_m * wb * wb * math.cos(
-            4.0 * math.pi * self._phase)
+        az = (
+            -self._walk_scale()
+            * p.bob_amplitude_m
+            * wb
+            * wb
+            * math.cos(4.0 * math.pi * self._phase)
+        )
         if self.record_truth:
             self._truth_h.append((t, *q, self._head_rel))
-        return self._head_imu.sample(t, q, w, (c * af - s * al, s * af + c * al, az),
-                                     (self._x, self._y))
+        return self._head_imu.sample(
+            t, q, w, (c * af - s * al, s * af + c * al, az), (self._x, self._y)
+        )

@@ -123,19 +123,23 @@ def quat_rotate_inv(q: Quat, v: Vec3) -> Vec3:
     tx = 2.0 * (-y * vz + z * vy)
     ty = 2.0 * (-z * vx + x * vz)
     tz = 2.0 * (-x * vy + y * vx)
-    return (vx + w * tx - y * tz + z * ty,
-            vy + w * ty - z * tx + x * tz,
-            vz + w * tz - x * ty + y * tx)
+    return (
+        vx + w * tx - y * tz + z * ty,
+        vy + w * ty - z * tx + x * tz,
+        vz + w * tz - x * ty + y * tx,
+    )
 
 
 def quat_mul(p: Quat, q: Quat) -> Quat:
     """Hamilton product p * q, plain floats."""
     w1, x1, y1, z1 = p
     w2, x2, y2, z2 = q
-    return (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
+    return (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
 
 
 def quat_small(rx: float, ry: float, rz: float) -> Quat:
@@ -160,7 +164,7 @@ class _Normals:
         if self._i + n > len(self._buf):
             self._buf = self._rng.standard_normal(self._block).tolist()
             self._i = 0
-        out = self._buf[self._i:self._i + n]
+        out = self._buf[self._i : self._i + n]
         self._i += n
         return out
 
@@ -172,10 +176,16 @@ def _clip(v: float, lim: float) -> float:
 class ImuSynth:
     """Turns true motion into one sensor's samples, sample by sample (see module docstring)."""
 
-    def __init__(self, spec: ImuSpec, rate_hz: float, seed: int, frame_id: str,
-                 mag_field_enu_t: Vec3 = EARTH_FIELD_ENU_T,
-                 disturbances: tuple[MagneticDisturbance, ...] = (),
-                 noise: bool = True) -> None:
+    def __init__(
+        self,
+        spec: ImuSpec,
+        rate_hz: float,
+        seed: int,
+        frame_id: str,
+        mag_field_enu_t: Vec3 = EARTH_FIELD_ENU_T,
+        disturbances: tuple[MagneticDisturbance, ...] = (),
+        noise: bool = True,
+    ) -> None:
         self.spec = spec
         self.rate_hz = rate_hz
         self.frame_id = frame_id
@@ -202,8 +212,11 @@ class ImuSynth:
         self._oe = [0.0, 0.0, 0.0]
         self._ophi = math.exp(-dt / spec.orientation_error_correlation_s)
         od = math.sqrt(1.0 - self._ophi * self._ophi)
-        self._osig = (k * spec.orientation_tilt_error_rad, k * spec.orientation_tilt_error_rad,
-                      k * spec.orientation_yaw_error_rad)
+        self._osig = (
+            k * spec.orientation_tilt_error_rad,
+            k * spec.orientation_tilt_error_rad,
+            k * spec.orientation_yaw_error_rad,
+        )
         self._od = od
         if spec.outputs_orientation:
             z = self._n.take(3)
@@ -220,8 +233,9 @@ class ImuSynth:
             bz += w * d.field_enu_t[2]
         return (bx, by, bz)
 
-    def sample(self, t_s: float, q_enu_s: Quat, omega_s: Vec3, a_enu: Vec3,
-               xy_m: tuple[float, float]) -> ImuSample:
+    def sample(
+        self, t_s: float, q_enu_s: Quat, omega_s: Vec3, a_enu: Vec3, xy_m: tuple[float, float]
+    ) -> ImuSample:
         """One reading of the sensor at true orientation, rate, acceleration and position."""
         sp = self.spec
         z = self._n.take(15)
@@ -232,10 +246,18 @@ class ImuSynth:
             bg[i] = self._phi * bg[i] + self._dg * z[12 + i]
         # Specific force: R^T (a + g e_z).
         f = quat_rotate_inv(q_enu_s, (a_enu[0], a_enu[1], a_enu[2] + G_M_S2))
-        accel = np.array([_clip(f[i] + self._ba0[i] + ba[i] + self._sa * z[i],
-                                sp.accel_range_m_s2) for i in range(3)])
-        gyro = np.array([_clip(omega_s[i] + self._bg0[i] + bg[i] + self._sg * z[3 + i],
-                               sp.gyro_range_rad_s) for i in range(3)])
+        accel = np.array(
+            [
+                _clip(f[i] + self._ba0[i] + ba[i] + self._sa * z[i], sp.accel_range_m_s2)
+                for i in range(3)
+            ]
+        )
+        gyro = np.array(
+            [
+                _clip(omega_s[i] + self._bg0[i] + bg[i] + self._sg * z[3 + i], sp.gyro_range_rad_s)
+                for i in range(3)
+            ]
+        )
         m = quat_rotate_inv(q_enu_s, self.field_enu_t(xy_m[0], xy_m[1]))
         mag = np.array([_clip(m[i] + self._sm * z[6 + i], sp.mag_range_t) for i in range(3)])
         quat = None
@@ -247,5 +269,11 @@ class ImuSynth:
             # The device's estimate: a small world-frame error rotation times the truth.
             qe = quat_mul(quat_small(oe[0], oe[1], oe[2]), q_enu_s)
             quat = np.array(qe if qe[0] >= 0.0 else tuple(-c for c in qe))
-        return ImuSample(t_s=t_s, accel_m_s2=accel, gyro_rad_s=gyro, mag_t=mag,
-                         quaternion=quat, frame_id=self.frame_id)
+        return ImuSample(
+            t_s=t_s,
+            accel_m_s2=accel,
+            gyro_rad_s=gyro,
+            mag_t=mag,
+            quaternion=quat,
+            frame_id=self.frame_id,
+        )

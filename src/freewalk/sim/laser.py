@@ -62,8 +62,9 @@ class SimulatedLaser:
         self._angles = c.angle_min_rad + c.angle_increment_rad * np.arange(c.n_beams)
         self._beam_dt = c.time_increment_s * np.arange(c.n_beams)
 
-    def true_ranges(self, T_map_laser: ArrayLike,
-                    twist_laser: ArrayLike | None = None) -> FloatArray:
+    def true_ranges(
+        self, T_map_laser: ArrayLike, twist_laser: ArrayLike | None = None
+    ) -> FloatArray:
         """Noise-free ranges (m, +inf where nothing is hit) from a pose [x, y, theta].
 
         twist_laser = (vx, vy, omega) in the scanner frame moves the origin during
@@ -86,8 +87,9 @@ class SimulatedLaser:
         dirs = np.column_stack([np.cos(heading), np.sin(heading)])
         return cast_rays(np.ascontiguousarray(origins), dirs, self.plan.segments)
 
-    def scan(self, t_s: float, T_map_laser: ArrayLike,
-             twist_laser: ArrayLike | None = None) -> LaserScan:
+    def scan(
+        self, t_s: float, T_map_laser: ArrayLike, twist_laser: ArrayLike | None = None
+    ) -> LaserScan:
         """One noisy scan stamped t_s (the time of the first beam)."""
         c = self.config
         r = self.true_ranges(T_map_laser, twist_laser)
@@ -96,11 +98,18 @@ class SimulatedLaser:
         if c.spurious_probability > 0.0:
             spur = self._rng.random(r.shape) < c.spurious_probability
             short = c.range_min_m + self._rng.random(r.shape) * (
-                np.minimum(r, c.range_max_m) - c.range_min_m)
+                np.minimum(r, c.range_max_m) - c.range_min_m
+            )
             noisy = np.where(spur, short, noisy)
         out = np.where(~np.isfinite(r) | (noisy > c.range_max_m), np.inf, noisy)
         out = np.where(out < c.range_min_m, -np.inf, out)
-        return LaserScan(t_s=float(t_s), angle_min_rad=c.angle_min_rad,
-                         angle_increment_rad=c.angle_increment_rad, ranges_m=out,
-                         range_min_m=c.range_min_m, range_max_m=c.range_max_m,
-                         time_increment_s=c.time_increment_s, scan_time_s=c.scan_period_s)
+        return LaserScan(
+            t_s=float(t_s),
+            angle_min_rad=c.angle_min_rad,
+            angle_increment_rad=c.angle_increment_rad,
+            ranges_m=out,
+            range_min_m=c.range_min_m,
+            range_max_m=c.range_max_m,
+            time_increment_s=c.time_increment_s,
+            scan_time_s=c.scan_period_s,
+        )

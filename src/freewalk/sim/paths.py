@@ -50,9 +50,13 @@ def _from_segments(name: str, lengths_m: FloatArray, turns_rad: FloatArray) -> V
     return VirtualPath(name=name, waypoints_xy=pts)
 
 
-def random_turns(length_m: float = 400.0, segment_m: tuple[float, float] = (2.0, 8.0),
-                 turn_deg: tuple[float, float] = (-180.0, 180.0), seed: int = 0,
-                 name: str = "random") -> VirtualPath:
+def random_turns(
+    length_m: float = 400.0,
+    segment_m: tuple[float, float] = (2.0, 8.0),
+    turn_deg: tuple[float, float] = (-180.0, 180.0),
+    seed: int = 0,
+    name: str = "random",
+) -> VirtualPath:
     """Segments U(segment_m) with turns U(turn_deg) between them, cut to length_m exactly."""
     if length_m <= 0:
         raise ConfigError(f"path length must be positive, got {length_m} m")
@@ -66,8 +70,9 @@ def random_turns(length_m: float = 400.0, segment_m: tuple[float, float] = (2.0,
     return _from_segments(name, np.array(lengths), turns)
 
 
-def straight(length_m: float = 1000.0, segment_m: float = 20.0,
-             name: str = "straight") -> VirtualPath:
+def straight(
+    length_m: float = 1000.0, segment_m: float = 20.0, name: str = "straight"
+) -> VirtualPath:
     """A straight walk along +x, as segments of segment_m."""
     if length_m <= 0:
         raise ConfigError(f"path length must be positive, got {length_m} m")
@@ -85,6 +90,11 @@ def make_path(kind: str, length_m: float | None = None, seed: int = 0) -> Virtua
     if kind == "walk-straight":
         return straight(100.0 if length_m is None else length_m, name="walk-straight")
     if kind == "walk-randomly":
-        return random_turns(200.0 if length_m is None else length_m, segment_m=(3.0, 10.0),
-                            turn_deg=(-90.0, 90.0), seed=seed, name="walk-randomly")
+        return random_turns(
+            200.0 if length_m is None else length_m,
+            segment_m=(3.0, 10.0),
+            turn_deg=(-90.0, 90.0),
+            seed=seed,
+            name="walk-randomly",
+        )
     raise ConfigError(f"unknown path '{kind}'; choose one of {', '.join(PATHS)}")

@@ -8,8 +8,9 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-def cast_rays(origins_xy: FloatArray, directions_xy: FloatArray,
-              segments: FloatArray) -> FloatArray:
+def cast_rays(
+    origins_xy: FloatArray, directions_xy: FloatArray, segments: FloatArray
+) -> FloatArray:
     """Distance along each unit ray to the first segment it hits (+inf when none).
 
     origins_xy (N, 2) or (2,), directions_xy (N, 2) unit vectors, segments (M, 4)

@@ -72,10 +72,15 @@ def bench_laser_config(n_beams: int) -> LaserConfig:
     return LaserConfig(n_beams=n_beams, angle_increment_rad=math.radians(270.0) / (n_beams - 1))
 
 
-def simulate_run(plan: FloorPlan, controller: Controller, path: VirtualPath,
-                 walker: ToolkitWalker | HumanWalker | None = None,
-                 start: FloatArray | None = None, config: SimConfig | None = None,
-                 seed: int = 0) -> RunResult:
+def simulate_run(
+    plan: FloorPlan,
+    controller: Controller,
+    path: VirtualPath,
+    walker: ToolkitWalker | HumanWalker | None = None,
+    start: FloatArray | None = None,
+    config: SimConfig | None = None,
+    seed: int = 0,
+) -> RunResult:
     """Walk one virtual path in the room under the controller; return metrics and paths.
 
     ``start`` = [x, y, theta] in ``map`` (default: the room centre facing +x);
@@ -87,12 +92,16 @@ def simulate_run(plan: FloorPlan, controller: Controller, path: VirtualPath,
     room = RoomBoundary.from_plan(plan)
     real = np.array(start if start is not None else [*plan.center, 0.0], dtype=float)
     if not room.contains(real[:2]):
-        raise RoomError(f"start ({real[0]:.2f}, {real[1]:.2f}) m is outside the walkable area",
-                        path=plan.name)
+        raise RoomError(
+            f"start ({real[0]:.2f}, {real[1]:.2f}) m is outside the walkable area", path=plan.name
+        )
     virt = real.copy()
     wps = place_path(path.waypoints_xy, real)
-    laser = (SimulatedLaser(plan, bench_laser_config(cfg.laser_beams), seed=seed)
-             if controller.needs_scan else None)
+    laser = (
+        SimulatedLaser(plan, bench_laser_config(cfg.laser_beams), seed=seed)
+        if controller.needs_scan
+        else None
+    )
     controller.reset_state()
     dt = cfg.dt_s
     reset_step = math.radians(cfg.reset_turn_rate_deg_s) * dt
@@ -144,8 +153,13 @@ def simulate_run(plan: FloorPlan, controller: Controller, path: VirtualPath,
                 wi += 1
             # The controller: injected rotation or a reset.
             scan = laser.scan(t, real) if laser is not None else None
-            motion = UserMotion(t_s=t, dt_s=dt, linear_speed_m_s=v, angular_speed_rad_s=w,
-                                heading_rad=float(real[2]))
+            motion = UserMotion(
+                t_s=t,
+                dt_s=dt,
+                linear_speed_m_s=v,
+                angular_speed_rad_s=w,
+                heading_rad=float(real[2]),
+            )
             st = controller.step(motion, Observation(scan=scan, T_map_base=real.copy()))
             if st.fault:
                 faults[st.fault] += 1
@@ -167,13 +181,27 @@ def simulate_run(plan: FloorPlan, controller: Controller, path: VirtualPath,
             rec_t.append(t)
     real_xy, virt_xy = np.array(rec_real), np.array(rec_virt)
     metrics = _metrics(plan, path, acc, faults, kinds, peak, t, wi >= len(wps), real_xy, virt_xy)
-    return RunResult(metrics=metrics, real_xy=real_xy, virtual_xy=virt_xy, t_s=np.array(rec_t),
-                     resets_xy=np.array(resets_xy).reshape(-1, 2))
+    return RunResult(
+        metrics=metrics,
+        real_xy=real_xy,
+        virtual_xy=virt_xy,
+        t_s=np.array(rec_t),
+        resets_xy=np.array(resets_xy).reshape(-1, 2),
+    )
 
 
-def _metrics(plan: FloorPlan, path: VirtualPath, acc: dict[str, float], faults: Counter[str],
-             kinds: Counter[str], peak: float, t: float, completed: bool,
-             real_xy: FloatArray, virt_xy: FloatArray) -> dict[str, Any]:
+def _metrics(
+    plan: FloorPlan,
+    path: VirtualPath,
+    acc: dict[str, float],
+    faults: Counter[str],
+    kinds: Counter[str],
+    peak: float,
+    t: float,
+    completed: bool,
+    real_xy: FloatArray,
+    virt_xy: FloatArray,
+) -> dict[str, Any]:
     """The per-run metrics (OpenRDW StatisticsLogger names where they exist)."""
     wall = plan.distance_to_boundary(real_xy)
     centre = np.hypot(*(real_xy - plan.center).T)
@@ -207,10 +235,19 @@ def _metrics(plan: FloorPlan, path: VirtualPath, acc: dict[str, float], faults: 
     }
 
 
-SUMMARY_KEYS = ("virtual_distance_m", "real_distance_m", "resets", "resets_per_100m",
-                "mean_virtual_distance_between_resets_m", "min_wall_distance_m",
-                "mean_wall_distance_m", "injected_rotation_deg", "peak_injected_rate_deg_s",
-                "time_in_resets_s", "forced_resets")
+SUMMARY_KEYS = (
+    "virtual_distance_m",
+    "real_distance_m",
+    "resets",
+    "resets_per_100m",
+    "mean_virtual_distance_between_resets_m",
+    "min_wall_distance_m",
+    "mean_wall_distance_m",
+    "injected_rotation_deg",
+    "peak_injected_rate_deg_s",
+    "time_in_resets_s",
+    "forced_resets",
+)
 
 
 def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:

@@ -29,16 +29,26 @@ import numpy as np
 from freewalk.errors import RoomError
 from freewalk.sim.floorplan import FloorPlan, check_polygon
 
-BUILTIN_ROOMS = ("ballroom", "court", "hive", "corridor", "office", "l-shaped",
-                 "square-10-furnished", "l-shaped-furnished")
+BUILTIN_ROOMS = (
+    "ballroom",
+    "court",
+    "hive",
+    "corridor",
+    "office",
+    "l-shaped",
+    "square-10-furnished",
+    "l-shaped-furnished",
+)
 _SQUARE = re.compile(r"^square-(\d+(?:\.\d+)?)$")
 _RECT = re.compile(r"^rect-(\d+(?:\.\d+)?)x(\d+(?:\.\d+)?)$")
 
 
 def rectangle(width_m: float, height_m: float, x0: float = 0.0, y0: float = 0.0) -> np.ndarray:
     """The counter-clockwise rectangle [x0, x0 + w] x [y0, y0 + h]."""
-    return np.array([[x0, y0], [x0 + width_m, y0], [x0 + width_m, y0 + height_m],
-                     [x0, y0 + height_m]], dtype=float)
+    return np.array(
+        [[x0, y0], [x0 + width_m, y0], [x0 + width_m, y0 + height_m], [x0, y0 + height_m]],
+        dtype=float,
+    )
 
 
 def room_names() -> list[str]:
@@ -61,8 +71,10 @@ def load_room(spec: str) -> FloorPlan:
         if not path.is_file():
             raise RoomError("no such floor-plan file", path=path)
         return room_from_json(path.read_text(encoding="utf-8"), source=str(path))
-    raise RoomError(f"unknown room '{spec}'; choose one of {', '.join(room_names())} "
-                    "or give a floor-plan .json file")
+    raise RoomError(
+        f"unknown room '{spec}'; choose one of {', '.join(room_names())} "
+        "or give a floor-plan .json file"
+    )
 
 
 def _sized(name: str, w: float, h: float) -> FloorPlan:
@@ -90,20 +102,30 @@ def room_from_json(text: str, source: str = "<room>") -> FloorPlan:
     if obj.get("units", "m") != "m":
         raise RoomError(f"units must be 'm', not {obj.get('units')!r}", path=source)
     walls = _polygon(obj["walls"], "walls", source)
-    obstacles = tuple(_polygon(o, f"obstacle {i}", source)
-                      for i, o in enumerate(obj.get("obstacles") or []))
+    obstacles = tuple(
+        _polygon(o, f"obstacle {i}", source) for i, o in enumerate(obj.get("obstacles") or [])
+    )
     area = None if obj.get("area") is None else _polygon(obj["area"], "area", source)
-    return FloorPlan(name=str(obj.get("name", Path(source).stem)), walls=walls,
-                     obstacles=obstacles, area=area,
-                     description=str(obj.get("description", "")))
+    return FloorPlan(
+        name=str(obj.get("name", Path(source).stem)),
+        walls=walls,
+        obstacles=obstacles,
+        area=area,
+        description=str(obj.get("description", "")),
+    )
 
 
 def room_to_json(plan: FloorPlan) -> str:
     """The JSON text of a floor plan (round-trips through room_from_json)."""
-    return json.dumps({
-        "name": plan.name, "units": "m", "frame": "map",
-        "walls": plan.walls.tolist(),
-        "obstacles": [o.tolist() for o in plan.obstacles],
-        "area": None if plan.area is None else plan.area.tolist(),
-        "description": plan.description,
-    }, indent=1)
+    return json.dumps(
+        {
+            "name": plan.name,
+            "units": "m",
+            "frame": "map",
+            "walls": plan.walls.tolist(),
+            "obstacles": [o.tolist() for o in plan.obstacles],
+            "area": None if plan.area is None else plan.area.tolist(),
+            "description": plan.description,
+        },
+        indent=1,
+    )

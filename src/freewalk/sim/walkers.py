@@ -48,8 +48,9 @@ class ToolkitWalker:
     def reached(self, T_virtual_base: FloatArray, waypoint_xy: FloatArray) -> bool:
         return _bearing(T_virtual_base, waypoint_xy)[1] <= self.waypoint_radius_m
 
-    def command(self, T_virtual_base: FloatArray, waypoint_xy: FloatArray,
-                dt_s: float) -> tuple[float, float]:
+    def command(
+        self, T_virtual_base: FloatArray, waypoint_xy: FloatArray, dt_s: float
+    ) -> tuple[float, float]:
         """(speed m/s, yaw rate rad/s, + = CCW) for this frame."""
         b, dist = _bearing(T_virtual_base, waypoint_xy)
         w_max = math.radians(self.turn_rate_deg_s)
@@ -72,8 +73,9 @@ class HumanWalker:
     def reached(self, T_virtual_base: FloatArray, waypoint_xy: FloatArray) -> bool:
         return _bearing(T_virtual_base, waypoint_xy)[1] <= self.waypoint_radius_m
 
-    def command(self, T_virtual_base: FloatArray, waypoint_xy: FloatArray,
-                dt_s: float) -> tuple[float, float]:
+    def command(
+        self, T_virtual_base: FloatArray, waypoint_xy: FloatArray, dt_s: float
+    ) -> tuple[float, float]:
         b, dist = _bearing(T_virtual_base, waypoint_xy)
         w_max = math.radians(self.turn_rate_deg_s)
         w = max(-w_max, min(w_max, self.turn_gain_per_s * b, abs(b) / dt_s), -abs(b) / dt_s)
@@ -93,5 +95,6 @@ def place_path(waypoints_xy: FloatArray, T_start: FloatArray) -> FloatArray:
     """Path waypoints (path frame) placed at the start pose [x, y, theta]."""
     c, s = math.cos(float(T_start[2])), math.sin(float(T_start[2]))
     p = np.asarray(waypoints_xy, dtype=float)
-    return np.column_stack([T_start[0] + c * p[:, 0] - s * p[:, 1],
-                            T_start[1] + s * p[:, 0] + c * p[:, 1]])
+    return np.column_stack(
+        [T_start[0] + c * p[:, 0] - s * p[:, 1], T_start[1] + s * p[:, 0] + c * p[:, 1]]
+    )

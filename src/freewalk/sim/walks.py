@@ -51,14 +51,14 @@ class WalkTruth:
     """Ground truth: per foot sample and per head sample, plus segment times."""
 
     t_foot_s: FloatArray
-    body_pose: FloatArray          # (N, 3) T_map_base [x, y, yaw] at the foot sample times
-    foot_xyz_m: FloatArray         # (N, 3)
-    foot_q: FloatArray             # (N, 4) q_map_foot [w, x, y, z]
-    in_stance: NDArray[np.bool_]   # (N,)
+    body_pose: FloatArray  # (N, 3) T_map_base [x, y, yaw] at the foot sample times
+    foot_xyz_m: FloatArray  # (N, 3)
+    foot_q: FloatArray  # (N, 4) q_map_foot [w, x, y, z]
+    in_stance: NDArray[np.bool_]  # (N,)
     t_head_s: FloatArray
-    head_q: FloatArray             # (M, 4) q_map_head
+    head_q: FloatArray  # (M, 4) q_map_head
     head_yaw_rel_body_rad: FloatArray
-    segments: tuple[tuple[float, float, str], ...]   # (t_start, t_end, label)
+    segments: tuple[tuple[float, float, str], ...]  # (t_start, t_end, label)
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,28 +93,59 @@ def named_script(name: str, seed: int = 0) -> WalkScript:
     if name == "straight":
         segs: tuple[Segment, ...] = (_stand(), _walk(20.0), _stand())
     elif name == "turns90":
-        segs = (_stand(), _walk(5.0), Segment(2.0, 1.0, turn, label="turn"), _walk(5.0),
-                Segment(2.0, 1.0, -turn, label="turn"), _walk(5.0),
-                Segment(2.0, 1.0, -turn, label="turn"), _walk(5.0), _stand())
+        segs = (
+            _stand(),
+            _walk(5.0),
+            Segment(2.0, 1.0, turn, label="turn"),
+            _walk(5.0),
+            Segment(2.0, 1.0, -turn, label="turn"),
+            _walk(5.0),
+            Segment(2.0, 1.0, -turn, label="turn"),
+            _walk(5.0),
+            _stand(),
+        )
     elif name == "turn-in-place":
-        segs = (_stand(), Segment(2.0, 0.0, turn, label="turn"), _stand(),
-                _walk(4.0), _stand(), Segment(2.0, 0.0, -turn, label="turn"), _stand(),
-                _walk(4.0), _stand())
+        segs = (
+            _stand(),
+            Segment(2.0, 0.0, turn, label="turn"),
+            _stand(),
+            _walk(4.0),
+            _stand(),
+            Segment(2.0, 0.0, -turn, label="turn"),
+            _stand(),
+            _walk(4.0),
+            _stand(),
+        )
     elif name == "mixed-steps":
-        segs = (_stand(), _walk(4.0, 1.0), _stand(1.5),
-                Segment(4.0, 0.6, 0.0, math.pi, label="backward"), _stand(1.5),
-                Segment(4.0, 0.4, 0.0, math.pi / 2, label="left"), _stand(1.5),
-                Segment(4.0, 0.4, 0.0, -math.pi / 2, label="right"), _stand(1.5),
-                _walk(4.0, 1.0), _stand())
+        segs = (
+            _stand(),
+            _walk(4.0, 1.0),
+            _stand(1.5),
+            Segment(4.0, 0.6, 0.0, math.pi, label="backward"),
+            _stand(1.5),
+            Segment(4.0, 0.4, 0.0, math.pi / 2, label="left"),
+            _stand(1.5),
+            Segment(4.0, 0.4, 0.0, -math.pi / 2, label="right"),
+            _stand(1.5),
+            _walk(4.0, 1.0),
+            _stand(),
+        )
     elif name == "look-around":
-        segs = (_stand(), Segment(20.0, 1.1, 0.0, 0.0, 60.0 * DEG, 5.0, "walk"), _stand(),
-                Segment(8.0, 0.0, 0.0, 0.0, 70.0 * DEG, 4.0, "stand"), _stand())
+        segs = (
+            _stand(),
+            Segment(20.0, 1.1, 0.0, 0.0, 60.0 * DEG, 5.0, "walk"),
+            _stand(),
+            Segment(8.0, 0.0, 0.0, 0.0, 70.0 * DEG, 4.0, "stand"),
+            _stand(),
+        )
     elif name == "random":
         rng = np.random.default_rng(seed)
         out = [_stand()]
         for _ in range(12):
-            kind = rng.choice(["walk", "turn", "turn_in_place", "stand", "back", "side"],
-                              p=[0.35, 0.25, 0.1, 0.1, 0.1, 0.1])
+            kind = rng.choice(
+                ["walk", "turn", "turn_in_place", "stand", "back", "side"],
+                p=[0.35, 0.25, 0.1, 0.1, 0.1, 0.1],
+            )
             d = float(rng.uniform(2.0, 5.0))
             sgn = 1.0 if rng.uniform() < 0.5 else -1.0
             look = float(rng.uniform(0.0, 50.0)) * DEG
@@ -129,8 +160,9 @@ def named_script(name: str, seed: int = 0) -> WalkScript:
             elif kind == "back":
                 out.append(Segment(d, 0.6, 0.0, math.pi, label="backward"))
             else:
-                out.append(Segment(d, 0.4, 0.0, sgn * math.pi / 2,
-                                   label="left" if sgn > 0 else "right"))
+                out.append(
+                    Segment(d, 0.4, 0.0, sgn * math.pi / 2, label="left" if sgn > 0 else "right")
+                )
         out.append(_stand())
         segs = tuple(out)
     else:
@@ -141,14 +173,27 @@ def named_script(name: str, seed: int = 0) -> WalkScript:
 SCRIPT_NAMES = ("straight", "turns90", "turn-in-place", "mixed-steps", "look-around", "random")
 
 
-def simulate_walk(script: WalkScript | str, seed: int = 0, foot_rate_hz: float = 200.0,
-                  head_rate_hz: float = 100.0, noise: bool = True,
-                  disturbances: tuple[MagneticDisturbance, ...] = (),
-                  params: GaitParams | None = None, chunk_s: float = 0.01) -> SyntheticWalk:
+def simulate_walk(
+    script: WalkScript | str,
+    seed: int = 0,
+    foot_rate_hz: float = 200.0,
+    head_rate_hz: float = 100.0,
+    noise: bool = True,
+    disturbances: tuple[MagneticDisturbance, ...] = (),
+    params: GaitParams | None = None,
+    chunk_s: float = 0.01,
+) -> SyntheticWalk:
     """Run a script through a WalkingPerson; deterministic for a seed."""
     sc = named_script(script, seed) if isinstance(script, str) else script
-    person = WalkingPerson(seed, foot_rate_hz, head_rate_hz, params=params, noise=noise,
-                           disturbances=disturbances, record_truth=True)
+    person = WalkingPerson(
+        seed,
+        foot_rate_hz,
+        head_rate_hz,
+        params=params,
+        noise=noise,
+        disturbances=disturbances,
+        record_truth=True,
+    )
     foot: list[ImuSample] = []
     head: list[ImuSample] = []
     marks: list[tuple[float, float, str]] = []
@@ -162,14 +207,29 @@ def simulate_walk(script: WalkScript | str, seed: int = 0, foot_rate_hz: float =
         for i in range(n):
             tm = (i + 0.5) * dt
             rate = seg.head_yaw_amplitude_rad * w_head * math.cos(w_head * tm)
-            st = person.advance(dt, seg.speed_m_s, seg.turn_rate_rad_s, rate,
-                                seg.walk_direction_rad)
+            st = person.advance(
+                dt, seg.speed_m_s, seg.turn_rate_rad_s, rate, seg.walk_direction_rad
+            )
             foot.extend(st.foot)
             head.extend(st.head)
         marks.append((t0, person.t_s, seg.label))
     a = person.truth_arrays()
-    truth = WalkTruth(a["t_foot_s"], a["body_pose"], a["foot_xyz_m"], a["foot_q"],
-                      a["in_stance"] > 0.5, a["t_head_s"], a["head_q"],
-                      a["head_yaw_rel_body_rad"], tuple(marks))
-    return SyntheticWalk(sc, seed, ImuSeries.from_samples(foot), ImuSeries.from_samples(head),
-                         truth, list(person.steps))
+    truth = WalkTruth(
+        a["t_foot_s"],
+        a["body_pose"],
+        a["foot_xyz_m"],
+        a["foot_q"],
+        a["in_stance"] > 0.5,
+        a["t_head_s"],
+        a["head_q"],
+        a["head_yaw_rel_body_rad"],
+        tuple(marks),
+    )
+    return SyntheticWalk(
+        sc,
+        seed,
+        ImuSeries.from_samples(foot),
+        ImuSeries.from_samples(head),
+        truth,
+        list(person.steps),
+    )

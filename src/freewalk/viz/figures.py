@@ -8,8 +8,14 @@ from typing import Any
 from freewalk.logs.atomic import atomic_path
 
 
-def finish_plan_axes(ax: Any, title: str, xlabel: str, ylabel: str,
-                     title_size: float = 9, adjustable: str | None = "datalim") -> None:
+def finish_plan_axes(
+    ax: Any,
+    title: str,
+    xlabel: str,
+    ylabel: str,
+    title_size: float = 9,
+    adjustable: str | None = "datalim",
+) -> None:
     """Equal aspect, labels, a light grid and the legend on a plan view (x, y in metres)."""
     if adjustable is None:
         ax.set_aspect("equal")
@@ -22,8 +28,7 @@ def finish_plan_axes(ax: Any, title: str, xlabel: str, ylabel: str,
     ax.legend(fontsize=8, loc="best")
 
 
-def save_figure(fig: Any, path: str | Path, dpi: float | None = None,
-                tight: bool = True) -> Path:
+def save_figure(fig: Any, path: str | Path, dpi: float | None = None, tight: bool = True) -> Path:
     """Write a figure as PNG through a temporary file, then close it."""
     import matplotlib.pyplot as plt
 

@@ -19,9 +19,14 @@ def _segments(plan_or_segments: FloorPlan | ArrayLike) -> tuple[np.ndarray, np.n
     return np.asarray(plan_or_segments, dtype=float).reshape(-1, 4), None
 
 
-def plot_paths(real_xy: ArrayLike, virtual_xy: ArrayLike, plan_or_segments: FloorPlan | ArrayLike,
-               out_path: str | Path, title: str = "Real (blue) and virtual (red) paths",
-               resets_xy: ArrayLike | None = None) -> Path:
+def plot_paths(
+    real_xy: ArrayLike,
+    virtual_xy: ArrayLike,
+    plan_or_segments: FloorPlan | ArrayLike,
+    out_path: str | Path,
+    title: str = "Real (blue) and virtual (red) paths",
+    resets_xy: ArrayLike | None = None,
+) -> Path:
     """Write a PNG: the room's walls (black), walkable area (dashed), real path in blue,
     virtual path in red, both in the room frame ``map`` (metres); optional reset marks."""
     import matplotlib

@@ -26,10 +26,16 @@ def plot_track(report: TrackReport, path: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     z = report.track.zupt
-    p = z.positions_m[:, :2] - z.stride_positions_m[:1, :2] if len(z.stride_positions_m) \
+    p = (
+        z.positions_m[:, :2] - z.stride_positions_m[:1, :2]
+        if len(z.stride_positions_m)
         else z.positions_m[:, :2]
-    fp = z.stride_positions_m[:, :2] - z.stride_positions_m[:1, :2] if len(
-        z.stride_positions_m) else np.zeros((0, 2))
+    )
+    fp = (
+        z.stride_positions_m[:, :2] - z.stride_positions_m[:1, :2]
+        if len(z.stride_positions_m)
+        else np.zeros((0, 2))
+    )
     a = math.radians(float(report.footprints["alignment_deg"])) if report.footprints else 0.0
     rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
     p, fp = p @ rot.T, fp @ rot.T
@@ -39,8 +45,9 @@ def plot_track(report: TrackReport, path: str | Path) -> Path:
     gt = report.log.meta.get("footprints_m")
     if gt is not None:
         g = np.asarray(gt, dtype=float)
-        ax.plot(g[:, 0], g[:, 1], "x", ms=5, color="tab:red",
-                label=f"measured footprints ({len(g)})")
+        ax.plot(
+            g[:, 0], g[:, 1], "x", ms=5, color="tab:red", label=f"measured footprints ({len(g)})"
+        )
     ax.plot([0.0], [0.0], "k^", ms=7, label="start")
     title = f"{Path(report.log.source).name}: {z.distance_m:.1f} m, {z.n_strides} strides"
     if report.footprints:

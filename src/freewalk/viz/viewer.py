@@ -76,8 +76,9 @@ class _Builder:
             self.tris.addVertices(self.n, self.n + k, self.n + k + 1)
         self.n += len(p)
 
-    def box(self, x: float, y: float, z: float, sx: float, sy: float, sz: float,
-            color: Color) -> None:
+    def box(
+        self, x: float, y: float, z: float, sx: float, sy: float, sz: float, color: Color
+    ) -> None:
         """An axis-aligned box with its base centred at (x, y, z)."""
         x0, x1, y0, y1, z0, z1 = x - sx / 2, x + sx / 2, y - sy / 2, y + sy / 2, z, z + sz
         self.quad([(x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)], color)
@@ -86,8 +87,9 @@ class _Builder:
         self.quad([(x1, y0, z0), (x1, y1, z0), (x1, y1, z1), (x1, y0, z1)], color)
         self.quad([(x0, y1, z0), (x0, y0, z0), (x0, y0, z1), (x0, y1, z1)], color)
 
-    def cone(self, x: float, y: float, z: float, r: float, h: float, color: Color,
-             sides: int = 8) -> None:
+    def cone(
+        self, x: float, y: float, z: float, r: float, h: float, color: Color, sides: int = 8
+    ) -> None:
         """A cone (a tree's canopy) on the base circle at height z."""
         a = np.linspace(0.0, 2 * math.pi, sides + 1)
         for k in range(sides):
@@ -95,8 +97,17 @@ class _Builder:
             p1 = (x + r * math.cos(a[k + 1]), y + r * math.sin(a[k + 1]), z)
             self.poly([p0, p1, (x, y, z + h)], color)
 
-    def roof(self, x: float, y: float, z: float, sx: float, sy: float, h: float,
-             color: Color, gable: Color) -> None:
+    def roof(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        sx: float,
+        sy: float,
+        h: float,
+        color: Color,
+        gable: Color,
+    ) -> None:
         """A gable roof along x over a box of footprint sx by sy, eaves at height z."""
         x0, x1, y0, y1 = x - sx / 2, x + sx / 2, y - sy / 2, y + sy / 2
         ridge = z + h
@@ -130,14 +141,29 @@ def build_farm(core: Any, seed: int = 0, extent_m: float = 240.0) -> Any:
             if rng.random() < 0.6:
                 color = field_a if (i + j) % 2 else field_b
                 h = 0.02
-                b.quad([(cx - 17, cy - 17, h), (cx + 17, cy - 17, h), (cx + 17, cy + 17, h),
-                        (cx - 17, cy + 17, h)], color)
+                b.quad(
+                    [
+                        (cx - 17, cy - 17, h),
+                        (cx + 17, cy - 17, h),
+                        (cx + 17, cy + 17, h),
+                        (cx - 17, cy + 17, h),
+                    ],
+                    color,
+                )
                 for k in range(-4, 5):
-                    for px, py in ((cx + 4.5 * k, cy - 18), (cx + 4.5 * k, cy + 18),
-                                   (cx - 18, cy + 4.5 * k), (cx + 18, cy + 4.5 * k)):
+                    for px, py in (
+                        (cx + 4.5 * k, cy - 18),
+                        (cx + 4.5 * k, cy + 18),
+                        (cx - 18, cy + 4.5 * k),
+                        (cx + 18, cy + 4.5 * k),
+                    ):
                         b.box(px, py, 0.0, 0.15, 0.15, 1.2, post)
-                for sx, sy, ox, oy in ((36, 0.08, 0, -18), (36, 0.08, 0, 18),
-                                       (0.08, 36, -18, 0), (0.08, 36, 18, 0)):
+                for sx, sy, ox, oy in (
+                    (36, 0.08, 0, -18),
+                    (36, 0.08, 0, 18),
+                    (0.08, 36, -18, 0),
+                    (0.08, 36, 18, 0),
+                ):
                     b.box(cx + ox, cy + oy, 0.8, sx, sy, 0.1, fence)
     # Trees: rows along the farm tracks and a scatter.
     trunk, leaves = (0.42, 0.28, 0.16, 1), (0.16, 0.42, 0.16, 1)
@@ -161,16 +187,26 @@ def build_farm(core: Any, seed: int = 0, extent_m: float = 240.0) -> Any:
 class FarmViewer:
     """The first-person farm view with an inset of the real room and path."""
 
-    def __init__(self, room_segments: ArrayLike | None = None, size: tuple[int, int] = (800, 600),
-                 offscreen: bool | None = None, seed: int = 0,
-                 origin_xy: tuple[float, float] = (0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        room_segments: ArrayLike | None = None,
+        size: tuple[int, int] = (800, 600),
+        offscreen: bool | None = None,
+        seed: int = 0,
+        origin_xy: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
         core = require("panda3d.core", "viewer")
         self.core = core
         offscreen = (not has_display()) if offscreen is None else offscreen
-        prc = [f"win-size {size[0]} {size[1]}", "audio-library-name null",
-               "window-title freewalk: the virtual farm", "sync-video false",
-               "notify-level-display error", "notify-level-device fatal",
-               "notify-level-x11display fatal"]
+        prc = [
+            f"win-size {size[0]} {size[1]}",
+            "audio-library-name null",
+            "window-title freewalk: the virtual farm",
+            "sync-video false",
+            "notify-level-display error",
+            "notify-level-device fatal",
+            "notify-level-x11display fatal",
+        ]
         if offscreen:
             prc += ["window-type offscreen", "load-display p3tinydisplay"]
         core.loadPrcFileData("freewalk", "\n".join(prc))  # type: ignore[attr-defined]
@@ -183,8 +219,11 @@ class FarmViewer:
         farm = self.base.render.attachNewNode(build_farm(core, seed))
         farm.setPos(origin_xy[0], origin_xy[1], 0.0)  # the farmyard where the walk starts
         self._lights()
-        self._segments = (np.zeros((0, 4)) if room_segments is None
-                          else np.asarray(room_segments, dtype=float).reshape(-1, 4))
+        self._segments = (
+            np.zeros((0, 4))
+            if room_segments is None
+            else np.asarray(room_segments, dtype=float).reshape(-1, 4)
+        )
         self._real: list[tuple[float, float]] = []
         self._inset: tuple[float, float, float] | None = None
         self._inset_path: Any = None
@@ -330,12 +369,19 @@ def load_run_poses(run_dir: str | Path) -> list[VirtualPose]:
     if not path.is_file():
         raise InputError("no virtual_poses.jsonl: not a freewalk run folder", path=run_dir)
     lines = path.read_text(encoding="utf-8").splitlines()
-    return [pose_from_json(line, source=f"{path}:{i + 1}") for i, line in enumerate(lines)
-            if line.strip()]
+    return [
+        pose_from_json(line, source=f"{path}:{i + 1}")
+        for i, line in enumerate(lines)
+        if line.strip()
+    ]
 
 
-def view_run(run_dir: str | Path, screenshot: str | Path | None = None,
-             t_s: float | None = None, size: tuple[int, int] = (800, 600)) -> Path | None:
+def view_run(
+    run_dir: str | Path,
+    screenshot: str | Path | None = None,
+    t_s: float | None = None,
+    size: tuple[int, int] = (800, 600),
+) -> Path | None:
     """Show a recorded run: a screenshot at t_s (offscreen), or play it in a window."""
     from freewalk.errors import ConfigError, InputError
     from freewalk.logs.mapfile import read_map
@@ -350,10 +396,11 @@ def view_run(run_dir: str | Path, screenshot: str | Path | None = None,
     if screenshot is not None:
         t = poses[len(poses) // 2].t_s if t_s is None else t_s
         k = int(np.argmin([abs(p.t_s - t) for p in poses]))
-        viewer = FarmViewer(line_map.segments, size, offscreen=True,
-                            origin_xy=(float(first[0]), float(first[1])))
+        viewer = FarmViewer(
+            line_map.segments, size, offscreen=True, origin_xy=(float(first[0]), float(first[1]))
+        )
         try:
-            viewer.show(poses[k], real[:k + 1])
+            viewer.show(poses[k], real[: k + 1])
             return viewer.screenshot(screenshot)
         finally:
             viewer.close()
@@ -361,8 +408,9 @@ def view_run(run_dir: str | Path, screenshot: str | Path | None = None,
         raise ConfigError("no display to open a window on; give --screenshot OUT.png")
     import time
 
-    viewer = FarmViewer(line_map.segments, size, offscreen=False,
-                        origin_xy=(float(first[0]), float(first[1])))
+    viewer = FarmViewer(
+        line_map.segments, size, offscreen=False, origin_xy=(float(first[0]), float(first[1]))
+    )
     t0 = time.monotonic()
     for pose in poses:
         viewer.show(pose)

@@ -21,10 +21,23 @@ from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
 from freewalk.sim.rooms import load_room
 
-PP = {"MODL": "UTM-30LX", "DMIN": "23", "DMAX": "60000", "ARES": "1440", "AMIN": "0",
-      "AMAX": "1080", "AFRT": "540", "SCAN": "2400"}
-VV = {"VEND": "Hokuyo Automatic Co.,Ltd.", "PROD": "SOKUIKI Sensor TOP-URG UTM-30LX",
-      "FIRM": "1.20.00(freewalk emulator)", "PROT": "SCIP 2.0", "SERI": "H0000000"}
+PP = {
+    "MODL": "UTM-30LX",
+    "DMIN": "23",
+    "DMAX": "60000",
+    "ARES": "1440",
+    "AMIN": "0",
+    "AMAX": "1080",
+    "AFRT": "540",
+    "SCAN": "2400",
+}
+VV = {
+    "VEND": "Hokuyo Automatic Co.,Ltd.",
+    "PROD": "SOKUIKI Sensor TOP-URG UTM-30LX",
+    "FIRM": "1.20.00(freewalk emulator)",
+    "PROT": "SCIP 2.0",
+    "SERI": "H0000000",
+}
 
 
 def _param_lines(params: dict[str, str]) -> bytes:
@@ -42,15 +55,22 @@ def _status(code: bytes) -> bytes:
 class HokuyoEmulator(PtyDevice):
     """The device side of SCIP 2.0 over a pty."""
 
-    def __init__(self, room: str = "hive", baudrate: int = 115200, link: str | Path | None = None,
-                 faults: Faults | None = None, seed: int = 0, clock_start_ms: int = 0,
-                 walk_radius_m: float = 1.5, walk_speed_m_s: float = 1.0,
-                 rate_hz: float = 40.0) -> None:
+    def __init__(
+        self,
+        room: str = "hive",
+        baudrate: int = 115200,
+        link: str | Path | None = None,
+        faults: Faults | None = None,
+        seed: int = 0,
+        clock_start_ms: int = 0,
+        walk_radius_m: float = 1.5,
+        walk_speed_m_s: float = 1.0,
+        rate_hz: float = 40.0,
+    ) -> None:
         self.geometry = scip.ScanGeometry(scan_rpm=round(rate_hz * 60.0))
         self.pp = {**PP, "SCAN": str(self.geometry.scan_rpm)}
         self.plan = load_room(room)
-        self.laser = SimulatedLaser(self.plan, LaserConfig(scan_period_s=1.0 / rate_hz),
-                                    seed=seed)
+        self.laser = SimulatedLaser(self.plan, LaserConfig(scan_period_s=1.0 / rate_hz), seed=seed)
         self.clock_start_ms = clock_start_ms
         self.walk_radius_m = walk_radius_m
         self.walk_speed_m_s = walk_speed_m_s
@@ -74,8 +94,13 @@ class HokuyoEmulator(PtyDevice):
         cx, cy = (float(v) for v in self.plan.center)
         w = self.walk_speed_m_s / self.walk_radius_m
         a = w * (now - self._t0)
-        return np.array([cx + self.walk_radius_m * math.cos(a),
-                         cy + self.walk_radius_m * math.sin(a), a + math.pi / 2])
+        return np.array(
+            [
+                cx + self.walk_radius_m * math.cos(a),
+                cy + self.walk_radius_m * math.sin(a),
+                a + math.pi / 2,
+            ]
+        )
 
     def on_unplug(self) -> None:
         self._md = None
@@ -87,7 +112,7 @@ class HokuyoEmulator(PtyDevice):
         self._inbuf += data
         while (i := self._inbuf.find(b"\n")) >= 0:
             line = bytes(self._inbuf[:i]).rstrip(b"\r")
-            del self._inbuf[:i + 1]
+            del self._inbuf[: i + 1]
             if line:
                 self._command(line)
 
@@ -101,10 +126,15 @@ class HokuyoEmulator(PtyDevice):
         elif cmd == b"PP":
             self.send(echo + _status(b"00") + _param_lines(self.pp) + b"\n")
         elif cmd == b"II":
-            state = {"MODL": "UTM-30LX", "LASR": "ON" if self.laser_on else "OFF",
-                     "SCSP": "Initial(2400[rpm])", "MESM": "Measuring by Normal Mode",
-                     "SBPS": "USB only", "TIME": scip.encode(self.device_ms(), 4).decode(),
-                     "STAT": "Sensor works well."}
+            state = {
+                "MODL": "UTM-30LX",
+                "LASR": "ON" if self.laser_on else "OFF",
+                "SCSP": "Initial(2400[rpm])",
+                "MESM": "Measuring by Normal Mode",
+                "SBPS": "USB only",
+                "TIME": scip.encode(self.device_ms(), 4).decode(),
+                "STAT": "Sensor works well.",
+            }
             self.send(echo + _status(b"00") + _param_lines(state) + b"\n")
         elif cmd == b"BM":
             self.send(echo + _status(b"02" if self.laser_on else b"00") + b"\n")
@@ -145,7 +175,7 @@ class HokuyoEmulator(PtyDevice):
     def _scan_body(self, now: float) -> bytes:
         """The timestamp line and the data lines of one scan."""
         start, end, cluster = self._md_steps
-        r = self.laser.scan(0.0, self.pose(now)).ranges_m[start:end + 1]
+        r = self.laser.scan(0.0, self.pose(now)).ranges_m[start : end + 1]
         if cluster > 1:
             n = len(r) // cluster * cluster
             r = np.min(r[:n].reshape(-1, cluster), axis=1)
@@ -161,9 +191,9 @@ class HokuyoEmulator(PtyDevice):
         fault = self.next_fault()
         if fault == "checksum":  # one flipped char in the middle of the data
             k = len(packet) // 2 + (packet[len(packet) // 2] == 0x0A)
-            packet = packet[:k] + bytes([packet[k] ^ 0x01]) + packet[k + 1:]
+            packet = packet[:k] + bytes([packet[k] ^ 0x01]) + packet[k + 1 :]
         elif fault == "truncate":  # the last data lines lost (cut at a line end)
-            packet = packet[:packet.rfind(b"\n", 0, len(packet) - 140) + 1]
+            packet = packet[: packet.rfind(b"\n", 0, len(packet) - 140) + 1]
         elif fault == "garbage":
             packet = self.garbage() + packet
         self.send(packet + b"\n")

@@ -40,9 +40,14 @@ EARTH_FIELD_ENU_T = np.array([0.0, 20e-6, -44e-6])
 class FootWalk:
     """Sampled truth of the synthetic walk: specific force, rates, field, R_enu_flu."""
 
-    def __init__(self, stride_s: float = 1.1, swing_fraction: float = 0.4,
-                 step_length_m: float = 1.4, pitch_amplitude_rad: float = 0.6,
-                 turn_radius_m: float = 10.0) -> None:
+    def __init__(
+        self,
+        stride_s: float = 1.1,
+        swing_fraction: float = 0.4,
+        step_length_m: float = 1.4,
+        pitch_amplitude_rad: float = 0.6,
+        turn_radius_m: float = 10.0,
+    ) -> None:
         self.stride_s, self.swing = stride_s, swing_fraction
         self.L, self.A = step_length_m, pitch_amplitude_rad
         self.yaw_rate = (step_length_m / stride_s) / turn_radius_m  # rad/s, counter-clockwise
@@ -79,9 +84,16 @@ class MicrostrainEmulator(PtyDevice):
 
     tick_s = 0.002
 
-    def __init__(self, baudrate: int = 115200, link: str | Path | None = None,
-                 faults: Faults | None = None, seed: int = 0, timer_start_ticks: int = 0,
-                 noise: bool = True, walker: str = "simple") -> None:
+    def __init__(
+        self,
+        baudrate: int = 115200,
+        link: str | Path | None = None,
+        faults: Faults | None = None,
+        seed: int = 0,
+        timer_start_ticks: int = 0,
+        noise: bool = True,
+        walker: str = "simple",
+    ) -> None:
         if walker not in ("simple", "sim"):
             raise ConfigError(f"unknown walker '{walker}': choose simple or sim")
         self.walk = FootWalk()
@@ -116,9 +128,14 @@ class MicrostrainEmulator(PtyDevice):
         out = []
         for i, t in enumerate(t_dev):
             M = R_enu_flu_from_ned_frd(R[i]).T  # the same map turns R_enu_flu into R_ned_frd
-            p = mp.RawPacket(cmd, frd_to_flu(f[i]) / mp.G, frd_to_flu(w[i]) + self.bias,
-                             frd_to_flu(m[i]) / mp.GAUSS_T, self.ticks(float(t)),
-                             M if cmd == mp.ACCEL_RATE_MAG_ORIENT else None)
+            p = mp.RawPacket(
+                cmd,
+                frd_to_flu(f[i]) / mp.G,
+                frd_to_flu(w[i]) + self.bias,
+                frd_to_flu(m[i]) / mp.GAUSS_T,
+                self.ticks(float(t)),
+                M if cmd == mp.ACCEL_RATE_MAG_ORIENT else None,
+            )
             out.append(mp.pack_packet(p))
         return out
 
@@ -135,8 +152,13 @@ class MicrostrainEmulator(PtyDevice):
         """Handle the command at the start of b; bytes consumed (0 = incomplete)."""
         c, now = b[0], time.monotonic() - self._t0
         timer = struct.pack(">I", self.ticks(now))
-        need = {mp.STOP: 3, mp.CONTINUOUS: 4, mp.GYRO_BIAS: 5, mp.SAMPLING: 20,
-                mp.DEVICE_ID: 2}.get(c, 1)
+        need = {
+            mp.STOP: 3,
+            mp.CONTINUOUS: 4,
+            mp.GYRO_BIAS: 5,
+            mp.SAMPLING: 20,
+            mp.DEVICE_ID: 2,
+        }.get(c, 1)
         if len(b) < need:
             return 0
         if c == mp.STOP and b[1:3] == b"\x75\xb4":
@@ -185,7 +207,7 @@ class MicrostrainEmulator(PtyDevice):
             if fault == "checksum":
                 packet = packet[:10] + bytes([packet[10] ^ 0x40]) + packet[11:]
             elif fault == "truncate":
-                packet = packet[:len(packet) // 2]
+                packet = packet[: len(packet) // 2]
             elif fault == "garbage":
                 packet = self.garbage(7) + packet
             self.send(packet)
@@ -199,7 +221,15 @@ class MicrostrainEmulator(PtyDevice):
             self._person = WalkingPerson(seed=self.seed, foot_rate_hz=self.rate_hz)
             self._person_t0 = self._stream_t0 - self._t0
         step = self._person.advance(n / self.rate_hz, speed_m_s=1.2, turn_rate_rad_s=0.12)
-        return [mp.pack_packet(mp.RawPacket(
-            mp.ACCEL_RATE_MAG, frd_to_flu(s.accel_m_s2) / mp.G, frd_to_flu(s.gyro_rad_s),
-            frd_to_flu(s.mag_t if s.mag_t is not None else np.zeros(3)) / mp.GAUSS_T,
-            self.ticks(self._person_t0 + s.t_s))) for s in step.foot]
+        return [
+            mp.pack_packet(
+                mp.RawPacket(
+                    mp.ACCEL_RATE_MAG,
+                    frd_to_flu(s.accel_m_s2) / mp.G,
+                    frd_to_flu(s.gyro_rad_s),
+                    frd_to_flu(s.mag_t if s.mag_t is not None else np.zeros(3)) / mp.GAUSS_T,
+                    self.ticks(self._person_t0 + s.t_s),
+                )
+            )
+            for s in step.foot
+        ]

@@ -44,8 +44,9 @@ class PtyDevice:
 
     tick_s = 0.002
 
-    def __init__(self, baudrate: int = 115200, link: str | Path | None = None,
-                 faults: Faults | None = None) -> None:
+    def __init__(
+        self, baudrate: int = 115200, link: str | Path | None = None, faults: Faults | None = None
+    ) -> None:
         self.baudrate = baudrate
         self.link = None if link is None else Path(link)
         self.faults = faults or Faults()
@@ -119,7 +120,7 @@ class PtyDevice:
                 data = bytes(self.rng.getrandbits(8) for _ in range(max(1, len(data) // 4)))
             self._out += data
             if len(self._out) > MAX_PENDING:
-                del self._out[:len(self._out) - MAX_PENDING]
+                del self._out[: len(self._out) - MAX_PENDING]
 
     def _drain(self) -> None:
         while self._out and self.master >= 0:
@@ -199,8 +200,9 @@ class PtyDevice:
 
     def start(self) -> Self:
         """Serve in a daemon thread (tests)."""
-        self._thread = threading.Thread(target=self.serve_forever, daemon=True,
-                                        name=type(self).__name__)
+        self._thread = threading.Thread(
+            target=self.serve_forever, daemon=True, name=type(self).__name__
+        )
         self._thread.start()
         return self
 

@@ -34,13 +34,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from freewalk.logs.rooms import load_room  # noqa: E402
 from freewalk.redirect.registry import make_controller  # noqa: E402
-from freewalk.sim.floorplan import FloorPlan  # noqa: E402
 from freewalk.sim.paths import make_path  # noqa: E402
 from freewalk.sim.rdw import SimConfig, simulate_run  # noqa: E402
-from freewalk.sim.rooms import load_room  # noqa: E402
 from freewalk.sim.walkers import make_walker  # noqa: E402
 from freewalk.viz.paths import plot_paths  # noqa: E402
+from freewalk.world.floorplan import FloorPlan  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results"
 

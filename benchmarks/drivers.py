@@ -1,4 +1,4 @@
-"""Benchmark of the serial drivers (issue 6 §8) against the pty emulators.
+"""Benchmark of the serial drivers against the pty emulators.
 
 Target: the drivers keep up with 40 Hz x 1081 beams (Hokuyo, SCIP 2.0 MD, 3-char ranges) and
 with 1 kHz IMU packets (3DM-GX3-25, 0xCB, 43 bytes), each using <= 5% of a core.
@@ -36,8 +36,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
+from freewalk.apps.record import RecordConfig, record  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
-from freewalk.runtime.record import RecordConfig, record  # noqa: E402
 from freewalk.sensors import scip  # noqa: E402
 from freewalk.sensors.hokuyo import HokuyoConfig, HokuyoDriver  # noqa: E402
 from freewalk.sensors.microstrain import MicrostrainConfig, MicrostrainDriver  # noqa: E402

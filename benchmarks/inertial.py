@@ -1,4 +1,4 @@
-"""Benchmark of inertial/ (issue 3 §6-7): orientation, dead reckoning, locomotion, speed.
+"""Benchmark of inertial/: orientation, dead reckoning, locomotion, speed.
 
 Prints tables and writes benchmarks/results/inertial.json (atomically).
 
@@ -39,6 +39,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+from freewalk.core.messages import ImuSeries  # noqa: E402
 from freewalk.geometry.quaternion import q_mul, q_to_euler  # noqa: E402
 from freewalk.inertial.complementary import (  # noqa: E402
     ComplementaryConfig,
@@ -56,7 +57,6 @@ from freewalk.inertial.pipeline import (  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.logs.imu_sensorconnect import Q_ENU_NED, Q_FRD_FLU  # noqa: E402
 from freewalk.logs.sources import load_imu_log  # noqa: E402
-from freewalk.sensors.messages import ImuSeries  # noqa: E402
 
 DATA = REPO.parent / "shared" / "data" / "imu"
 OUT = REPO / "benchmarks" / "results" / "inertial.json"
@@ -113,7 +113,7 @@ def peers(imu: ImuSeries) -> dict[str, np.ndarray]:
 
 
 def orientation_bench(quick: bool) -> list[dict[str, Any]]:
-    from freewalk.sim.walks import simulate_walk
+    from freewalk.sim.imu_walks import simulate_walk
 
     rows: list[dict[str, Any]] = []
     scripts = (
@@ -137,7 +137,7 @@ def orientation_bench(quick: bool) -> list[dict[str, Any]]:
 
 # ---------------------------------------------------------------- dead reckoning
 def synthetic_dr(quick: bool) -> list[dict[str, Any]]:
-    from freewalk.sim.walks import simulate_walk
+    from freewalk.sim.imu_walks import simulate_walk
 
     rows: list[dict[str, Any]] = []
     scripts = ["straight", "turns90"] if quick else ["straight", "turns90", "random", "mixed-steps"]

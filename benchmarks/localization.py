@@ -1,4 +1,4 @@
-"""Benchmark: separated map building + localisation, and real-time line SLAM (issue 2 §7).
+"""Benchmark: separated map building + localisation, and real-time line SLAM.
 
 Simulated UTM-30LX (1081 beams, 40 Hz, datasheet noise) carried at 1.3 m/s:
 
@@ -37,13 +37,13 @@ import numpy as np  # noqa: E402
 from freewalk.geometry.angles import wrap_angle  # noqa: E402
 from freewalk.geometry.se2 import se2_compose, se2_inverse  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from freewalk.logs.rooms import load_room  # noqa: E402
 from freewalk.mapping.localize import Localizer  # noqa: E402
 from freewalk.mapping.mapbuild import build_map_separated  # noqa: E402
 from freewalk.mapping.metrics import ate  # noqa: E402
 from freewalk.mapping.slam_line import LineSlam, LineSlamConfig  # noqa: E402
 from freewalk.sim.carrier import simulate_walk  # noqa: E402
 from freewalk.sim.laser import LaserConfig  # noqa: E402
-from freewalk.sim.rooms import load_room  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results" / "localization.json"
 

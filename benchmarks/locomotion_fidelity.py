@@ -56,7 +56,7 @@ from freewalk.locomotion.interface import (  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.sim.gait import WalkingPerson  # noqa: E402
 from freewalk.sim.imu import MagneticDisturbance  # noqa: E402
-from freewalk.sim.walks import SCRIPT_NAMES, SyntheticWalk, simulate_walk  # noqa: E402
+from freewalk.sim.imu_walks import SCRIPT_NAMES, SyntheticWalk, simulate_walk  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "locomotion_fidelity.json"
 FRAME_HZ = 60.0
@@ -209,7 +209,7 @@ def session_timing(minutes: float, seed: int = 0) -> dict[str, float]:
         head.extend(st.head)
     synth_s = time.perf_counter() - c0
     synth_cpu = time.process_time() - p0
-    from freewalk.sensors.messages import ImuSeries
+    from freewalk.core.messages import ImuSeries
 
     fs, hs = ImuSeries.from_samples(foot), ImuSeries.from_samples(head)
     frames_t = np.arange(0.0, fs.t_s[-1], 1.0 / FRAME_HZ)

@@ -1,4 +1,4 @@
-"""Mapping benchmark (issue 2 section 6): freewalk's SLAM modes and the peers, side by side.
+"""Mapping benchmark: freewalk's SLAM modes and the peers, side by side.
 
 For each of the five real CARMEN logs and the simulated ballroom, court and corridor
 walks (the simulated UTM-30LX carried around a loop), every method runs on the same
@@ -40,16 +40,16 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from freewalk.core.messages import LaserScan  # noqa: E402
 from freewalk.geometry.se2 import se2_compose, se2_inverse, se2_relative  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.logs.carmen import read_carmen  # noqa: E402
+from freewalk.logs.rooms import load_room  # noqa: E402
 from freewalk.mapping.icp import IcpConfig, icp_point_to_point  # noqa: E402
 from freewalk.mapping.merge import MergeConfig, merge_point_maps  # noqa: E402
 from freewalk.mapping.metrics import evaluate  # noqa: E402
 from freewalk.mapping.slam_point import PointSlam, PointSlamConfig  # noqa: E402
-from freewalk.sensors.messages import LaserScan  # noqa: E402
 from freewalk.sim.laser import SimulatedLaser  # noqa: E402
-from freewalk.sim.rooms import load_room  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data" / "carmen"

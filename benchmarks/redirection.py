@@ -35,12 +35,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from freewalk.logs.rooms import load_room  # noqa: E402
 from freewalk.redirect.base import Observation, UserMotion  # noqa: E402
 from freewalk.redirect.registry import CONTROLLERS, make_controller  # noqa: E402
 from freewalk.sim.laser import SimulatedLaser  # noqa: E402
 from freewalk.sim.paths import make_path  # noqa: E402
 from freewalk.sim.rdw import SimConfig, ci95, simulate_run  # noqa: E402
-from freewalk.sim.rooms import load_room  # noqa: E402
 
 ROOMS = ("square-5", "square-10", "square-20", "ballroom", "court", "l-shaped")
 LIMITS = ("dissertation", "imperceptible")

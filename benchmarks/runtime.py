@@ -1,4 +1,4 @@
-"""The integrated runtime's targets (issue 5 §6), measured.
+"""The integrated runtime's targets, measured.
 
 1. ``make demo`` itself: the default demo (court, potential-field, 10 simulated
    minutes, recording on) -- total wall time, the session's real-time factor, and the
@@ -29,8 +29,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from freewalk.apps.demo import DemoConfig, run_demo
 from freewalk.logs.atomic import write_text_atomic
-from freewalk.runtime.demo import DemoConfig, run_demo
 
 RESULTS = Path(__file__).resolve().parent / "results" / "runtime.json"
 KEYS = (

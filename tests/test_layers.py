@@ -1,4 +1,5 @@
-"""The pure layers (geometry, mapping, inertial, locomotion, redirect) do no I/O.
+"""The pure layers (core, geometry, world, mapping, inertial, locomotion, redirect) do no I/O,
+and the package graph has no cycles.
 
 Two checks: statically, every import statement in a pure module names only the
 standard library's computational modules, numpy, scipy or freewalk's own pure
@@ -17,7 +18,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "freewalk"
-PURE = ["geometry", "mapping", "inertial", "locomotion", "redirect"]
+PURE = ["core", "geometry", "world", "mapping", "inertial", "locomotion", "redirect"]
 ALLOWED_TOP = {
     "__future__",
     "numpy",
@@ -38,13 +39,9 @@ ALLOWED_TOP = {
     "warnings",
     "numbers",
     "fractions",
+    "json",  # text in, objects out: no I/O of its own
 }
-ALLOWED_FREEWALK = {f"freewalk.{p}" for p in PURE} | {
-    "freewalk.errors",
-    "freewalk.sensors.messages",
-    "freewalk.sim.floorplan",
-    "freewalk.sim.raycast",
-}
+ALLOWED_FREEWALK = {f"freewalk.{p}" for p in PURE} | {"freewalk.errors"}
 FORBIDDEN_LOADED = [
     "serial",
     "matplotlib",
@@ -107,3 +104,95 @@ def test_pure_layer_loads_no_io_library(package: str) -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"freewalk.{package} loads {out.stdout.strip()}"
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(SRC.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """Module -> the freewalk modules it imports (any import, type-checking ones included)."""
+    files = {_module_name(f): f for f in SRC.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, f in files.items():
+        deps: set[str] = set()
+        for _, mod in _imports(f):
+            if not mod.startswith("freewalk"):
+                continue
+            while mod not in files and "." in mod:
+                mod = mod.rsplit(".", 1)[0]
+            if mod != name:
+                deps.add(mod)
+        tree = ast.parse(f.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):  # `from freewalk.x import module` names a module too
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                for alias in node.names:
+                    cand = f"{node.module}.{alias.name}"
+                    if cand in files:
+                        deps.add(cand)
+        graph[name] = deps
+    return graph
+
+
+def _package(module: str) -> str:
+    parts = module.split(".")
+    return ".".join(parts[:2])
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one node (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycles_between_modules() -> None:
+    graph = _import_graph()
+    # a package's __init__ re-exporting its own modules is not a cycle of the architecture
+    graph = {m: {d for d in ds if not m.startswith(d + ".")} for m, ds in graph.items()}
+    assert not _cycles(graph), _cycles(graph)
+
+
+def test_no_import_cycles_between_packages() -> None:
+    packages: dict[str, set[str]] = {}
+    for m, ds in _import_graph().items():
+        packages.setdefault(_package(m), set()).update(
+            _package(d) for d in ds if _package(d) != _package(m)
+        )
+    assert not _cycles(packages), _cycles(packages)
+
+
+def test_the_cycle_check_finds_a_cycle() -> None:
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

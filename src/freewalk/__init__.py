@@ -2,7 +2,7 @@
 
 Laser mapping and localisation (dissertation Ch. III-IV), foot and head inertial
 locomotion (Ch. V), redirected walking with a laser potential field (Ch. VI),
-and the integrated per-frame runtime.  See shared/DESIGN.md for the frames and units.
+and the integrated per-frame runtime.  Frames and units: docs/conventions.md.
 """
 
 from freewalk.errors import FreewalkError

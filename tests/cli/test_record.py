@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from freewalk.apps.record import RecordConfig, record
 from freewalk.cli import app, main
 from freewalk.logs.rosbag import iter_bag, read_bag_imu, read_bag_scans
-from freewalk.runtime.record import RecordConfig, record
 from freewalk.sensors.emulators.hokuyo_emulator import HokuyoEmulator
 from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
 

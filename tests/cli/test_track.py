@@ -71,7 +71,7 @@ def test_track_reads_a_ros2_bag(tmp_path: Path) -> None:
     """A simulated walk written to an MCAP bag by BagWriter, tracked through --format rosbag."""
     pytest.importorskip("rosbags")
     from freewalk.logs.rosbag import BagWriter
-    from freewalk.sim.walks import simulate_walk
+    from freewalk.sim.imu_walks import simulate_walk
 
     walk = simulate_walk("straight", seed=3)
     bag = tmp_path / "walk"

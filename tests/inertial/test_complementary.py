@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.geometry.quaternion import (
     q_angle_between,
     q_conj,
@@ -23,7 +24,6 @@ from freewalk.inertial.complementary import (
     complementary_step,
     initial_state,
 )
-from freewalk.sensors.messages import ImuSample, ImuSeries
 
 G = 9.80665
 MAG_REF = np.array([0.0, 0.5, -0.8])

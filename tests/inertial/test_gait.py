@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSeries
 from freewalk.errors import ConfigError
 from freewalk.inertial.gait import (
     GaitConfig,
@@ -13,7 +14,6 @@ from freewalk.inertial.gait import (
     omega_xy,
     stance_intervals,
 )
-from freewalk.sensors.messages import ImuSeries
 
 G = 9.80665
 

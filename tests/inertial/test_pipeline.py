@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSeries
 from freewalk.errors import ConfigError
 from freewalk.inertial.pipeline import (
     FootTrack,
@@ -18,7 +19,6 @@ from freewalk.inertial.pipeline import (
 )
 from freewalk.inertial.strapdown import zupt_navigate
 from freewalk.logs.sources import load_imu_log
-from freewalk.sensors.messages import ImuSeries
 
 from .test_strapdown import strides
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSeries
 from freewalk.errors import ConfigError
 from freewalk.inertial.shoe import ShoeConfig, ShoeDetector, detect_zero_velocity, shoe_statistic
-from freewalk.sensors.messages import ImuSeries
 
 G = 9.80665
 

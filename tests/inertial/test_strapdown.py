@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSeries
 from freewalk.geometry.quaternion import q_conj, q_from_euler, q_rotate
 from freewalk.inertial.pipeline import FootTrackConfig, footprint_error, track_foot
 from freewalk.inertial.strapdown import ZuptConfig, zupt_navigate, zupt_velocity
-from freewalk.sensors.messages import ImuSeries
 
 G = 9.80665
 FS = 200.0
@@ -95,7 +95,7 @@ def test_bad_inputs() -> None:
 
 
 def test_simulated_straight_walk_end_to_end() -> None:
-    from freewalk.sim.walks import simulate_walk
+    from freewalk.sim.imu_walks import simulate_walk
 
     w = simulate_walk("straight", seed=1)
     tr = track_foot(w.foot, FootTrackConfig())

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.errors import InputError
 from freewalk.geometry.angles import wrap_angle
 from freewalk.locomotion.interface import (
@@ -15,8 +16,7 @@ from freewalk.locomotion.interface import (
     LocomotionInterface,
     run_locomotion,
 )
-from freewalk.sensors.messages import ImuSample, ImuSeries
-from freewalk.sim.walks import SyntheticWalk, simulate_walk
+from freewalk.sim.imu_walks import SyntheticWalk, simulate_walk
 
 
 def _frames(w: SyntheticWalk, head: bool = True) -> list[LocomotionFrame]:

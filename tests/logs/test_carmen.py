@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import FormatError, InputError
 from freewalk.logs.carmen import flaser_angles, read_carmen, write_carmen
 from freewalk.logs.sources import load_laser_log
-from freewalk.sensors.messages import LaserScan
 
 LOGS = {
     "intel": (910, 180),

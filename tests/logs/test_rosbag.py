@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSample, LaserScan
 from freewalk.errors import FormatError, InputError
 from freewalk.logs.rosbag import (
     BagWriter,
@@ -22,7 +23,6 @@ from freewalk.logs.rosbag import (
 )
 from freewalk.logs.rosbag_codec import PoseSample, TfSample
 from freewalk.logs.sources import load_imu_log, load_laser_log
-from freewalk.sensors.messages import ImuSample, LaserScan
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -159,7 +159,7 @@ def test_missing_bag(tmp_path: Path) -> None:
 _WRITER = """
 import sys, time, numpy as np
 from freewalk.logs.rosbag import BagWriter
-from freewalk.sensors.messages import ImuSample
+from freewalk.core.messages import ImuSample
 w = BagWriter(sys.argv[1], flush_interval_s=0.1)
 i = 0
 while True:

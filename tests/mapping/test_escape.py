@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.escape import EscapeConfig, icp_with_escape
 from freewalk.mapping.icp import IcpConfig, icp_point_to_point
 from freewalk.mapping.plicp import icp_point_to_line, scan_normals, target_normals
 from freewalk.mapping.quality import FreeSpace, fit_quality
 from freewalk.mapping.search import coarse_search
-from freewalk.sensors.messages import LaserScan
 from freewalk.sim.laser import SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 ICP_ALL = IcpConfig(reject_outside_view=False, downsample_step=1)
 

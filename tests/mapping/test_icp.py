@@ -9,13 +9,13 @@ from hypothesis import strategies as st
 
 from freewalk.errors import ConfigError, MatchError
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.correspondence import build_tree, nearest_brute_force, nearest_kdtree
 from freewalk.mapping.downsample import effective_step, voxel_downsample
 from freewalk.mapping.horn import horn_align, horn_quaternion
 from freewalk.mapping.icp import IcpConfig, icp_point_to_point
 from freewalk.mapping.outliers import in_viewing_range, viewing_range_rad
 from freewalk.sim.laser import SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 
 def _room_points(rng: np.random.Generator, n: int = 400) -> np.ndarray:

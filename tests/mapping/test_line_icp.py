@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.line_icp import (
     EscapeConfig,
     LineIcpConfig,
@@ -11,7 +12,6 @@ from freewalk.mapping.line_icp import (
     residual_at,
 )
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 EXACT = LaserConfig(sigma_near_m=0.0, sigma_far_m=0.0)
 

@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.lines import LineConfig, extract_segments, line_params
 from freewalk.sim.laser import SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 
 def _seg_len(seg: np.ndarray) -> np.ndarray:

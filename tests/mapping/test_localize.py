@@ -2,12 +2,12 @@
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.geometry.se2 import se2_compose, se2_inverse
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.localize import Localizer, localize_scans
-from freewalk.sensors.messages import LaserScan
 from freewalk.sim.carrier import simulate_walk
-from freewalk.sim.rooms import load_room
 
 
 def test_localises_a_walk_against_the_true_plan() -> None:

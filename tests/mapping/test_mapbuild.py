@@ -3,11 +3,11 @@
 import numpy as np
 
 from freewalk.geometry.se2 import se2_compose, se2_inverse
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.line_merge import distance_to_segments
 from freewalk.mapping.localize import localize_scans
 from freewalk.mapping.mapbuild import MapBuildConfig, build_map_separated, merge_schedule
 from freewalk.sim.carrier import simulate_walk
-from freewalk.sim.rooms import load_room
 
 
 def test_merge_schedule_is_even() -> None:

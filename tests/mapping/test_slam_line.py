@@ -6,14 +6,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
+from freewalk.logs.rooms import load_room
 from freewalk.logs.sources import load_laser_log
 from freewalk.mapping.metrics import evaluate
 from freewalk.mapping.slam_line import LineSlam, LineSlamConfig, run_line_slam
-from freewalk.sensors.messages import LaserScan
 from freewalk.sim.carrier import simulate_walk
-from freewalk.sim.rooms import load_room
 
 
 def _truth_in_first_frame(poses: np.ndarray) -> np.ndarray:

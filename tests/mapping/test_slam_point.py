@@ -7,15 +7,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
 from freewalk.logs.carmen import read_carmen
+from freewalk.logs.rooms import load_room
 from freewalk.mapping.merge import MergeConfig
 from freewalk.mapping.metrics import evaluate
 from freewalk.mapping.slam_point import PointSlam, PointSlamConfig, run_point_slam
-from freewalk.sensors.messages import LaserScan
 from freewalk.sim.laser import SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 
 def _walk(n: int = 80, seed: int = 2) -> tuple[list[LaserScan], np.ndarray]:

@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.redirect.base import UserMotion
-from freewalk.sensors.messages import LaserScan
 
 
 def scan_from(angles_deg: list[float], ranges_m: list[float]) -> LaserScan:

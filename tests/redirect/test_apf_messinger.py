@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.logs.rooms import load_room, rectangle
 from freewalk.redirect.apf_messinger import MessingerApfController, split_pieces
 from freewalk.redirect.base import Observation, RoomBoundary
 from freewalk.redirect.registry import make_controller
-from freewalk.sim.floorplan import FloorPlan
-from freewalk.sim.rooms import load_room, rectangle
+from freewalk.world.floorplan import FloorPlan
 
 from .helpers import deg, motion
 

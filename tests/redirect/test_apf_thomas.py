@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.apf_thomas import push_gradient
 from freewalk.redirect.base import Observation, RoomBoundary
 from freewalk.redirect.registry import make_controller
-from freewalk.sim.rooms import load_room
 
 from .helpers import deg, motion
 
@@ -18,7 +18,7 @@ ROOM = RoomBoundary.from_plan(load_room("square-10"))
 
 
 def potential(xy: np.ndarray) -> float:
-    from freewalk.sim.raycast import point_segment_distances
+    from freewalk.world.raycast import point_segment_distances
 
     total = 0.0
     for seg in ROOM.segments:

@@ -9,9 +9,9 @@ import pytest
 
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_compose
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import Controller, Observation, RoomBoundary, rotate_world_about_user
 from freewalk.redirect.registry import CONTROLLERS, make_controller
-from freewalk.sim.rooms import load_room
 
 from .helpers import motion, scan_from
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.core.messages import LaserScan
 from freewalk.redirect.base import Controller, Observation, Steering
 from freewalk.redirect.registry import make_controller
-from freewalk.sensors.messages import LaserScan
 
 from .helpers import deg, motion, scan_from
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from freewalk.errors import ConfigError
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import RoomBoundary
 from freewalk.redirect.resets import ResetConfig, ResetExecution, Resetter, turn_away_request
-from freewalk.sim.rooms import load_room
 
 ROOM = RoomBoundary.from_plan(load_room("square-10"))
 

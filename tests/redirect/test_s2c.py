@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import Observation
 from freewalk.redirect.registry import make_controller
 from freewalk.redirect.s2c import S2CController
-from freewalk.sim.rooms import load_room
 
 from .helpers import deg, motion
 

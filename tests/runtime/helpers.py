@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from freewalk.core.pose import ResetState, VirtualPose
 from freewalk.geometry.quaternion import q_from_euler
-from freewalk.runtime.pose import ResetState, VirtualPose
 
 
 def make_pose(frame: int = 0, yaw_rad: float = 0.3) -> VirtualPose:

@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import ConfigError
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.registry import make_controller
 from freewalk.runtime.faults import Fault, FaultInjectingSource, parse_fault
-from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.session import Session, SessionConfig
 from freewalk.runtime.simsource import ClosedLoopSource
-from freewalk.sim.rooms import load_room
 
 PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)
@@ -132,7 +132,7 @@ def test_recording_survives_sigkill(tmp_path: Path) -> None:
 
     out = tmp_path / "run"
     code = (
-        "from freewalk.runtime.demo import DemoConfig, run_demo\n"
+        "from freewalk.apps.demo import DemoConfig, run_demo\n"
         f"run_demo(DemoConfig(room='square-10', minutes=5, mapping_length_m=15, "
         f"localize_every_n_scans=1000000), {str(out)!r})\n"
     )

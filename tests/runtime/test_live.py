@@ -7,13 +7,13 @@ from pathlib import Path
 
 import numpy as np
 
+from freewalk.apps.live import DeviceSource
 from freewalk.errors import DeviceError
+from freewalk.logs.rooms import load_room
 from freewalk.logs.rosbag import iter_bag
 from freewalk.redirect.registry import make_controller
-from freewalk.runtime.live import DeviceSource
 from freewalk.runtime.session import Session, SessionConfig
 from freewalk.runtime.simsource import ClosedLoopSource
-from freewalk.sim.rooms import load_room
 
 PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)
@@ -100,7 +100,7 @@ def test_live_session_on_the_device_emulators(tmp_path: Path) -> None:
     from freewalk.mapping.linemap import LineMap
     from freewalk.sensors.emulators.hokuyo_emulator import HokuyoEmulator
     from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
-    from freewalk.sim.floorplan import polygon_edges
+    from freewalk.world.floorplan import polygon_edges
 
     hive = load_room("hive")
     write_map(tmp_path / "map.json", LineMap(segments=polygon_edges(hive.walls)))

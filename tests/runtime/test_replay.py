@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.apps.demo import DemoConfig, run_demo
+from freewalk.apps.replay import read_session_bag, replay
 from freewalk.errors import FormatError, InputError
 from freewalk.logs.tum import read_tum
-from freewalk.runtime.demo import DemoConfig, run_demo
 from freewalk.runtime.faults import Fault
-from freewalk.runtime.replay import read_session_bag, replay
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +52,8 @@ def test_the_bag_holds_the_inputs_and_the_settings(run_dir: Path) -> None:
 def test_replay_rejects_what_is_not_a_session(tmp_path: Path) -> None:
     with pytest.raises(InputError):
         replay(tmp_path)
+    from freewalk.core.messages import ImuSample
     from freewalk.logs.rosbag import BagWriter
-    from freewalk.sensors.messages import ImuSample
 
     with BagWriter(tmp_path / "session") as w:
         w.write_imu("/imu/foot", ImuSample(0.0, np.zeros(3), np.zeros(3)))

@@ -7,9 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.core.pose import VirtualPose
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import Steering, rotate_world_about_user
 from freewalk.redirect.registry import make_controller
-from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.session import (
     Session,
     SessionConfig,
@@ -19,7 +20,6 @@ from freewalk.runtime.session import (
     rotate_world,
 )
 from freewalk.runtime.simsource import ClosedLoopSource, canonical_scan
-from freewalk.sim.rooms import load_room
 
 PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)

@@ -12,9 +12,9 @@ from pythonosc.dispatcher import Dispatcher
 from pythonosc.osc_server import ThreadingOSCUDPServer
 from websockets.sync.client import connect
 
+from freewalk.core.pose import pose_from_dict, pose_from_json
 from freewalk.errors import ConfigError
 from freewalk.geometry.quaternion import q_from_euler, q_rotate
-from freewalk.runtime.pose import pose_from_dict, pose_from_json
 from freewalk.runtime.stream import (
     OSC_ADDRESS,
     PoseStream,

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import DeviceError
 from freewalk.sensors.emulators.hokuyo_emulator import HokuyoEmulator
 from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
 from freewalk.sensors.hokuyo import HokuyoConfig, HokuyoDriver
-from freewalk.sensors.messages import LaserScan
 
 
 @pytest.fixture

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.messages import ImuSample
 from freewalk.errors import ConfigError, DeviceError
 from freewalk.geometry.quaternion import q_rotate
 from freewalk.sensors.emulators.hokuyo_emulator import HokuyoEmulator
 from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
-from freewalk.sensors.messages import ImuSample
 from freewalk.sensors.microstrain import MicrostrainConfig, MicrostrainDriver
 
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from freewalk.errors import ConfigError
+from freewalk.logs.rooms import load_room
 from freewalk.sim.carrier import loop_path, simulate_walk
 from freewalk.sim.laser import LaserConfig
-from freewalk.sim.rooms import load_room
 
 
 def test_court_loop_is_100_m_and_inside() -> None:

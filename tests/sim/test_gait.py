@@ -11,7 +11,7 @@ from freewalk.errors import ConfigError, InputError
 from freewalk.geometry.quaternion import q_angle_between, q_mul, q_normalize, q_rotate
 from freewalk.sim.gait import WalkingPerson
 from freewalk.sim.imu import G_M_S2
-from freewalk.sim.walks import SCRIPT_NAMES, SyntheticWalk, named_script, simulate_walk
+from freewalk.sim.imu_walks import SCRIPT_NAMES, SyntheticWalk, named_script, simulate_walk
 
 DT = 1.0 / 200.0
 

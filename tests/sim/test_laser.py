@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from freewalk.logs.rooms import load_room
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 
 def test_utm30lx_geometry() -> None:

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from freewalk.errors import RoomError
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.registry import make_controller
 from freewalk.sim.paths import make_path, straight
 from freewalk.sim.rdw import SimConfig, ci95, simulate_run, summarize
-from freewalk.sim.rooms import load_room
 
 
 def test_straight_walk_with_no_redirection_and_one_reset() -> None:

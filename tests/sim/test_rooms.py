@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from freewalk.errors import RoomError
-from freewalk.sim.floorplan import polygon_area
-from freewalk.sim.rooms import BUILTIN_ROOMS, load_room, room_from_json, room_to_json
+from freewalk.logs.rooms import BUILTIN_ROOMS, load_room, room_from_json, room_to_json
+from freewalk.world.floorplan import polygon_area
 
 
 @pytest.mark.parametrize("name", BUILTIN_ROOMS)

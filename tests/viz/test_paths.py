@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from freewalk.sim.rooms import load_room
+from freewalk.logs.rooms import load_room
 from freewalk.viz.paths import plot_paths
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from freewalk.core.pose import ResetState, VirtualPose
 from freewalk.geometry.quaternion import q_from_euler
-from freewalk.runtime.pose import ResetState, VirtualPose
 from freewalk.viz.viewer import SKY, FarmViewer, panda_hpr
 
 pytest.importorskip("panda3d")
@@ -58,10 +58,10 @@ def test_offscreen_screenshot_shows_sky_and_ground(tmp_path: Path) -> None:
 
 def test_live_sink_follows_a_session(tmp_path: Path) -> None:
     """The viewer as a session sink, driven frame by frame (offscreen here)."""
+    from freewalk.logs.rooms import load_room
     from freewalk.redirect.registry import make_controller
     from freewalk.runtime.session import Session, SessionConfig
     from freewalk.runtime.simsource import ClosedLoopSource
-    from freewalk.sim.rooms import load_room
     from freewalk.viz.viewer import ViewerSink
 
     plan = load_room("square-10")

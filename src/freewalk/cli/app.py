@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from freewalk import __version__
-from freewalk.log import configure
+from freewalk.logsetup import configure
 
 app = typer.Typer(
     name="freewalk",

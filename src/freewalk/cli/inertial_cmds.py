@@ -52,7 +52,7 @@ def track(
     ] = False,
 ) -> None:
     """Dead-reckon a foot-mounted IMU: distance walked, strides, error against ground truth."""
-    from freewalk.inertial_jobs import track_file, write_outputs
+    from freewalk.apps.tracking import track_file, write_outputs
 
     if detector not in DETECTORS:
         raise ConfigError(f"--detector must be one of {', '.join(DETECTORS)}, got {detector!r}")

@@ -1,4 +1,4 @@
-"""``freewalk map`` and ``freewalk localize`` (thin wrappers over freewalk.mapping_jobs)."""
+"""``freewalk map`` and ``freewalk localize`` (thin wrappers over freewalk.apps.mapping)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def map_cmd(
     ] = None,
 ) -> None:
     """Map a room from laser scans: line map, trajectory, errors against ground truth."""
-    from freewalk.mapping_jobs import map_source, write_outputs
+    from freewalk.apps.mapping import map_source, write_outputs
 
     with progress("mapping") as update:
         report = map_source(
@@ -112,7 +112,7 @@ def localize_cmd(
     ] = None,
 ) -> None:
     """Localise every scan of a source against a fixed map (Ch. IV-C)."""
-    from freewalk.mapping_jobs import localize_source, write_outputs
+    from freewalk.apps.mapping import localize_source, write_outputs
 
     with progress("localising") as update:
         report = localize_source(

@@ -1,4 +1,4 @@
-"""``freewalk simulate``: redirected walking in a simulated room (issue 4)."""
+"""``freewalk simulate``: redirected walking in a simulated room."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def simulate_cmd(
     plot: str | None = typer.Option(None, "--plot", help="PNG of the first run's paths."),
 ) -> None:
     """Walk virtual paths under a redirection controller; print the metrics."""
-    from freewalk.sim.bench import parse_start, simulate
+    from freewalk.apps.simulate import parse_start, simulate
 
     with progress("simulating") as update:
         out = simulate(
@@ -75,7 +75,7 @@ def simulate_cmd(
         write_text_atomic(Path(json_out), json.dumps(rep, indent=1))
         typer.echo(f"wrote {json_out}")
     if plot is not None:
-        from freewalk.sim.rooms import load_room
+        from freewalk.logs.rooms import load_room
         from freewalk.viz.paths import plot_paths
 
         r = out.results[0]

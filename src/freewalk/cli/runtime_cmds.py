@@ -130,7 +130,7 @@ def demo_cmd(
     ] = False,
 ) -> None:
     """A complete simulated session: map the room, walk N minutes, write the run folder."""
-    from freewalk.runtime.demo import DemoConfig, run_demo
+    from freewalk.apps.demo import DemoConfig, run_demo
     from freewalk.runtime.faults import parse_fault
 
     cfg = DemoConfig(
@@ -146,7 +146,7 @@ def demo_cmd(
     folder = out if out is not None else _free_folder(Path("runs") / f"demo-{seed}")
     sinks = _stream_sinks(osc, websocket, realtime or view)
     if view:
-        from freewalk.sim.rooms import load_room
+        from freewalk.logs.rooms import load_room
         from freewalk.viz.viewer import FarmViewer, ViewerSink, has_display
 
         if not has_display():
@@ -183,7 +183,7 @@ def replay_cmd(
     realtime: Annotated[bool, typer.Option("--realtime", help="Wall-clock pace.")] = False,
 ) -> None:
     """Rerun a recorded session from its bag through the same loop; compare the outputs."""
-    from freewalk.runtime.replay import replay
+    from freewalk.apps.replay import replay
 
     with progress(f"replay {run}") as update:
         summary = replay(
@@ -212,12 +212,12 @@ def stream_cmd(
         raise ConfigError("give a RUN folder or --demo (not both)")
     sinks = _stream_sinks(osc, websocket, not fast)
     if demo:
-        from freewalk.runtime.demo import DemoConfig, run_demo
+        from freewalk.apps.demo import DemoConfig, run_demo
 
         folder = out if out is not None else Path("runs") / "stream-demo"
         summary = run_demo(DemoConfig(room=room, minutes=minutes), folder, extra_sinks=sinks)
     else:
-        from freewalk.runtime.replay import replay
+        from freewalk.apps.replay import replay
 
         assert run is not None
         summary = replay(run, out, sinks=sinks)
@@ -282,7 +282,7 @@ def live_cmd(
     """A session on the live devices: locomotion, redirection, pose stream, recording."""
     import math
 
-    from freewalk.runtime.live import run_live
+    from freewalk.apps.live import run_live
 
     try:
         x, y, yaw_deg = (float(v) for v in start.split(","))

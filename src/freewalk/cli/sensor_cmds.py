@@ -35,7 +35,7 @@ def record_cmd(
     ] = 1000.0,
 ) -> None:
     """Record the live sensors into a ROS 2 bag: /scan, /imu/foot, /imu/head."""
-    from freewalk.runtime.record import RecordConfig, record
+    from freewalk.apps.record import RecordConfig, record
 
     stop = threading.Event()
 

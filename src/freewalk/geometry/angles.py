@@ -6,9 +6,8 @@ import math
 from typing import overload
 
 import numpy as np
-from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
 
 
 @overload

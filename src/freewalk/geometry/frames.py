@@ -1,6 +1,6 @@
 """Conversions between the dissertation's / the IMUs' NED-FRD frames and our ENU-FLU ones.
 
-Only sensors/ and logs/ call these, where the data enters (shared/DESIGN.md):
+Only sensors/ and logs/ call these, where the data enters (docs/conventions.md):
 world vectors NED -> ENU are (y, x, -z); body vectors FRD -> FLU are (x, -y, -z);
 R_enu_flu = P @ R_ned_frd @ D with P = [[0,1,0],[1,0,0],[0,0,-1]], D = diag(1,-1,-1).
 """
@@ -8,11 +8,10 @@ R_enu_flu = P @ R_ned_frd @ D with P = [[0,1,0],[1,0,0],[0,0,-1]], D = diag(1,-1
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.quaternion import q_from_matrix, q_to_matrix
-
-FloatArray = NDArray[np.float64]
 
 P_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 D_FRD_FLU = np.diag([1.0, -1.0, -1.0])

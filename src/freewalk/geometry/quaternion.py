@@ -9,9 +9,9 @@ turns the nose (+x) *down* toward -z, as in REP 103.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 

@@ -9,11 +9,10 @@ Functions accept a single pose of shape (3,) or a batch of shape (N, 3).
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.angles import wrap_angle
-
-FloatArray = NDArray[np.float64]
 
 
 def se2_compose(T_a_b: ArrayLike, T_b_c: ArrayLike) -> FloatArray:

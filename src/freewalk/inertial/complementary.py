@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample, ImuSeries
+from freewalk.core.types import FloatArray
 from freewalk.inertial.fqa import MAG_NORTH_ENU, Quat, _mul, fqa_tuple
-from freewalk.sensors.messages import ImuSample, ImuSeries
 
-FloatArray = NDArray[np.float64]
 Vec3 = tuple[float, float, float]
 
 

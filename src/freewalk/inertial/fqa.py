@@ -41,9 +41,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
 
 SINGULAR_COS = 0.1  # cos(84.3 deg): below this the offset frame is used
 MAG_NORTH_ENU = (0.0, 1.0, 0.0)  # default reference: magnetic north along ENU +y

@@ -32,10 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample, ImuSeries
+from freewalk.core.types import BoolArray
 from freewalk.errors import ConfigError
-from freewalk.sensors.messages import ImuSample, ImuSeries
-
-BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True)

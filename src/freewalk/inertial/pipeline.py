@@ -33,14 +33,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSeries
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.inertial.complementary import ComplementaryConfig, complementary_batch
 from freewalk.inertial.gait import GaitConfig, detect_stance, stance_intervals
 from freewalk.inertial.shoe import ShoeConfig, detect_zero_velocity
 from freewalk.inertial.strapdown import ZuptConfig, ZuptResult, zupt_navigate
-from freewalk.sensors.messages import ImuSeries
 
-FloatArray = NDArray[np.float64]
 DETECTORS = ("zupt", "gait", "shoe")
 ZUPT_GAIT = GaitConfig(threshold_rad_s=1.0, min_stance_s=0.04, accel_tol_m_s2=2.0)
 # Indoors the magnetometer made the footprint error worse on every GX5 walk (2.7-5.3%

@@ -24,13 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample, ImuSeries
+from freewalk.core.types import BoolArray, FloatArray
 from freewalk.errors import ConfigError
-from freewalk.sensors.messages import ImuSample, ImuSeries
-
-BoolArray = NDArray[np.bool_]
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -24,12 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSeries
+from freewalk.core.types import BoolArray, FloatArray
 from freewalk.geometry.quaternion import q_to_euler, q_to_matrix
 from freewalk.inertial.gait import stance_intervals
-from freewalk.sensors.messages import ImuSeries
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from freewalk.errors import ConfigError
+from freewalk.geometry.angles import wrap_angle
 
 DEG = math.pi / 180.0
 
@@ -114,10 +115,6 @@ class FootState(NamedTuple):
     t_swing_s: float = 0.0
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def quat_yaw(q: Quat) -> float:
     """ENU yaw (counter-clockwise about +z) of the sensor's x axis (Z-Y-X Euler)."""
     w, x, y, z = q
@@ -154,7 +151,7 @@ def foot_step(
         if math.isnan(s.yaw_ref_rad):
             return s._replace(yaw_ref_rad=alpha, in_swing=False, swing_yaw_rad=alpha)
         # eq. 5.3: the foot's yaw change since the reference
-        da = _wrap(alpha - s.yaw_ref_rad)
+        da = wrap_angle(alpha - s.yaw_ref_rad)
         # eq. 5.4 with the 600 deg/s clamp
         lim = cfg.yaw_rate_limit_deg_s * DEG * max(dt, 0.0)
         dc = lim if da > lim else (-lim if da < -lim else da)
@@ -166,7 +163,7 @@ def foot_step(
             bx, by = bx + k * s.vx, by + k * s.vy
         return FootState(
             s.body_yaw_rad + dc,
-            _wrap(ref),
+            wrap_angle(ref),
             False,
             0.0,
             0.0,

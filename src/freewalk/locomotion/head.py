@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from freewalk.errors import ConfigError
+from freewalk.geometry.angles import wrap_angle
 
 DEG = math.pi / 180.0
 Quat = tuple[float, float, float, float]
@@ -78,10 +79,6 @@ def quat_euler(q: Quat) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def _clamp(v: float, lim: float) -> float:
     return lim if v > lim else (-lim if v < -lim else v)
 
@@ -106,18 +103,18 @@ def head_step(
     # ... and the 5 deg/s realignment toward the real pitch
     p += _clamp(beta - p, cfg.pitch_realign_deg_s * DEG * dt)
     # eq. 5.13: the real head's yaw change, 600 deg/s clamp
-    da = _clamp(_wrap(alpha - s.real_yaw_rad), cfg.yaw_rate_limit_deg_s * DEG * dt)
+    da = _clamp(wrap_angle(alpha - s.real_yaw_rad), cfg.yaw_rate_limit_deg_s * DEG * dt)
     # eq. 5.14-5.15: the virtual head's yaw relative to the virtual body
-    y = _wrap(s.yaw_rel_rad + da - d_body_yaw_rad)
+    y = wrap_angle(s.yaw_rel_rad + da - d_body_yaw_rad)
     off = s.yaw_offset_rad
     corr = 0.0
     if cfg.discrepancy_correction and in_stance and foot_yaw_rad is not None:
         if math.isnan(off):
-            off = _wrap(alpha - foot_yaw_rad - y) if cfg.boresight else 0.0
+            off = wrap_angle(alpha - foot_yaw_rad - y) if cfg.boresight else 0.0
         # eq. 5.16: the real head's yaw relative to the real body (= foot)
-        real_rel = _wrap(alpha - foot_yaw_rad - off)
+        real_rel = wrap_angle(alpha - foot_yaw_rad - off)
         # eq. 5.17: the discrepancy; eq. 5.18-5.20 move it from the body into Y
-        e = _wrap(real_rel - y)
-        y = _wrap(y + e)
+        e = wrap_angle(real_rel - y)
+        y = wrap_angle(y + e)
         corr = -e
     return HeadState(roll, p, y, beta, alpha, off), corr

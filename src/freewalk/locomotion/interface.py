@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.errors import InputError
 from freewalk.inertial.complementary import (
     ComplementaryConfig,
@@ -32,7 +33,6 @@ from freewalk.inertial.complementary import (
 from freewalk.inertial.gait import GaitConfig, GaitPhaseDetector, detect_stance
 from freewalk.locomotion.foot import DIRECTIONS, FootConfig, FootState, foot_step, quat_yaw
 from freewalk.locomotion.head import HeadConfig, HeadState, head_step
-from freewalk.sensors.messages import ImuSample, ImuSeries
 
 Quat = tuple[float, float, float, float]
 

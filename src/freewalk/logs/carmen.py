@@ -36,12 +36,12 @@ from pathlib import Path
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import FormatError, InputError
 from freewalk.geometry.se2 import se2_compose
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.sources import LaserLog
-from freewalk.sensors.messages import LaserScan
 
 DEFAULT_MAX_RANGE_M = 50.0
 

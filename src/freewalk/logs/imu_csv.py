@@ -17,9 +17,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import FormatError, InputError
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass

@@ -4,7 +4,7 @@ Columns carry a device prefix (``inertial-6253.76535:scaledAccelX``): ``Time`` (
 ``scaledAccelX/Y/Z`` (g, sensor FRD: about -1 g on z when level and still, i.e.
 the specific force), ``scaledGyroX/Y/Z`` (rad/s, FRD), ``scaledMagX/Y/Z`` (gauss,
 FRD, optional) and the device's own ``roll``, ``pitch``, ``yaw`` (rad, FRD in
-NED, optional).  Converted at the edge (shared/DESIGN.md): body vectors
+NED, optional).  Converted at the edge (docs/conventions.md): body vectors
 FRD -> FLU are (x, -y, -z); g -> m/s^2 x 9.80665; gauss -> tesla x 1e-4; the
 device's orientation becomes q_enu_flu = q_P q_ned_frd q_D, where q_P (180 deg
 about (1, 1, 0)/sqrt 2) maps NED to ENU and q_D (180 deg about x) FLU to FRD.
@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from freewalk.core.messages import ImuSeries
 from freewalk.errors import FormatError
 from freewalk.geometry.quaternion import q_from_euler, q_mul
 from freewalk.logs.imu_csv import (
@@ -30,7 +31,6 @@ from freewalk.logs.imu_csv import (
     require_columns,
 )
 from freewalk.logs.sources import ImuLog
-from freewalk.sensors.messages import ImuSeries
 
 G0_M_S2 = 9.80665
 GAUSS_T = 1e-4

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from freewalk.core.messages import ImuSeries
 from freewalk.logs.imu_csv import (
     checked_timeline,
     count_saturated,
@@ -30,7 +31,6 @@ from freewalk.logs.imu_csv import (
     require_columns,
 )
 from freewalk.logs.sources import ImuLog
-from freewalk.sensors.messages import ImuSeries
 
 G0_M_S2 = 9.80665
 ACCEL_RANGE_G = 16.0  # NGIMU datasheet: +-16 g

@@ -1,4 +1,4 @@
-"""The map file: a LineMap as JSON (issue 2 §3), written atomically, read with checks.
+"""The map file: a LineMap as JSON, written atomically, read with checks.
 
     {
       "format": "freewalk-linemap", "version": 1,

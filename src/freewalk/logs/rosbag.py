@@ -29,14 +29,14 @@ from typing import Any
 
 import numpy as np
 
+from freewalk.core.messages import ImuSample, ImuSeries, LaserScan
 from freewalk.errors import FormatError, InputError, require
-from freewalk.log import get_logger
 from freewalk.logs import rosbag_codec as codec
 from freewalk.logs.rosbag_bagmeta import metadata_yaml
 from freewalk.logs.rosbag_codec import PoseSample, TfSample
 from freewalk.logs.rosbag_scan import RawBag, scan_mcap, scan_ros1
 from freewalk.logs.sources import ImuLog, LaserLog
-from freewalk.sensors.messages import ImuSample, ImuSeries, LaserScan
+from freewalk.logsetup import get_logger
 
 log = get_logger(__name__)
 BagObject = LaserScan | ImuSample | TfSample | PoseSample | dict[str, object] | str
@@ -277,11 +277,11 @@ class BagWriter:
         self.flush_interval_s = flush_interval_s
         self._clock = clock
         self._ts = _typestore(False)
-        self._w = rosbag2.Writer(
+        self._w = rosbag2.Writer(  # type: ignore[attr-defined]
             self.path,
-            version=9,  # type: ignore[attr-defined]
-            storage_plugin=rosbag2.StoragePlugin.MCAP,
-        )  # type: ignore[attr-defined]
+            version=9,
+            storage_plugin=rosbag2.StoragePlugin.MCAP,  # type: ignore[attr-defined]
+        )
         self._w.open()
         self._conns: dict[tuple[str, str], Any] = {}
         self.counts: dict[str, int] = {}

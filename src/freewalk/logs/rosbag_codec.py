@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from freewalk.sensors.messages import FloatArray, ImuSample, LaserScan
+from freewalk.core.messages import FloatArray, ImuSample, LaserScan
 
 SCAN_TYPE = "sensor_msgs/msg/LaserScan"
 IMU_TYPE = "sensor_msgs/msg/Imu"

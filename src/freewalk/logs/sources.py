@@ -15,9 +15,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from freewalk.core.messages import ImuSeries, LaserScan
 from freewalk.errors import FormatError, InputError
 from freewalk.geometry.trajectory import Trajectory2D
-from freewalk.sensors.messages import ImuSeries, LaserScan
 
 
 @dataclass(frozen=True, eq=False)

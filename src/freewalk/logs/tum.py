@@ -11,13 +11,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import FormatError, InputError
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.atomic import write_text_atomic
-
-FloatArray = NDArray[np.float64]
 
 
 def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:

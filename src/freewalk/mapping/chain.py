@@ -16,12 +16,11 @@ chain T_0_k = T_0_(k-1) * inverse(T_k_(k-1)), which ``chain_pose`` computes.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.quaternion import q_conj, q_mul, q_rotate
 from freewalk.geometry.se2 import se2_compose, se2_inverse
-
-FloatArray = NDArray[np.float64]
 
 Q0 = np.array([1.0, 0.0, 0.0, 0.0])  # (eq. 3.11)
 D0 = np.zeros(3)  # (eq. 3.11)

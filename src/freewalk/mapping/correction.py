@@ -37,13 +37,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.angles import wrap_angle
 from freewalk.mapping.lines import line_params
 
-FloatArray = NDArray[np.float64]
 PARALLEL_RCOND = 0.3  # pairs closer to parallel than this fix only their common normal
 
 

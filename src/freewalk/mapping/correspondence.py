@@ -12,7 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
+
 IntArray = NDArray[np.intp]
 
 

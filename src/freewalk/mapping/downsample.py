@@ -9,9 +9,9 @@ setting serves 1081-beam and 180-beam scans.  ``voxel_downsample`` thins a map.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
 
 
 def effective_step(n_points: int, step: int, min_points: int) -> int:

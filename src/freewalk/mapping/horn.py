@@ -22,12 +22,11 @@ yaw = atan2(S_xy - S_yx, S_xx + S_yy); the tests check it against the 4x4 eigenp
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import MatchError
 from freewalk.geometry.quaternion import q_rotate
-
-FloatArray = NDArray[np.float64]
 
 
 def horn_quaternion(

@@ -21,17 +21,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_apply, se2_compose
 from freewalk.mapping.correspondence import nearest_brute_force, nearest_kdtree
 from freewalk.mapping.downsample import downsample_every, effective_step
 from freewalk.mapping.horn import horn_align
 from freewalk.mapping.outliers import in_viewing_range, viewing_range_rad
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

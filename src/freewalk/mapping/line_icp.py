@@ -43,15 +43,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.angles import wrap_angle
 from freewalk.mapping.icp import MatchResult
 from freewalk.mapping.linemap import sample_segments
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -25,11 +25,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.types import BoolArray, FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.angles import wrap_angle
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 MERGE_RULES = ("view", "replace", "anchor")
 
 

@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_apply
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)

@@ -31,9 +31,9 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.messages import LaserScan
+from freewalk.core.types import FloatArray
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.line_icp import EscapeConfig, LineIcpConfig, SegmentIndex, match_with_escape
 from freewalk.mapping.linemap import LineMap
@@ -32,9 +34,7 @@ from freewalk.mapping.motion import (
     TIME_CONSTANT_S,
     VelocityPrior,
 )
-from freewalk.sensors.messages import LaserScan
 
-FloatArray = NDArray[np.float64]
 ProgressFn = Callable[[int, int], None]
 
 

@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import ConfigError
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.line_icp import LineIcpConfig
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.slam_line import LineSlam, LineSlamConfig, SlamStep, trajectory_of
-from freewalk.sensors.messages import LaserScan
 
 ProgressFn = Callable[[int, int], None]
 

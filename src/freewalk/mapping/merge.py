@@ -21,10 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_apply, se2_inverse
 from freewalk.mapping.outliers import in_viewing_range
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

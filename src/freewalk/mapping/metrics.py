@@ -21,11 +21,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.angles import wrap_angle
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
 from freewalk.mapping.horn import horn_align
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -20,11 +20,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_compose, se2_relative
 
-FloatArray = NDArray[np.float64]
 MAX_SPEED_M_S = 3.0
 MAX_TURN_RAD_S = 4.0
 TIME_CONSTANT_S = 0.5

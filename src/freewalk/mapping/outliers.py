@@ -15,10 +15,9 @@ has no outside, so nothing is rejected.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
+from freewalk.core.types import BoolArray, FloatArray
 
 
 def viewing_range_rad(points_xy: ArrayLike) -> tuple[float, float]:

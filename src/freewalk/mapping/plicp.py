@@ -20,15 +20,14 @@ Same inputs, gates and MatchResult as ``icp.icp_point_to_point``.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
+from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_apply, se2_compose
 from freewalk.mapping.downsample import downsample_every, effective_step
 from freewalk.mapping.icp import IcpConfig, MatchResult, _failed, _finite
 from freewalk.mapping.outliers import in_viewing_range, viewing_range_rad
-
-FloatArray = NDArray[np.float64]
 
 
 def target_normals(tree: cKDTree, k: int = 5) -> tuple[FloatArray, FloatArray]:

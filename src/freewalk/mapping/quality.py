@@ -23,14 +23,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
+from freewalk.core.types import BoolArray, FloatArray
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse
 from freewalk.mapping.outliers import in_viewing_range
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True)

@@ -22,16 +22,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from scipy.ndimage import distance_transform_edt
 
+from freewalk.core.types import FloatArray, IntArray
 from freewalk.geometry.se2 import se2_apply, se2_compose
 from freewalk.mapping.downsample import downsample_every
 from freewalk.mapping.outliers import in_viewing_range
 from freewalk.mapping.quality import FreeSpace
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 
 @dataclass(frozen=True)

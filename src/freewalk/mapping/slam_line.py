@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.messages import LaserScan
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
@@ -55,9 +57,7 @@ from freewalk.mapping.motion import (
     VelocityPrior,
 )
 from freewalk.mapping.search import CoarseSearchConfig, coarse_search
-from freewalk.sensors.messages import LaserScan
 
-FloatArray = NDArray[np.float64]
 ProgressFn = Callable[[int, int], None]
 
 

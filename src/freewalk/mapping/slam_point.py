@@ -29,6 +29,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from freewalk.core.messages import LaserScan
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
@@ -39,9 +41,6 @@ from freewalk.mapping.merge import MergeConfig, old_points_kept
 from freewalk.mapping.plicp import icp_point_to_line, scan_normals
 from freewalk.mapping.quality import FitQuality, FreeSpace, ReverseCheck, fit_quality
 from freewalk.mapping.search import CoarseSearchConfig, coarse_search
-from freewalk.sensors.messages import LaserScan
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

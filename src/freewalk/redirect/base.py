@@ -10,7 +10,7 @@ heading drift clockwise; to keep walking along their virtual path they turn
 sign of the injection is the sign of the real turn the controller wants:
 positive steers the user left, negative right.  ``rotate_world_about_user``
 applies one frame of it to ``T_virtual_world_map`` (the transform the
-controller owns, DESIGN.md) so that the user's virtual position is unchanged
+controller owns, docs/conventions.md) so that the user's virtual position is unchanged
 and their virtual heading decreases by ``rate * dt``.
 
 Controllers are absolute (they read ``Observation.T_map_base`` and the room) or
@@ -26,13 +26,11 @@ from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.messages import LaserScan
+from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_compose, se2_inverse
-from freewalk.sensors.messages import LaserScan
-from freewalk.sim.floorplan import FloorPlan, polygon_edges
-
-FloatArray = NDArray[np.float64]
+from freewalk.world.floorplan import FloorPlan, polygon_edges
 
 
 @dataclass(frozen=True)

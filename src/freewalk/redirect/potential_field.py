@@ -36,10 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.redirect.base import Observation, Steering, UserMotion
 from freewalk.redirect.limits import Limits
 from freewalk.redirect.resets import Resetter
-from freewalk.sensors.messages import LaserScan
 
 
 @dataclass(frozen=True)

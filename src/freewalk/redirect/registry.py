@@ -28,7 +28,7 @@ from freewalk.redirect.potential_field import PotentialFieldController
 from freewalk.redirect.resets import ResetConfig, Resetter
 from freewalk.redirect.s2c import S2CController
 from freewalk.redirect.s2o import S2OController
-from freewalk.sim.floorplan import FloorPlan
+from freewalk.world.floorplan import FloorPlan
 
 CONTROLLERS = (
     "none",

@@ -33,16 +33,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import ConfigError
+from freewalk.geometry.angles import wrap_angle
 from freewalk.redirect.base import ResetRequest, RoomBoundary, sign
-from freewalk.sensors.messages import LaserScan
 
 RESET_KINDS = ("2:1", "reset-to-center", "reset-to-gradient")
 _TWO_PI = 2.0 * math.pi
-
-
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 @dataclass(frozen=True)
@@ -125,12 +122,12 @@ class Resetter:
             )
             return self._turn(kind if not two_one else "2:1", heading, away_all, "corner")
         if two_one:
-            turn = math.pi * (sign(_wrap(away - heading)) or 1.0)
+            turn = math.pi * (sign(wrap_angle(away - heading)) or 1.0)
             return ResetRequest(kind="2:1", turn_rad=turn)
         return self._turn(kind, heading, target, "wall ahead")
 
     def _turn(self, kind: str, heading: float, target: float, reason: str) -> ResetRequest:
-        turn = _wrap(target - heading)
+        turn = wrap_angle(target - heading)
         floor = math.radians(self.config.min_turn_deg)
         if abs(turn) < floor:
             turn = floor * (sign(turn) or 1.0)
@@ -171,7 +168,7 @@ def turn_away_request(
             away += math.pi  # outside: the room lies the other way
     else:
         away = math.atan2(float(room.center_xy[1] - xy[1]), float(room.center_xy[0] - xy[0]))
-    turn = _wrap(away - heading_rad)
+    turn = wrap_angle(away - heading_rad)
     if abs(turn) < math.radians(30.0):
         turn = math.radians(30.0) * (sign(turn) or 1.0)
     return ResetRequest(kind=kind, turn_rad=turn, reason="wall contact")

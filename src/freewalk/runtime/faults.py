@@ -1,6 +1,6 @@
 """Fault injection: a source wrapper that unplugs streams and corrupts samples on a schedule.
 
-Faults (issue 5 §7), each active from ``start_s`` for ``duration_s``:
+Faults, each active from ``start_s`` for ``duration_s``:
 
 - ``laser-unplug``, ``foot-dropout``, ``head-dropout``: the stream's events are
   swallowed (a cable pulled out, a radio link lost);
@@ -21,10 +21,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from freewalk.core.messages import ImuSample, LaserScan
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import ConfigError
-from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.session import SensorEvent, SensorSource
-from freewalk.sensors.messages import ImuSample, LaserScan
 
 KINDS = (
     "laser-unplug",

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from freewalk.log import get_logger
-from freewalk.sensors.messages import ImuSample, LaserScan
+from freewalk.core.messages import ImuSample, LaserScan
+from freewalk.logsetup import get_logger
 
 log = get_logger(__name__)
 STREAMS = ("foot", "head", "laser")

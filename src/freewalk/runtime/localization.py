@@ -22,13 +22,11 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.messages import LaserScan
+from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_compose, se2_inverse
 from freewalk.mapping.localize import LocalizationResult, Localizer
-from freewalk.sensors.messages import LaserScan
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

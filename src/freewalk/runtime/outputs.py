@@ -24,18 +24,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.pose import VirtualPose
+from freewalk.core.types import FloatArray
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.tum import write_tum_2d
 from freewalk.mapping.linemap import LineMap
-from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.session import Session
-from freewalk.sim.floorplan import FloorPlan
-from freewalk.sim.raycast import point_segment_distances
+from freewalk.world.floorplan import FloorPlan
+from freewalk.world.raycast import point_segment_distances
 
-FloatArray = NDArray[np.float64]
 SUMMARY_SCHEMA = "freewalk.summary/1"
 
 
@@ -77,7 +76,7 @@ class SessionRun:
 def wall_distances(plan: FloorPlan, xy: FloatArray) -> FloatArray:
     """Distance (m) from each position to the nearest wall or obstacle; negative outside."""
     d = point_segment_distances(xy, plan.segments)
-    from freewalk.sim.floorplan import points_in_polygon
+    from freewalk.world.floorplan import points_in_polygon
 
     inside = points_in_polygon(xy, plan.walls)
     for obs in plan.obstacles:

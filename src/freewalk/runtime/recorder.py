@@ -43,15 +43,14 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample, LaserScan
+from freewalk.core.pose import VirtualPose
+from freewalk.core.types import FloatArray
 from freewalk.errors import DeviceError, InputError
-from freewalk.log import get_logger
-from freewalk.runtime.pose import VirtualPose
+from freewalk.logsetup import get_logger
 from freewalk.runtime.session import SensorEvent
-from freewalk.sensors.messages import ImuSample, LaserScan
 
-FloatArray = NDArray[np.float64]
 log = get_logger(__name__)
 TOPICS = {"laser": "/scan", "foot": "/imu/foot", "head": "/imu/head"}
 STREAM_OF_TOPIC = {v: k for k, v in TOPICS.items()}

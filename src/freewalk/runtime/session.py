@@ -38,8 +38,10 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample, LaserScan
+from freewalk.core.pose import ResetState, VirtualPose
+from freewalk.core.types import FloatArray
 from freewalk.geometry.quaternion import q_from_euler
 from freewalk.locomotion.interface import LocomotionInterface
 from freewalk.redirect.base import (
@@ -53,10 +55,7 @@ from freewalk.redirect.base import (
 from freewalk.redirect.resets import ResetExecution, Resetter
 from freewalk.runtime.health import HealthConfig, StreamHealth
 from freewalk.runtime.localization import AmortisedLocalizer
-from freewalk.runtime.pose import ResetState, VirtualPose
-from freewalk.sensors.messages import ImuSample, LaserScan
 
-FloatArray = NDArray[np.float64]
 SensorEvent = tuple[str, LaserScan | ImuSample]  # (stream: "foot" | "head" | "laser", message)
 _RANK = {"foot": 0, "head": 1, "laser": 2}
 

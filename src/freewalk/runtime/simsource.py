@@ -24,18 +24,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numpy.typing import NDArray
 
-from freewalk.runtime.pose import VirtualPose
+from freewalk.core.messages import ImuSample, LaserScan
+from freewalk.core.pose import VirtualPose
+from freewalk.core.types import FloatArray
 from freewalk.runtime.session import SensorEvent
-from freewalk.sensors.messages import ImuSample, LaserScan
-from freewalk.sim.floorplan import FloorPlan
 from freewalk.sim.gait import WalkingPerson
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
 from freewalk.sim.paths import VirtualPath, random_turns
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, place_path
-
-FloatArray = NDArray[np.float64]
+from freewalk.world.floorplan import FloorPlan
 
 
 def canonical_time(t_s: float) -> float:

@@ -6,7 +6,7 @@ queues (the oldest pose is dropped when a queue is full, and counted); the sendi
 happens on background threads.  A client that is absent, slow or disconnects costs
 the loop nothing; every drop and disconnect is counted in :meth:`PoseStream.stats`.
 
-Schema (frames and units as in :mod:`freewalk.runtime.pose`: ROS REP 103, metres,
+Schema (frames and units as in :mod:`freewalk.core.pose`: ROS REP 103, metres,
 radians, virtual_world ENU-like with z up, body FLU, yaw CCW from above):
 
 OSC, address ``/freewalk/pose``, 18 arguments per display frame::
@@ -46,10 +46,10 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import ConfigError, require
 from freewalk.geometry.quaternion import q_to_euler
-from freewalk.log import get_logger
-from freewalk.runtime.pose import VirtualPose
+from freewalk.logsetup import get_logger
 
 log = get_logger(__name__)
 OSC_ADDRESS = "/freewalk/pose"

@@ -1,5 +1,5 @@
 """Message types shared by every source (sensors, logs, sim), and the live drivers."""
 
-from freewalk.sensors.messages import ImuSample, ImuSeries, LaserScan
+from freewalk.core.messages import ImuSample, ImuSeries, LaserScan
 
 __all__ = ["ImuSample", "ImuSeries", "LaserScan"]

@@ -29,10 +29,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from freewalk.core.messages import LaserScan
 from freewalk.errors import DeviceError, ProtocolError
-from freewalk.log import get_logger
+from freewalk.logsetup import get_logger
 from freewalk.sensors import scip
-from freewalk.sensors.messages import LaserScan
 from freewalk.sensors.serial_link import LinkStats, SerialLink
 from freewalk.sensors.streaming import ReconnectingStream
 

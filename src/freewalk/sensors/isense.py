@@ -33,9 +33,9 @@ from typing import Any
 
 import numpy as np
 
+from freewalk.core.messages import ImuSample
 from freewalk.errors import DependencyError, DeviceError
 from freewalk.geometry.frames import q_enu_flu_from_ned_frd
-from freewalk.sensors.messages import ImuSample
 
 ISD_MAX_STATIONS = 8
 ISD_MAX_BUTTONS = 8

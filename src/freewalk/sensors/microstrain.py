@@ -23,11 +23,11 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from freewalk.core.messages import ImuSample
 from freewalk.errors import ConfigError, DeviceError, ProtocolError
 from freewalk.geometry.quaternion import q_from_matrix
-from freewalk.log import get_logger
+from freewalk.logsetup import get_logger
 from freewalk.sensors import microstrain_protocol as mp
-from freewalk.sensors.messages import ImuSample
 from freewalk.sensors.serial_link import LinkStats, SerialLink
 from freewalk.sensors.streaming import ReconnectingStream
 

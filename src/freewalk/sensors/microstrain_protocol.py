@@ -12,7 +12,7 @@ frame, v_s = M v_e, so R_ned_frd = M^T (at rest M [0, 0, -1] = a / g, which the 
 against the accelerometer).  The accelerometer reports specific force: about -1 g on z (down)
 when level and still.
 
-Conversion where the data enters (DESIGN.md): body FRD -> FLU is (x, -y, -z); g -> m/s^2
+Conversion where the data enters (docs/conventions.md): body FRD -> FLU is (x, -y, -z); g -> m/s^2
 (9.80665); gauss -> tesla (1e-4); R_enu_flu = C R_ned_frd diag(1, -1, -1) (freewalk.geometry
 .frames), then the quaternion [w, x, y, z] of the sensor in ENU.
 """
@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample
 from freewalk.errors import ProtocolError
 from freewalk.geometry.frames import R_enu_flu_from_ned_frd, frd_to_flu
 from freewalk.geometry.quaternion import q_from_matrix
-from freewalk.sensors.messages import ImuSample
 
 TICKS_PER_S = 62_500
 TIMER_WRAP = 1 << 32

@@ -41,10 +41,10 @@ class SerialLink:
     def open(self) -> None:
         serial = require("serial", "serial")
         try:
-            self._ser = serial.Serial(
+            self._ser = serial.Serial(  # type: ignore[attr-defined]
                 self.port,
                 self.baudrate,
-                timeout=0,  # type: ignore[attr-defined]
+                timeout=0,
                 write_timeout=1.0,
             )
         except (OSError, ValueError, serial.SerialException) as exc:  # type: ignore[attr-defined]

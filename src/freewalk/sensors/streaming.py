@@ -16,7 +16,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any, Generic, Self, TypeVar
 
 from freewalk.errors import DeviceError
-from freewalk.log import get_logger
+from freewalk.logsetup import get_logger
 
 log = get_logger(__name__)
 T = TypeVar("T")

@@ -24,16 +24,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.angles import wrap_angle
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.sources import LaserLog
-from freewalk.sim.floorplan import FloorPlan
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
+from freewalk.world.floorplan import FloorPlan
 
-FloatArray = NDArray[np.float64]
 KINDS = ("loop", "random")
 
 

@@ -40,10 +40,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError, InputError
-from freewalk.sensors.messages import ImuSample
+from freewalk.geometry.angles import wrap_angle
 from freewalk.sim.imu import (
     EARTH_FIELD_ENU_T,
     GX3_25,
@@ -56,15 +57,14 @@ from freewalk.sim.imu import (
     quat_mul,
 )
 
-FloatArray = NDArray[np.float64]
 DEG = math.pi / 180.0
 
 
 @dataclass(frozen=True)
-class GaitParams:
+class WalkerGaitParams:
     """The walker's body, gait and head motion (values of normal adult walking)."""
 
-    cadence_steps_hz: float = 1.8  # steps per second, both feet (issue 3 §3)
+    cadence_steps_hz: float = 1.8  # steps per second, both feet
     stance_fraction: float = 0.6  # of the instrumented foot's gait cycle
     clearance_m: float = 0.12  # peak foot height in swing
     toe_off_tilt_deg: float = 28.0  # forward step: peak tilt toward the step
@@ -137,10 +137,6 @@ def _rate(q_prev: Quat, q: Quat, dt: float) -> Vec3:
     return (k * x / dt, k * y / dt, k * z / dt)
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 @dataclass
 class _Swing:
     t0: float
@@ -167,7 +163,7 @@ class WalkingPerson:
         foot_rate_hz: float = 200.0,
         head_rate_hz: float = 100.0,
         start_pose: tuple[float, float, float] | FloatArray = (0.0, 0.0, 0.0),
-        params: GaitParams | None = None,
+        params: WalkerGaitParams | None = None,
         foot_spec: ImuSpec = GX3_25,
         head_spec: ImuSpec = INERTIACUBE2_PLUS,
         noise: bool = True,
@@ -179,7 +175,7 @@ class WalkingPerson:
             raise ConfigError(
                 f"IMU rates must be positive, got foot {foot_rate_hz} Hz and head {head_rate_hz} Hz"
             )
-        self.p = params or GaitParams()
+        self.p = params or WalkerGaitParams()
         self.foot_rate_hz = float(foot_rate_hz)
         self.head_rate_hz = float(head_rate_hz)
         self._rng = np.random.default_rng(seed)
@@ -279,18 +275,18 @@ class WalkingPerson:
             t_s=self.t_s,
             foot=foot,
             head=head,
-            T_map_base=np.array([self._x, self._y, _wrap(self._yaw)]),
+            T_map_base=np.array([self._x, self._y, wrap_angle(self._yaw)]),
             q_map_head=np.array(qh),
             head_yaw_rel_body_rad=self._head_rel,
             in_stance=self._swing is None,
             foot_xyz_m=np.array([self._fx, self._fy, self._fz]),
-            foot_yaw_rad=_wrap(self._fyaw),
+            foot_yaw_rad=wrap_angle(self._fyaw),
             steps=list(self._new_steps),
         )
 
     @property
     def T_map_base(self) -> FloatArray:
-        return np.array([self._x, self._y, _wrap(self._yaw)])
+        return np.array([self._x, self._y, wrap_angle(self._yaw)])
 
     def truth_arrays(self) -> dict[str, FloatArray]:
         """Recorded truth (record_truth=True): per foot sample and per head sample."""
@@ -377,7 +373,7 @@ class WalkingPerson:
             return True
         nx, ny = self._nominal_foot(*self._predict_body(3.0 * self.p.speed_lag_s))
         off = math.hypot(nx - self._fx, ny - self._fy)
-        dyaw = abs(_wrap(self._yaw - self._fyaw))
+        dyaw = abs(wrap_angle(self._yaw - self._fyaw))
         return off > self.p.foot_tolerance_m or dyaw > self.p.foot_yaw_tolerance_deg * DEG
 
     def _start_swing(self, t: float) -> None:
@@ -388,7 +384,7 @@ class WalkingPerson:
         bx, by, byaw = self._predict_body(horizon)
         x1, y1 = self._nominal_foot(bx, by, byaw)
         dx, dy = x1 - self._fx, y1 - self._fy
-        dyaw = _wrap(byaw - self._fyaw)
+        dyaw = wrap_angle(byaw - self._fyaw)
         c, s = math.cos(self._fyaw), math.sin(self._fyaw)
         df, dl = c * dx + s * dy, -s * dx + c * dy  # in the foot's heading frame
         n = math.hypot(df, dl)
@@ -476,7 +472,7 @@ class WalkingPerson:
                     t,
                     self._x,
                     self._y,
-                    _wrap(self._yaw),
+                    wrap_angle(self._yaw),
                     self._fx,
                     self._fy,
                     self._fz,

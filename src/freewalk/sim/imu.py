@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from freewalk.sensors.messages import ImuSample
+from freewalk.core.messages import ImuSample
 
 G_M_S2 = 9.80665
 DEG = math.pi / 180.0

@@ -16,13 +16,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from freewalk.sensors.messages import LaserScan
-from freewalk.sim.floorplan import FloorPlan
-from freewalk.sim.raycast import cast_rays
-
-FloatArray = NDArray[np.float64]
+from freewalk.core.messages import LaserScan
+from freewalk.core.types import FloatArray
+from freewalk.world.floorplan import FloorPlan
+from freewalk.world.raycast import cast_rays
 
 
 @dataclass(frozen=True)

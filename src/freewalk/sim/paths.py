@@ -22,11 +22,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 
-FloatArray = NDArray[np.float64]
 PATHS = ("random", "straight", "walk-straight", "walk-randomly")
 
 

@@ -29,17 +29,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError, RoomError
 from freewalk.redirect.base import Controller, Observation, RoomBoundary, UserMotion
 from freewalk.redirect.resets import ResetExecution, turn_away_request
-from freewalk.sim.floorplan import FloorPlan
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
 from freewalk.sim.paths import VirtualPath
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, place_path
-
-FloatArray = NDArray[np.float64]
+from freewalk.world.floorplan import FloorPlan
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from freewalk.sim.floorplan import FloorPlan, polygon_edges
 from freewalk.viz.figures import finish_plan_axes, save_figure
+from freewalk.world.floorplan import FloorPlan, polygon_edges
 
 
 def _segments(plan_or_segments: FloorPlan | ArrayLike) -> tuple[np.ndarray, np.ndarray | None]:

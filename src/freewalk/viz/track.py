@@ -4,14 +4,26 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from freewalk.inertial.pipeline import FootTrack
+from freewalk.logs.sources import ImuLog
 from freewalk.viz.figures import finish_plan_axes, save_figure
 
-if TYPE_CHECKING:
-    from freewalk.inertial_jobs import TrackReport
+
+class TrackReport(Protocol):
+    """What the plot reads of a track report (``freewalk.apps.tracking.TrackReport``)."""
+
+    @property
+    def log(self) -> ImuLog: ...
+    @property
+    def track(self) -> FootTrack: ...
+    @property
+    def footprints(self) -> dict[str, float | int] | None: ...
+    @property
+    def loop(self) -> dict[str, float] | None: ...
 
 
 def plot_track(report: TrackReport, path: str | Path) -> Path:

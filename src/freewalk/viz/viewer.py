@@ -27,11 +27,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import require
 from freewalk.geometry.quaternion import q_to_euler
-from freewalk.runtime.pose import VirtualPose
 
-FloatArray = NDArray[np.float64]
 SKY = (0.55, 0.75, 0.95, 1.0)
 Color = tuple[float, float, float, float]
 
@@ -362,8 +361,8 @@ class ViewerSink:
 
 def load_run_poses(run_dir: str | Path) -> list[VirtualPose]:
     """The VirtualPoses a run folder recorded (RUN/virtual_poses.jsonl)."""
+    from freewalk.core.pose import pose_from_json
     from freewalk.errors import InputError
-    from freewalk.runtime.pose import pose_from_json
 
     path = Path(run_dir) / "virtual_poses.jsonl"
     if not path.is_file():

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from freewalk.logs.rooms import load_room
 from freewalk.sensors import scip
 from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
-from freewalk.sim.rooms import load_room
 
 PP = {
     "MODL": "UTM-30LX",

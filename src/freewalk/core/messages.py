@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from freewalk.core.types import FloatArray
 
 
 @dataclass(frozen=True, slots=True, eq=False)

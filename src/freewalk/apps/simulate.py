@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 
 from freewalk.errors import ConfigError
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.registry import make_controller
 from freewalk.sim.paths import make_path
 from freewalk.sim.rdw import RunResult, SimConfig, simulate_run, summarize
-from freewalk.sim.rooms import load_room
 from freewalk.sim.walkers import make_walker
 
 

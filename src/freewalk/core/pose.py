@@ -1,6 +1,6 @@
 """VirtualPose: what the integrated session emits at every display frame.
 
-Frames (DESIGN.md, REP 103/105): the virtual world ``virtual_world`` is ENU-like
+Frames (docs/conventions.md, REP 103/105): the virtual world ``virtual_world`` is ENU-like
 (z up, yaw counter-clockwise seen from above), the body ``base_link`` is FLU.  The
 redirection controller owns ``T_virtual_world_map``: the planar pose of the room
 (``map``) in the virtual world.  At the start of a session it is the identity, so
@@ -34,11 +34,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import FormatError
 
-FloatArray = NDArray[np.float64]
 SCHEMA = "freewalk.virtual_pose/1"
 
 

@@ -18,19 +18,19 @@ from typing import Any
 
 import numpy as np
 
+from freewalk.apps.demo import build_session
+from freewalk.core.messages import ImuSample, LaserScan
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import FormatError, InputError
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.mapfile import read_map
+from freewalk.logs.rooms import room_from_json
 from freewalk.logs.rosbag import iter_bag
 from freewalk.logs.rosbag_codec import TfSample
-from freewalk.runtime.demo import build_session
 from freewalk.runtime.outputs import SessionRun, write_outputs
-from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.recorder import SESSION_TOPIC, STREAM_OF_TOPIC
 from freewalk.runtime.session import SensorEvent, SessionSink
-from freewalk.sensors.messages import ImuSample, LaserScan
-from freewalk.sim.floorplan import FloorPlan
-from freewalk.sim.rooms import room_from_json
+from freewalk.world.floorplan import FloorPlan
 
 ProgressFn = Callable[[int, int], None]
 COMPARED = ("trajectory_virtual.tum", "trajectory_real.tum")

@@ -26,8 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from freewalk.errors import ConfigError, DeviceError
-from freewalk.log import get_logger
 from freewalk.logs.rosbag import BagWriter
+from freewalk.logsetup import get_logger
 from freewalk.sensors.hokuyo import HokuyoConfig, HokuyoDriver
 from freewalk.sensors.isense import IsenseConfig, IsenseTracker
 from freewalk.sensors.microstrain import MicrostrainConfig, MicrostrainDriver

@@ -3,7 +3,7 @@
 A FloorPlan is polygons in metres in the room frame (``map``): ``walls`` is the
 outer boundary, ``obstacles`` are furniture or pillars the laser sees, and ``area``
 is where a person may walk (the walls' interior by default; smaller when, say, a
-court lies inside a larger hall).  Plans are JSON files; see :mod:`freewalk.sim.rooms`.
+court lies inside a larger hall).  Plans are JSON files; see :mod:`freewalk.logs.rooms`.
 """
 
 from __future__ import annotations
@@ -13,10 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from freewalk.core.types import FloatArray
 from freewalk.errors import RoomError
-from freewalk.sim.raycast import point_segment_distances
-
-FloatArray = NDArray[np.float64]
+from freewalk.world.raycast import point_segment_distances
 
 
 def polygon_edges(poly: FloatArray) -> FloatArray:

@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from freewalk.core.messages import ImuSample, ImuSeries
+from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
-from freewalk.sensors.messages import ImuSample, ImuSeries
-from freewalk.sim.gait import GaitParams, StepTruth, WalkingPerson
+from freewalk.sim.gait import StepTruth, WalkerGaitParams, WalkingPerson
 from freewalk.sim.imu import MagneticDisturbance
 
-FloatArray = NDArray[np.float64]
 DEG = math.pi / 180.0
 
 
@@ -180,7 +180,7 @@ def simulate_walk(
     head_rate_hz: float = 100.0,
     noise: bool = True,
     disturbances: tuple[MagneticDisturbance, ...] = (),
-    params: GaitParams | None = None,
+    params: WalkerGaitParams | None = None,
     chunk_s: float = 0.01,
 ) -> SyntheticWalk:
     """Run a script through a WalkingPerson; deterministic for a seed."""

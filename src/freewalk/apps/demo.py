@@ -1,4 +1,4 @@
-"""``freewalk demo``: a complete simulated session with no hardware (issue 5 §2).
+"""``freewalk demo``: a complete simulated session with no hardware.
 
 1. Map the room from a short walk: a simulated person carries the UTM-30LX once
    round a loop (``freewalk.sim.carrier.simulate_walk``) and the separated map
@@ -22,9 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from freewalk import __version__
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import ConfigError, InputError
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.mapfile import read_map, write_map
+from freewalk.logs.rooms import load_room, room_to_json
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.localize import Localizer
 from freewalk.mapping.mapbuild import build_map_separated
@@ -33,13 +35,11 @@ from freewalk.redirect.registry import make_controller
 from freewalk.runtime.faults import Fault, FaultInjectingSource
 from freewalk.runtime.localization import AmortisedLocalizer, LocalizationSchedule
 from freewalk.runtime.outputs import SessionRun, write_outputs
-from freewalk.runtime.pose import VirtualPose
 from freewalk.runtime.recorder import BagRecorderProcess
 from freewalk.runtime.session import Session, SessionConfig, SessionSink
 from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
 from freewalk.sim.carrier import simulate_walk
-from freewalk.sim.floorplan import FloorPlan
-from freewalk.sim.rooms import load_room, room_to_json
+from freewalk.world.floorplan import FloorPlan
 
 ProgressFn = Callable[[int, int], None]
 SESSION_SCHEMA = "freewalk.session/1"

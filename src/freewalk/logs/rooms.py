@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from freewalk.errors import RoomError
-from freewalk.sim.floorplan import FloorPlan, check_polygon
+from freewalk.world.floorplan import FloorPlan, check_polygon
 
 BUILTIN_ROOMS = (
     "ballroom",
@@ -64,7 +64,7 @@ def load_room(spec: str) -> FloorPlan:
     if m := _RECT.match(spec):
         return _sized(spec, float(m.group(1)), float(m.group(2)))
     if spec in BUILTIN_ROOMS:
-        text = resources.files("freewalk.sim").joinpath(f"rooms/{spec}.json").read_text()
+        text = resources.files("freewalk.logs").joinpath(f"rooms/{spec}.json").read_text()
         return room_from_json(text, source=f"<built-in room {spec}>")
     path = Path(spec)
     if path.suffix == ".json" or path.exists():

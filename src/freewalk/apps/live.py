@@ -16,9 +16,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from freewalk.core.pose import VirtualPose
 from freewalk.errors import DeviceError
-from freewalk.log import get_logger
-from freewalk.runtime.pose import VirtualPose
+from freewalk.logsetup import get_logger
 from freewalk.runtime.session import SensorEvent
 
 log = get_logger(__name__)
@@ -90,15 +90,15 @@ def run_live(
     import time
     from pathlib import Path
 
+    from freewalk.apps.demo import SESSION_SCHEMA, build_session
+    from freewalk.apps.record import RecordConfig, _open_sources
     from freewalk.errors import ConfigError, InputError
     from freewalk.logs.atomic import write_text_atomic
     from freewalk.logs.mapfile import read_map, write_map
-    from freewalk.runtime.demo import SESSION_SCHEMA, build_session
+    from freewalk.logs.rooms import load_room, room_to_json
     from freewalk.runtime.outputs import SessionRun, write_outputs
-    from freewalk.runtime.record import RecordConfig, _open_sources
     from freewalk.runtime.recorder import BagRecorderProcess
     from freewalk.runtime.stream import RealtimePacer
-    from freewalk.sim.rooms import load_room, room_to_json
 
     out = Path(out_dir)
     if (out / "session").exists():

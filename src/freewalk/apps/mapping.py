@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from freewalk.errors import ConfigError, InputError, MapError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
@@ -34,7 +34,6 @@ from freewalk.mapping.localize import LocalizerConfig, global_localize, localize
 from freewalk.mapping.mapbuild import MapBuildConfig, build_map_separated
 from freewalk.mapping.slam_line import LineSlamConfig, run_line_slam
 
-FloatArray = NDArray[np.float64]
 ProgressFn = Callable[[int, int], None]
 MODES = ("line", "point")
 WALKS = ("loop", "random")
@@ -60,8 +59,8 @@ def load_source(
 ) -> LaserLog:
     """A LaserLog from a file or from ``sim:ROOM`` (a walk of ``walk`` kind and length)."""
     if source.startswith("sim:"):
+        from freewalk.logs.rooms import load_room
         from freewalk.sim.carrier import simulate_walk
-        from freewalk.sim.rooms import load_room
 
         if walk not in WALKS:
             raise ConfigError(f"--walk must be one of {', '.join(WALKS)}, got {walk!r}")

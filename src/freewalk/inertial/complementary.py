@@ -36,7 +36,8 @@ from numpy.typing import NDArray
 
 from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.core.types import FloatArray
-from freewalk.inertial.fqa import MAG_NORTH_ENU, Quat, _mul, fqa_tuple
+from freewalk.geometry.scalar import Quat, quat_mul
+from freewalk.inertial.fqa import MAG_NORTH_ENU, fqa_tuple
 
 Vec3 = tuple[float, float, float]
 
@@ -80,7 +81,7 @@ def _gyro_step(q: Quat, w: Vec3, dt: float) -> Quat:
     if n < 1e-12:
         return q
     s = math.sin(h) / n
-    return _mul(q, (math.cos(h), wx * s, wy * s, wz * s))
+    return quat_mul(q, (math.cos(h), wx * s, wy * s, wz * s))
 
 
 def _blend(q_w: Quat, q_s: Quat, alpha: float) -> Quat:

@@ -44,13 +44,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from freewalk.core.types import FloatArray
+from freewalk.geometry.scalar import Quat, quat_mul, quat_rotate
 
 SINGULAR_COS = 0.1  # cos(84.3 deg): below this the offset frame is used
 MAG_NORTH_ENU = (0.0, 1.0, 0.0)  # default reference: magnetic north along ENU +y
 _H = math.sqrt(0.5)
 Q_OFFSET = (_H, 0.0, _H, 0.0)  # q_b'_b: 90 deg about body y
-
-Quat = tuple[float, float, float, float]
 
 
 def _half(s: float, c: float) -> tuple[float, float]:
@@ -58,31 +57,6 @@ def _half(s: float, c: float) -> tuple[float, float]:
     c = min(1.0, max(-1.0, c))
     sh = math.sqrt(0.5 * (1.0 - c))
     return math.sqrt(0.5 * (1.0 + c)), (sh if s >= 0.0 else -sh)
-
-
-def _mul(p: Quat, q: Quat) -> Quat:
-    """Hamilton product on tuples (fast scalar path)."""
-    w1, x1, y1, z1 = p
-    w2, x2, y2, z2 = q
-    return (
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    )
-
-
-def _rot(q: Quat, v: tuple[float, float, float]) -> tuple[float, float, float]:
-    """Rotate v by q (q v q*), scalar path."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # t = 2 (q_vec x v); v' = v + w t + q_vec x t
-    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
-    return (
-        vx + w * tx + y * tz - z * ty,
-        vy + w * ty + z * tx - x * tz,
-        vz + w * tz + x * ty - y * tx,
-    )
 
 
 def _unit3(v: tuple[float, float, float]) -> tuple[float, float, float] | None:
@@ -110,7 +84,7 @@ def _yaw_from_mag(
     q_t: Quat, m: tuple[float, float, float], n_ref: tuple[float, float, float]
 ) -> Quat | None:
     """q_a from the levelled magnetometer (eq. 33-38), or None if it has no horizontal part."""
-    mx, my, _ = _rot(q_t, m)
+    mx, my, _ = quat_rotate(q_t, m)
     nm = math.hypot(mx, my)
     nn = math.hypot(n_ref[0], n_ref[1])
     if nm < 1e-9 or nn < 1e-12:
@@ -125,7 +99,7 @@ def _yaw_from_prev(q_t: Quat, q_prev: Quat | None) -> Quat:
     """The rotation about world z closest to q_prev q_t* (its twist), or identity."""
     if q_prev is None:
         return (1.0, 0.0, 0.0, 0.0)
-    d = _mul(q_prev, (q_t[0], -q_t[1], -q_t[2], -q_t[3]))
+    d = quat_mul(q_prev, (q_t[0], -q_t[1], -q_t[2], -q_t[3]))
     n = math.hypot(d[0], d[3])
     if n < 1e-12:
         return (1.0, 0.0, 0.0, 0.0)
@@ -147,17 +121,17 @@ def fqa_tuple(
     offset = math.sqrt(max(0.0, 1.0 - au[0] * au[0])) < SINGULAR_COS
     if offset:
         # Singularity avoidance: run FQA in b' (v_b' = R_off v_b), then q_w_b = q_w_b' q_off.
-        au = _rot(Q_OFFSET, au)
-        mu = _rot(Q_OFFSET, mu) if mu is not None else None
+        au = quat_rotate(Q_OFFSET, au)
+        mu = quat_rotate(Q_OFFSET, mu) if mu is not None else None
         if q_prev is not None:
-            q_prev = _mul(q_prev, (Q_OFFSET[0], -Q_OFFSET[1], -Q_OFFSET[2], -Q_OFFSET[3]))
+            q_prev = quat_mul(q_prev, (Q_OFFSET[0], -Q_OFFSET[1], -Q_OFFSET[2], -Q_OFFSET[3]))
     q_t = _tilt(au)
     q_a = _yaw_from_mag(q_t, mu, mag_ref) if mu is not None else None
     if q_a is None:
         q_a = _yaw_from_prev(q_t, q_prev)
-    q = _mul(q_a, q_t)  # eq. 40: q = q_a q_e q_r
+    q = quat_mul(q_a, q_t)  # eq. 40: q = q_a q_e q_r
     if offset:
-        q = _mul(q, Q_OFFSET)
+        q = quat_mul(q, Q_OFFSET)
     return q
 
 

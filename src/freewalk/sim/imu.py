@@ -31,12 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from freewalk.core.messages import ImuSample
+from freewalk.geometry.scalar import Quat, Vec3, quat_mul, quat_rotate_inv
 
 G_M_S2 = 9.80665
 DEG = math.pi / 180.0
-
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -113,33 +111,6 @@ class MagneticDisturbance:
     center_xy_m: tuple[float, float]
     radius_m: float
     field_enu_t: Vec3
-
-
-def quat_rotate_inv(q: Quat, v: Vec3) -> Vec3:
-    """R(q)^T v for q = [w, x, y, z] (world -> body), plain floats."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # t = 2 * (q_vec x v) with q conjugated
-    tx = 2.0 * (-y * vz + z * vy)
-    ty = 2.0 * (-z * vx + x * vz)
-    tz = 2.0 * (-x * vy + y * vx)
-    return (
-        vx + w * tx - y * tz + z * ty,
-        vy + w * ty - z * tx + x * tz,
-        vz + w * tz - x * ty + y * tx,
-    )
-
-
-def quat_mul(p: Quat, q: Quat) -> Quat:
-    """Hamilton product p * q, plain floats."""
-    w1, x1, y1, z1 = p
-    w2, x2, y2, z2 = q
-    return (
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-    )
 
 
 def quat_small(rx: float, ry: float, rz: float) -> Quat:

@@ -249,8 +249,11 @@ def write_outputs(
         written.append(write_tum_2d(trajectory, report.trajectory))
     if ground_truth is not None:
         if report.ground_truth is None:
+            why = report.log.meta.get("ground_truth")
             raise InputError(
-                "the source has no ground truth to write (--ground-truth)", path=report.log.source
+                "the source has no ground truth to write (--ground-truth)"
+                + (f": {why}" if isinstance(why, str) and why.startswith("none") else ""),
+                path=report.log.source,
             )
         written.append(write_tum_2d(ground_truth, report.ground_truth))
     if plot is not None:

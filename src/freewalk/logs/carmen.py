@@ -31,6 +31,7 @@ from __future__ import annotations
 import gzip
 import io
 import math
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -42,8 +43,12 @@ from freewalk.geometry.se2 import se2_compose
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.sources import LaserLog
+from freewalk.logsetup import get_logger
+
+log = get_logger(__name__)
 
 DEFAULT_MAX_RANGE_M = 50.0
+MAX_TIME_S = 1e11  # about the year 5138: a larger stamp is a corrupt field
 
 
 def _lines(path: Path) -> Iterator[tuple[int, str]]:
@@ -53,7 +58,7 @@ def _lines(path: Path) -> Iterator[tuple[int, str]]:
         with opener(path, "rb") as raw:
             text = io.TextIOWrapper(raw, encoding="utf-8", errors="replace")
             yield from enumerate(text, start=1)
-    except (OSError, EOFError, gzip.BadGzipFile) as exc:
+    except (OSError, EOFError, zlib.error) as exc:  # gzip.BadGzipFile is an OSError
         raise FormatError(
             f"cannot read the log: {exc} (truncated or not a CARMEN log?)", path=path
         ) from exc
@@ -64,6 +69,14 @@ def _floats(tokens: list[str], path: Path, line: int, what: str) -> list[float]:
         return [float(t) for t in tokens]
     except ValueError as exc:
         raise FormatError(f"{what}: not a number ({exc})", path=path, line=line) from exc
+
+
+def _finite(tokens: list[str], path: Path, line: int, what: str) -> list[float]:
+    """Numbers that must be finite (angles, offsets, limits): nan or inf is an error."""
+    vals = _floats(tokens, path, line, what)
+    if not all(math.isfinite(v) for v in vals):
+        raise FormatError(f"{what}: non-finite value in {tokens}", path=path, line=line)
+    return vals
 
 
 def _count(token: str, path: Path, line: int, what: str) -> int:
@@ -98,6 +111,12 @@ def _parse_flaser(
     if len(tok) < 2:
         raise FormatError("FLASER line without a beam count", path=path, line=line)
     n = _count(tok[1], path, line, "FLASER")
+    if n < 2:
+        raise FormatError(
+            f"FLASER scan of {n} beam: at least 2 are needed to span 180 degrees",
+            path=path,
+            line=line,
+        )
     if len(tok) != 2 + n + 6 + 3:
         raise FormatError(
             f"FLASER says {n} beams but the line has {len(tok) - 2} fields "
@@ -125,9 +144,16 @@ def _parse_flaser(
 def _parse_robotlaser(tok: list[str], path: Path, line: int) -> tuple[LaserScan, list[float]]:
     if len(tok) < 9:
         raise FormatError("ROBOTLASER1 line too short", path=path, line=line)
-    head = _floats(tok[2:8], path, line, "ROBOTLASER1")
+    head = _finite(tok[2:8], path, line, "ROBOTLASER1 header")
     start, _fov, res, max_range = head[0], head[1], head[2], head[3]
     n = _count(tok[8], path, line, "ROBOTLASER1")
+    if not (0.0 < abs(res) and abs(res) * n <= 2.0 * math.pi + 1e-6 and abs(start) <= 2 * math.pi):
+        raise FormatError(
+            f"ROBOTLASER1: angle step {res:g} rad x {n} beams from {start:g} rad is not a "
+            "scan of at most one turn",
+            path=path,
+            line=line,
+        )
     if len(tok) < 9 + n + 1:
         raise FormatError(
             f"ROBOTLASER1 says {n} beams but the line is shorter", path=path, line=line
@@ -163,9 +189,11 @@ def _timestamp(tail: list[str], path: Path, line: int) -> float:
             v = float(tok)
         except ValueError:
             continue
-        if math.isfinite(v):
+        if math.isfinite(v) and abs(v) < MAX_TIME_S:
             return v
-    raise FormatError("no numeric timestamp at the end of the line", path=path, line=line)
+    raise FormatError(
+        "no numeric timestamp (finite, below 1e11 s) at the end of the line", path=path, line=line
+    )
 
 
 def read_carmen(path: str | Path, topic: str | None = None) -> LaserLog:
@@ -177,6 +205,7 @@ def read_carmen(path: str | Path, topic: str | None = None) -> LaserLog:
     max_range_m = DEFAULT_MAX_RANGE_M
     scans: list[LaserScan] = []
     poses: list[list[float]] = []
+    pose_lines: list[int] = []
     for lineno, text in _lines(p):
         tok = text.split()
         if not tok:
@@ -184,29 +213,39 @@ def read_carmen(path: str | Path, topic: str | None = None) -> LaserLog:
         kind = tok[0]
         if kind == "PARAM" and len(tok) >= 3:
             if tok[1] == "robot_frontlaser_offset":
-                offset_m = _floats(tok[2:3], p, lineno, "PARAM robot_frontlaser_offset")[0]
+                offset_m = _finite(tok[2:3], p, lineno, "PARAM robot_frontlaser_offset")[0]
             elif tok[1] == "robot_front_laser_max":
-                max_range_m = _floats(tok[2:3], p, lineno, "PARAM robot_front_laser_max")[0]
+                max_range_m = _finite(tok[2:3], p, lineno, "PARAM robot_front_laser_max")[0]
+                if max_range_m <= 0:
+                    raise FormatError(
+                        f"PARAM robot_front_laser_max {max_range_m:g} is not positive",
+                        path=p,
+                        line=lineno,
+                    )
         elif kind == "FLASER":
             scan, pose = _parse_flaser(tok, p, lineno, max_range_m)
             scans.append(scan)
             poses.append(pose)
+            pose_lines.append(lineno)
         elif kind == "ROBOTLASER1":
             scan, pose = _parse_robotlaser(tok, p, lineno)
             scans.append(scan)
             poses.append(pose)
+            pose_lines.append(lineno)
     if not scans:
         raise FormatError("no FLASER or ROBOTLASER1 lines: not a CARMEN laser log", path=p)
     t_s, note = _monotonic_times(np.array([s.t_s for s in scans]))
     if note:
+        log.warning("%s: %s", p, note)
         scans = [_with_time(s, float(t)) for s, t in zip(scans, t_s, strict=True)]
-    gt = _ground_truth(t_s, poses, offset_m)
+    gt, gt_note = _ground_truth(t_s, poses, offset_m, p, pose_lines)
     meta: dict[str, object] = {
         "format": "carmen",
         "laser_offset_m": offset_m,
         "max_range_m": max_range_m,
         "n_scans": len(scans),
         "timestamps": note or "logger",
+        "ground_truth": gt_note,
     }
     return LaserLog(scans=scans, source=str(p), ground_truth=gt, meta=meta)
 
@@ -231,13 +270,28 @@ def _monotonic_times(t: np.ndarray) -> tuple[np.ndarray, str]:
         return t, ""
     span = float(t[-1] - t[0])
     dt = span / (len(t) - 1) if span > 0 else 1.0
-    return t[0] + dt * np.arange(len(t)), (
+    out = t[0] + dt * np.arange(len(t))
+    if not np.all(np.diff(out) > 0):  # a step too small for the stamps' magnitude
+        dt = 1.0
+        out = t[0] + dt * np.arange(len(t))
+    return out, (
         f"synthesized: the log's timestamps are not strictly increasing; evenly spaced "
         f"every {dt:.6g} s from the first"
     )
 
 
-def _ground_truth(t_s: np.ndarray, poses: list[list[float]], offset_m: float) -> Trajectory2D:
+def _ground_truth(
+    t_s: np.ndarray, poses: list[list[float]], offset_m: float, path: Path, lines: list[int]
+) -> tuple[Trajectory2D | None, str]:
+    """The corrected poses as T_world_laser, or None (and why) when any is not finite."""
+    bad = [i for i, pose in enumerate(poses) if not all(math.isfinite(v) for v in pose[:3])]
+    if bad:
+        why = (
+            f"none: {len(bad)} of {len(poses)} corrected poses are not finite "
+            f"(first at {path}:{lines[bad[0]]})"
+        )
+        log.warning("%s: %s; the log has no ground truth", path, why)
+        return None, why
     out = np.empty((len(poses), 3))
     for i, pose in enumerate(poses):
         T_world_robot = np.asarray(pose[:3], dtype=float)
@@ -253,7 +307,7 @@ def _ground_truth(t_s: np.ndarray, poses: list[list[float]], offset_m: float) ->
         frame="world",
         child_frame="laser",
         meta={"source": "corrected poses"},
-    )
+    ), "corrected poses"
 
 
 def write_carmen(

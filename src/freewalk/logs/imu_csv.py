@@ -4,13 +4,15 @@
 by name; a row with the wrong number of fields or a non-numeric field raises one
 FormatError naming the file and line, except a truncated last line (a log cut
 off mid-write), which is dropped and counted.  ``clean_series`` drops and counts
-rows with NaN, repeated and non-monotonic timestamps, and counts gaps and
+rows with NaN or out-of-range values (beyond 1e6 in the file's units), repeated and
+non-monotonic timestamps, and counts gaps and
 saturated values; the counts go into ``ImuLog.meta``.
 """
 
 from __future__ import annotations
 
 import gzip
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,8 +43,8 @@ def open_text(path: Path) -> list[str]:
             with gzip.open(path, "rt", encoding="utf-8", errors="replace") as fh:
                 return fh.read().splitlines()
         return path.read_text(encoding="utf-8", errors="replace").splitlines()
-    except (OSError, EOFError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read ({exc})", path=path) from exc
+    except (OSError, EOFError, UnicodeDecodeError, zlib.error) as exc:
+        raise InputError(f"cannot read ({exc}; truncated or corrupt?)", path=path) from exc
 
 
 def read_table(path: Path) -> Table:
@@ -75,15 +77,22 @@ def read_table(path: Path) -> Table:
     return Table(header, np.array(rows, dtype=float), np.array(where, dtype=np.int64), counts)
 
 
+MAX_ABS_VALUE = 1e6  # no IMU reads 1e6 g, deg/s, rad/s or gauss: a corrupt field
+MAX_TIME_S = 1e11  # about the year 5138
+
+
 def clean_timeline(t_s: FloatArray, values: FloatArray) -> tuple[NDArray[np.bool_], dict[str, int]]:
-    """Rows to keep, and counts: NaN rows, repeated and non-monotonic timestamps.
+    """Rows to keep, and counts: NaN rows, out-of-range rows, repeated and non-monotonic stamps.
 
     A row is kept when all its values and its time are finite and its time is
     strictly later than the last kept row's (so a repeated timestamp keeps the
     first row and a step back in time drops the rows until time passes it again).
     """
     n = t_s.shape[0]
-    finite = np.isfinite(t_s) & np.all(np.isfinite(values), axis=1)
+    nan = ~(np.isfinite(t_s) & np.all(np.isfinite(values), axis=1))
+    with np.errstate(invalid="ignore"):
+        wild = ~nan & ((np.abs(t_s) > MAX_TIME_S) | np.any(np.abs(values) > MAX_ABS_VALUE, axis=1))
+    finite = ~nan & ~wild
     tf = np.where(finite, t_s, -np.inf)
     prev_max = np.r_[-np.inf, np.maximum.accumulate(tf)[:-1]]
     repeat = finite & (tf == prev_max)
@@ -91,7 +100,8 @@ def clean_timeline(t_s: FloatArray, values: FloatArray) -> tuple[NDArray[np.bool
     keep = finite & ~repeat & ~back
     return keep, {
         "rows": int(n),
-        "nan_rows": int((~finite).sum()),
+        "nan_rows": int(nan.sum()),
+        "out_of_range_rows": int(wild.sum()),
         "repeated_timestamps": int(repeat.sum()),
         "non_monotonic": int(back.sum()),
     }
@@ -112,10 +122,14 @@ def checked_timeline(
     if dropped > MAX_DROPPED_SHARE * len(t_s):
         first = int(table.lines[int(np.flatnonzero(~keep)[0])])
         raise FormatError(
-            f"{dropped} of {len(t_s)} rows have NaN, repeated or backward "
-            "timestamps (first at this line)",
+            f"{dropped} of {len(t_s)} rows have NaN or out-of-range values, or repeated or "
+            "backward timestamps (first at this line)",
             path=path,
             line=first,
+        )
+    if int(keep.sum()) < 2:
+        raise FormatError(
+            f"{int(keep.sum())} usable IMU sample(s): at least 2 are needed", path=path
         )
     gaps, longest = count_gaps(t_s[keep])
     counts.update(truncated_last_line=table.counts["truncated_last_line"], gaps=gaps)

@@ -22,8 +22,11 @@ import numpy as np
 
 from freewalk.errors import MapError
 from freewalk.logs.atomic import write_text_atomic
+from freewalk.logs.jsonfile import MAX_COORD_M, key_line, parse_json, read_json_text
+from freewalk.logsetup import get_logger
 from freewalk.mapping.linemap import LineMap
 
+log = get_logger(__name__)
 FORMAT = "freewalk-linemap"
 VERSION = 1
 
@@ -60,10 +63,10 @@ def write_map(path: str | Path, line_map: LineMap) -> Path:
     return write_text_atomic(path, map_to_json(line_map) + "\n")
 
 
-def _array(doc: dict[str, Any], key: str, width: int, path: Path) -> np.ndarray:
+def _array(doc: dict[str, Any], key: str, width: int, path: Path, line: int | None) -> np.ndarray:
     rows = doc.get(key)
     if not isinstance(rows, list):
-        raise MapError(f"'{key}' must be a list of [{width} numbers] rows", path=path)
+        raise MapError(f"'{key}' must be a list of [{width} numbers] rows", path=path, line=line)
     out = np.empty((len(rows), width))
     for i, row in enumerate(rows):
         ok = (
@@ -71,21 +74,34 @@ def _array(doc: dict[str, Any], key: str, width: int, path: Path) -> np.ndarray:
             and len(row) == width
             and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
         )
-        if not ok or not all(math.isfinite(v) for v in row):
-            raise MapError(f"{key}[{i}] must be {width} finite numbers, got {row!r:.60}", path=path)
+        if not ok or not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in row):
+            raise MapError(
+                f"{key}[{i}] must be {width} finite numbers within +-{MAX_COORD_M:g} m, "
+                f"got {str(row)[:60]}",
+                path=path,
+                line=line,
+            )
         out[i] = row
     return out
+
+
+def _drop_zero_length(segments: np.ndarray, path: Path) -> np.ndarray:
+    """Segments without their zero-length ones (a point has no direction), with a warning."""
+    zero = np.hypot(segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]) <= 1e-9
+    if np.any(zero):
+        log.warning(
+            "%s: dropped %d zero-length segments (first: segments[%d])",
+            path,
+            int(zero.sum()),
+            int(np.flatnonzero(zero)[0]),
+        )
+    return segments[~zero]
 
 
 def map_from_json(text: str, path: str | Path = "<map>") -> LineMap:
     """Parse and check a map file's text."""
     p = Path(path)
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise MapError(
-            f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})", path=p, line=exc.lineno
-        ) from exc
+    doc = parse_json(text, p, MapError)
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise MapError(f'not a freewalk map (expected "format": "{FORMAT}")', path=p)
     if doc.get("version") != VERSION:
@@ -97,21 +113,17 @@ def map_from_json(text: str, path: str | Path = "<map>") -> LineMap:
     frame = doc.get("frame", "map")
     if not isinstance(frame, str) or not frame:
         raise MapError("'frame' must be a non-empty string", path=p)
-    segments = _array(doc, "segments", 4, p)
-    points = None if doc.get("points") is None else _array(doc, "points", 2, p)
+    segments = _drop_zero_length(_array(doc, "segments", 4, p, key_line(text, "segments")), p)
+    points = (
+        None if doc.get("points") is None else _array(doc, "points", 2, p, key_line(text, "points"))
+    )
     prov = doc.get("provenance", {})
     if not isinstance(prov, dict):
-        raise MapError("'provenance' must be an object", path=p)
+        raise MapError("'provenance' must be an object", path=p, line=key_line(text, "provenance"))
     return LineMap(segments=segments, points=points, frame=frame, units="m", provenance=prov)
 
 
 def read_map(path: str | Path) -> LineMap:
     """Read a map file; MapError when it is missing, truncated or corrupt."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise MapError("no such map file", path=p) from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise MapError(f"cannot read the map file ({exc})", path=p) from exc
-    return map_from_json(text, p)
+    return map_from_json(read_json_text(p, MapError, "map file"), p)

@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 
 from freewalk.errors import RoomError
-from freewalk.world.floorplan import FloorPlan, check_polygon
+from freewalk.logs.jsonfile import MAX_COORD_M, key_line, parse_json, read_json_text
+from freewalk.world.floorplan import FloorPlan, check_polygon, points_in_polygon, polygon_edges
+from freewalk.world.raycast import point_segment_distances
 
 BUILTIN_ROOMS = (
     "ballroom",
@@ -67,10 +69,14 @@ def load_room(spec: str) -> FloorPlan:
         text = resources.files("freewalk.logs").joinpath(f"rooms/{spec}.json").read_text()
         return room_from_json(text, source=f"<built-in room {spec}>")
     path = Path(spec)
-    if path.suffix == ".json" or path.exists():
+    try:
+        exists = path.exists()
+    except (OSError, ValueError):  # e.g. a NUL byte in the name
+        exists = False
+    if path.suffix == ".json" or exists:
         if not path.is_file():
             raise RoomError("no such floor-plan file", path=path)
-        return room_from_json(path.read_text(encoding="utf-8"), source=str(path))
+        return room_from_json(read_json_text(path, RoomError, "floor-plan file"), source=str(path))
     raise RoomError(
         f"unknown room '{spec}'; choose one of {', '.join(room_names())} "
         "or give a floor-plan .json file"
@@ -83,29 +89,67 @@ def _sized(name: str, w: float, h: float) -> FloorPlan:
     return FloorPlan(name=name, walls=rectangle(w, h), description=f"empty {w:g} x {h:g} m room")
 
 
-def _polygon(obj: Any, what: str, source: str) -> np.ndarray:
+def _polygon(obj: Any, what: str, source: str, line: int | None) -> np.ndarray:
     try:
         arr = np.asarray(obj, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise RoomError(f"{what} is not a list of [x, y] numbers", path=source) from exc
-    return check_polygon(arr, what, source)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise RoomError(f"{what} is not a list of [x, y] numbers", path=source, line=line) from exc
+    if arr.ndim == 2 and np.any(np.abs(arr) > MAX_COORD_M):
+        raise RoomError(
+            f"{what} has a coordinate beyond +-{MAX_COORD_M:g} m", path=source, line=line
+        )
+    try:
+        return check_polygon(arr, what, source)
+    except RoomError as exc:  # the same message, with the line of the polygon's key
+        raise RoomError(str(exc).removeprefix(f"{source}: "), path=source, line=line) from None
+
+
+def _inside_walls(
+    poly: np.ndarray, walls: np.ndarray, what: str, source: str, line: int | None
+) -> None:
+    """Every vertex of poly inside the walls or on them (within 1 mm)."""
+
+    out = ~points_in_polygon(poly, walls)
+    if np.any(out):
+        near = point_segment_distances(poly[out], polygon_edges(walls)) <= 1e-3
+        out[np.flatnonzero(out)[near]] = False
+    if np.any(out):
+        x, y = poly[int(np.flatnonzero(out)[0])]
+        raise RoomError(
+            f"{what} lies outside the walls (vertex ({x:g}, {y:g}))", path=source, line=line
+        )
 
 
 def room_from_json(text: str, source: str = "<room>") -> FloorPlan:
     """Parse and validate a floor plan; RoomError names the source and what is wrong."""
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise RoomError(f"not valid JSON ({exc.msg})", path=source, line=exc.lineno) from exc
+    obj = parse_json(text, source, RoomError)
     if not isinstance(obj, dict) or "walls" not in obj:
         raise RoomError("a floor plan is a JSON object with a 'walls' polygon", path=source)
     if obj.get("units", "m") != "m":
-        raise RoomError(f"units must be 'm', not {obj.get('units')!r}", path=source)
-    walls = _polygon(obj["walls"], "walls", source)
+        raise RoomError(
+            f"units must be 'm', not {obj.get('units')!r}",
+            path=source,
+            line=key_line(text, "units"),
+        )
+    walls = _polygon(obj["walls"], "walls", source, key_line(text, "walls"))
+    obs_line = key_line(text, "obstacles")
+    raw_obstacles = obj.get("obstacles") or []
+    if not isinstance(raw_obstacles, list):
+        raise RoomError(
+            "'obstacles' must be a list of polygons, not "
+            f"{type(raw_obstacles).__name__} {str(raw_obstacles)[:40]}",
+            path=source,
+            line=obs_line,
+        )
     obstacles = tuple(
-        _polygon(o, f"obstacle {i}", source) for i, o in enumerate(obj.get("obstacles") or [])
+        _polygon(o, f"obstacle {i}", source, obs_line) for i, o in enumerate(raw_obstacles)
     )
-    area = None if obj.get("area") is None else _polygon(obj["area"], "area", source)
+    for i, o in enumerate(obstacles):
+        _inside_walls(o, walls, f"obstacle {i}", source, obs_line)
+    area_line = key_line(text, "area")
+    area = None if obj.get("area") is None else _polygon(obj["area"], "area", source, area_line)
+    if area is not None:
+        _inside_walls(area, walls, "area", source, area_line)
     return FloorPlan(
         name=str(obj.get("name", Path(source).stem)),
         walls=walls,

@@ -101,13 +101,19 @@ def _raw_scan(path: Path) -> RawBag:
     return merged
 
 
-def _iter_scanned(bag: RawBag) -> Iterator[RawMsg]:
+def _iter_scanned(bag: RawBag, counts: dict[str, int]) -> Iterator[RawMsg]:
+    """Deserialised messages of a scanned bag; one that fails to decode is dropped, counted."""
     ts = _typestore(bag.serialization == "ros1")
     deser = ts.deserialize_ros1 if bag.serialization == "ros1" else ts.deserialize_cdr
     for log_ns, cid, data in bag.messages:
         topic, msgtype = bag.connections.get(cid, ("", ""))
         if msgtype in KNOWN_TYPES:
-            yield topic, msgtype, log_ns, deser(data, msgtype)
+            try:
+                msg = deser(data, msgtype)
+            except Exception:  # rosbags raises struct, index, value, unicode... errors here
+                counts["corrupt_messages"] = counts.get("corrupt_messages", 0) + 1
+                continue
+            yield topic, msgtype, log_ns, msg
 
 
 def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
@@ -149,7 +155,9 @@ def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
         len(bag.messages),
         " (the file ends inside a record: data after it is lost)" if bag.truncated else "",
     )
-    return _iter_scanned(bag), {
+    counts: dict[str, int] = {}
+    return _iter_scanned(bag, counts), {
+        "counts": counts,
         "reader": "linear-scan",
         "index_error": reason,
         "truncated": bag.truncated,
@@ -160,14 +168,36 @@ def _iter_raw(path: Path) -> tuple[Iterator[RawMsg], dict[str, object]]:
 # --------------------------------------------------------------------------- public reading
 
 
-def _convert(raw: Iterable[RawMsg]) -> Iterator[BagItem]:
-    """RawMsg -> BagItem, folding each MagneticField into the Imu of the same stamp."""
+def _finite_scan(s: LaserScan) -> bool:
+    v = (s.t_s, s.angle_min_rad, s.angle_increment_rad, s.range_min_m, s.range_max_m)
+    return all(np.isfinite(v)) and s.n_beams > 0
+
+
+def _finite_imu(s: ImuSample) -> bool:
+    parts = [np.array([s.t_s]), s.accel_m_s2, s.gyro_rad_s]
+    parts += [p for p in (s.mag_t, s.quaternion) if p is not None]
+    return bool(np.all(np.isfinite(np.concatenate(parts))))
+
+
+def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Iterator[BagItem]:
+    """RawMsg -> BagItem, folding each MagneticField into the Imu of the same stamp.
+
+    A scan or IMU sample with a non-finite stamp, angle or reading (ranges aside: REP 117
+    gives inf and nan a meaning) is dropped and counted in ``counts["non_finite"]``.
+    """
     pending: dict[str, tuple[float, Any]] = {}  # imu topic -> (log time, Imu msg)
+    counts = {} if counts is None else counts
+
+    def bad() -> None:
+        counts["non_finite"] = counts.get("non_finite", 0) + 1
 
     def flush() -> Iterator[BagItem]:
         for topic, (_, msg) in pending.items():
             s = codec.msg_to_imu(msg)
-            yield topic, s.t_s, s
+            if _finite_imu(s):
+                yield topic, s.t_s, s
+            else:
+                bad()
         pending.clear()
 
     for topic, msgtype, _log_ns, msg in raw:
@@ -176,7 +206,10 @@ def _convert(raw: Iterable[RawMsg]) -> Iterator[BagItem]:
             held = pending.pop(imu_topic, None)
             if held is not None and held[1].header.stamp == msg.header.stamp:
                 s = codec.msg_to_imu(held[1], msg)
-                yield imu_topic, s.t_s, s
+                if _finite_imu(s):
+                    yield imu_topic, s.t_s, s
+                else:
+                    bad()
             elif held is not None:
                 pending[imu_topic] = held
             continue
@@ -185,7 +218,10 @@ def _convert(raw: Iterable[RawMsg]) -> Iterator[BagItem]:
             pending[topic] = (_log_ns, msg)
         elif msgtype == codec.SCAN_TYPE:
             scan = codec.msg_to_scan(msg)
-            yield topic, scan.t_s, scan
+            if _finite_scan(scan):
+                yield topic, scan.t_s, scan
+            else:
+                bad()
         elif msgtype == codec.TF_TYPE:
             for tf in codec.msg_to_tfs(msg):
                 yield topic, tf.t_s, tf
@@ -226,12 +262,29 @@ def _collect(
     path: Path, cls: type, kind: str, topic: str | None
 ) -> tuple[str, list[Any], dict[str, object]]:
     raw, meta = _iter_raw(path)
+    counts: dict[str, int] = meta.setdefault("counts", {})  # type: ignore[assignment]
     by_topic: dict[str, list[Any]] = {}
-    for t, _, item in _convert(raw):
+    for t, _, item in _convert(raw, counts):
         if isinstance(item, cls):
             by_topic.setdefault(t, []).append(item)
     chosen = _pick_topic(path, {k: len(v) for k, v in by_topic.items()}, topic, kind)
-    return chosen, by_topic[chosen], meta
+    items = _increasing(by_topic[chosen], counts)
+    if not items:
+        raise FormatError(f"no usable {kind} messages on {chosen}", path=path)
+    if any(counts.values()):
+        log.warning("%s: dropped messages on reading: %s", path, counts)
+    return chosen, items, meta
+
+
+def _increasing(items: list[Any], counts: dict[str, int]) -> list[Any]:
+    """Messages whose stamp is later than every earlier one (the rest counted as dropped)."""
+    out: list[Any] = []
+    for item in items:
+        if out and not item.t_s > out[-1].t_s:
+            counts["out_of_order"] = counts.get("out_of_order", 0) + 1
+            continue
+        out.append(item)
+    return out
 
 
 def read_bag_scans(path: str | Path, topic: str | None = None) -> LaserLog:

@@ -16,6 +16,9 @@ from freewalk.core.types import FloatArray
 from freewalk.errors import FormatError, InputError
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.atomic import write_text_atomic
+from freewalk.logsetup import get_logger
+
+log = get_logger(__name__)
 
 
 def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -28,6 +31,7 @@ def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:
     except (OSError, UnicodeDecodeError) as exc:
         raise FormatError(f"cannot read the trajectory: {exc}", path=p) from exc
     rows: list[list[float]] = []
+    where: list[int] = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         s = line.strip()
         if not s or s.startswith("#"):
@@ -47,11 +51,44 @@ def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:
         if abs(norm - 1.0) > 1e-3:
             raise FormatError(f"quaternion norm {norm:.6g} is not 1", path=p, line=lineno)
         rows.append(vals)
+        where.append(lineno)
     if not rows:
         raise FormatError("no poses in the trajectory file", path=p)
-    a = np.asarray(rows, dtype=float)
+    a = _increasing(np.asarray(rows, dtype=float), where, p)
     q_wxyz = a[:, [7, 4, 5, 6]] / np.linalg.norm(a[:, 4:], axis=1, keepdims=True)
     return a[:, 0], a[:, 1:4], q_wxyz
+
+
+MAX_DROPPED_SHARE = 0.1  # more repeated or backward stamps than this: rejected, not repaired
+
+
+def _increasing(a: FloatArray, lines: list[int], path: Path) -> FloatArray:
+    """Rows whose stamp is later than every earlier one; drops counted in a warning.
+
+    A repeated stamp keeps the first pose; a step back drops the poses until time passes
+    the latest stamp again.  More than MAX_DROPPED_SHARE dropped: the file is rejected.
+    """
+    t = a[:, 0]
+    prev_max = np.r_[-np.inf, np.maximum.accumulate(t)[:-1]]
+    keep = t > prev_max
+    dropped = int((~keep).sum())
+    if dropped == 0:
+        return a
+    first = lines[int(np.flatnonzero(~keep)[0])]
+    if dropped > MAX_DROPPED_SHARE * len(t):
+        raise FormatError(
+            f"{dropped} of {len(t)} poses have repeated or decreasing timestamps "
+            "(first at this line)",
+            path=path,
+            line=first,
+        )
+    log.warning(
+        "%s: dropped %d poses with repeated or decreasing timestamps (first at line %d)",
+        path,
+        dropped,
+        first,
+    )
+    return a[keep]
 
 
 def write_tum(

@@ -94,6 +94,7 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
             info.version = scip.parse_params(self._command(b"VV").lines)
             info.params = scip.parse_params(self._command(b"PP").lines)
             info.geometry = scip.ScanGeometry.from_pp(info.params)
+            self._check_steps(info.geometry)
             info.state = scip.parse_params(self._command(b"II").lines)
             info.clock_offset_s = self._time_sync()
             self._command(b"BM", ok=(b"00", b"02"))  # 02: laser already on
@@ -110,6 +111,14 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
         self._unwrap = scip.TimestampUnwrapper()
         log.info("%s: %s at %d baud", self.config.port, info.version.get("PROD", "?"), baud)
         return info
+
+    def _check_steps(self, g: scip.ScanGeometry) -> None:
+        c = self.config
+        if not (g.amin <= c.start_step <= c.end_step <= g.amax and c.cluster >= 1):
+            raise DeviceError(
+                f"{c.port}: steps {c.start_step}..{c.end_step} (cluster {c.cluster}) are not "
+                f"within the scanner's AMIN {g.amin}..AMAX {g.amax}"
+            )
 
     def _handshake(self) -> int:
         heard = bytearray()

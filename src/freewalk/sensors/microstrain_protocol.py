@@ -265,6 +265,9 @@ def decode_batch(rows: NDArray[np.uint8]) -> PacketBatch:
     )
 
 
+MAX_RUN = 1024  # packets checked in one numpy step
+
+
 class PacketStream:
     """Bytes in, valid data packets out; resynchronises after garbage, counts what it drops.
 
@@ -310,9 +313,15 @@ class PacketStream:
         return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
 
     def _aligned_run(self, pos: int) -> int:
-        """How many valid packets follow one another from pos."""
-        size = self.size
-        k = (len(self._buf) - pos) // size
+        """How many valid packets follow one another from pos (at most MAX_RUN per call).
+
+        The first packet is checked alone first: over garbage this is the common case, and
+        it keeps a resynchronisation linear in the bytes skipped.
+        """
+        size, buf = self.size, self._buf
+        if buf[pos] != self.cmd or not valid(bytes(buf[pos : pos + size])):
+            return 0
+        k = min((len(buf) - pos) // size, MAX_RUN)
         rows = np.frombuffer(bytes(self._buf[pos : pos + k * size]), dtype=np.uint8).reshape(
             k, size
         )
@@ -334,9 +343,12 @@ class PacketStream:
                 return pos + size
             self.stats.truncated += 1  # type: ignore[attr-defined]
             return nxt
-        self.stats.garbage_bytes += 1  # type: ignore[attr-defined]
+        # Garbage: skip to the next byte that could start a packet, all of it counted.
+        nxt = buf.find(bytes([self.cmd]), pos + 1)
+        end = n if nxt < 0 else nxt
+        self.stats.garbage_bytes += end - pos  # type: ignore[attr-defined]
         self._in_sync = False
-        return pos + 1
+        return end
 
     def _next_valid(self, lo: int, hi: int) -> int | None:
         """The first offset in [lo, hi) where a complete valid packet starts."""

@@ -9,6 +9,8 @@ settings.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from freewalk.errors import DeviceError, ProtocolError, require
@@ -30,13 +32,37 @@ def list_ports() -> list[tuple[str, str]]:
     return [(p.device, p.description or "") for p in list_ports_mod.comports()]  # type: ignore[attr-defined]
 
 
+COMPLETE_TIMEOUT_S = 2.0  # once a device answers, how long its whole reply may take
+
+
+def _read_reply(link: SerialLink, complete: Callable[[bytes], bool], timeout_s: float) -> bytes:
+    """Bytes until ``complete(bytes)`` holds: ``timeout_s`` for the first byte, then up to
+    COMPLETE_TIMEOUT_S for the rest, so a slow device is not cut off mid-reply (the reply
+    is judged whole, never by how much of it arrived in a fixed time)."""
+    data = bytearray()
+    start = time.monotonic()
+    while not complete(bytes(data)):
+        limit = timeout_s if not data else COMPLETE_TIMEOUT_S
+        left = start + limit - time.monotonic()
+        if left <= 0:
+            break
+        data += link.read(min(left, 0.05))
+    return bytes(data)
+
+
+def _scip_done(echo: bytes) -> Callable[[bytes], bool]:
+    """A SCIP reply is whole at its empty line; one that does not echo is no SCIP reply."""
+    head = echo + b"\n"
+    return lambda data: b"\n\n" in data or not head.startswith(data[: len(head)])
+
+
 def _hokuyo(link: SerialLink, timeout_s: float) -> str | None:
     link.write(b"SCIP2.0\n")
-    data = link.read_for(timeout_s)
+    data = _read_reply(link, _scip_done(b"SCIP2.0"), timeout_s)
     if not data.startswith(b"SCIP2.0\n"):
         return None
     link.write(b"VV\n")
-    data = link.read_for(timeout_s)
+    data = _read_reply(link, _scip_done(b"VV"), timeout_s)
     try:
         block = data.split(b"\n\n", 1)[0]
         prod = scip.parse_params(scip.parse_block(block).lines).get("PROD", "SCIP 2.0 device")
@@ -47,17 +73,24 @@ def _hokuyo(link: SerialLink, timeout_s: float) -> str | None:
 
 def _microstrain(link: SerialLink, timeout_s: float) -> tuple[str | None, int]:
     link.write(mp.cmd_device_id(2))
-    data = link.read_for(timeout_s)
+    data = _read_reply(link, lambda d: _device_id(d) is not None, timeout_s)
+    name = _device_id(data)
+    return (None if name is None else f"microstrain: {name}"), len(data)
+
+
+def _device_id(data: bytes) -> str | None:
+    """The model name of the first valid 0xEA reply in data, if there is one."""
+    n = mp.REPLY_LEN[mp.DEVICE_ID]
     i = data.find(bytes([mp.DEVICE_ID]))
-    while 0 <= i <= len(data) - mp.REPLY_LEN[mp.DEVICE_ID]:
+    while 0 <= i <= len(data) - n:
         try:
-            return f"microstrain: {mp.parse_device_id(data[i : i + 20])}", len(data)
+            return mp.parse_device_id(data[i : i + n])
         except ProtocolError:
             i = data.find(bytes([mp.DEVICE_ID]), i + 1)
-    return None, len(data)
+    return None
 
 
-def probe(port: str, timeout_s: float = 0.25) -> str:
+def probe(port: str, timeout_s: float = 0.5) -> str:
     """A one-line answer for what is on ``port``."""
     link = SerialLink(port, 115200)
     try:
@@ -79,7 +112,7 @@ def probe(port: str, timeout_s: float = 0.25) -> str:
         link.close()
 
 
-def probe_all(extra_ports: list[str] | None = None, timeout_s: float = 0.25) -> list[PortInfo]:
+def probe_all(extra_ports: list[str] | None = None, timeout_s: float = 0.5) -> list[PortInfo]:
     """Every listed serial port plus ``extra_ports``, each probed."""
     ports = list_ports()
     known = {p for p, _ in ports}

@@ -165,8 +165,9 @@ class ScanGeometry:
 
     @staticmethod
     def from_pp(p: dict[str, str]) -> ScanGeometry:
+        """The geometry of a PP reply; ProtocolError when a value is missing or impossible."""
         try:
-            return ScanGeometry(
+            g = ScanGeometry(
                 dmin_mm=int(p["DMIN"]),
                 dmax_mm=int(p["DMAX"]),
                 ares=int(p["ARES"]),
@@ -177,6 +178,25 @@ class ScanGeometry:
             )
         except (KeyError, ValueError) as exc:
             raise ProtocolError(f"PP reply lacks or garbles {exc}: {p}") from exc
+        g.check()
+        return g
+
+    def check(self) -> None:
+        """Reject a geometry no scanner has (ARES or SCAN 0 would divide by zero later)."""
+        problems = []
+        if not 0 < self.ares <= 1 << 24:
+            problems.append(f"ARES {self.ares} (steps per turn) is not positive")
+        if not 0 < self.scan_rpm <= 1 << 24:
+            problems.append(f"SCAN {self.scan_rpm} (rpm) is not positive")
+        if not 0 <= self.dmin_mm < self.dmax_mm:
+            problems.append(f"DMIN {self.dmin_mm} mm / DMAX {self.dmax_mm} mm are not a range")
+        if not 0 <= self.amin <= self.afrt <= self.amax < max(self.ares, 1):
+            problems.append(
+                f"AMIN {self.amin} <= AFRT {self.afrt} <= AMAX {self.amax} < ARES {self.ares} "
+                "does not hold"
+            )
+        if problems:
+            raise ProtocolError("PP reply: " + "; ".join(problems))
 
     def step_angle_rad(self, step: float) -> float:
         """Step i is at (i - AFRT) * 2 pi / ARES, counter-clockwise (REP 103)."""

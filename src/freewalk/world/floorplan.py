@@ -8,6 +8,7 @@ court lies inside a larger hall).  Plans are JSON files; see :mod:`freewalk.logs
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,13 +52,48 @@ def points_in_polygon(points_xy: ArrayLike, poly: FloatArray) -> NDArray[np.bool
     return np.asarray(np.count_nonzero(inside, axis=1) % 2 == 1)
 
 
-def _segments_cross(p1: FloatArray, p2: FloatArray, q1: FloatArray, q2: FloatArray) -> bool:
-    def orient(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
-        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+def _crossing_edges(poly: FloatArray) -> tuple[int, int] | None:
+    """Two non-adjacent edges that cross properly, or None; linear for spread-out polygons.
 
-    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
-    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
-    return (d1 * d2 < 0) and (d3 * d4 < 0)
+    Uniform grid binning: the edges' bounding boxes go into a sqrt(n) x sqrt(n) grid
+    over the polygon's box, and only edges sharing a cell are tested (with the
+    orientation test, vectorised per cell).  n edges of bounded length cost O(n).
+    """
+    n = poly.shape[0]
+    a, b = poly, np.roll(poly, -1, axis=0)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    origin = lo.min(axis=0)
+    cells = max(1, math.isqrt(n))
+    size = np.maximum((hi.max(axis=0) - origin) / cells, 1e-12)
+    c_lo = np.clip(((lo - origin) / size).astype(np.int64), 0, cells - 1)
+    c_hi = np.clip(((hi - origin) / size).astype(np.int64), 0, cells - 1)
+    bins: dict[tuple[int, int], list[int]] = {}
+    for e in range(n):
+        for i in range(c_lo[e, 0], c_hi[e, 0] + 1):
+            for j in range(c_lo[e, 1], c_hi[e, 1] + 1):
+                bins.setdefault((i, j), []).append(e)
+    for edges in bins.values():
+        if len(edges) < 2:
+            continue
+        idx = np.asarray(edges)
+        ii, jj = np.triu_indices(len(idx), k=1)
+        ei, ej = idx[ii], idx[jj]
+        gap = np.abs(ei - ej)
+        keep = (gap != 1) & (gap != n - 1)  # neighbours share a vertex
+        ei, ej = ei[keep], ej[keep]
+        p1, p2, q1, q2 = a[ei], b[ei], a[ej], b[ej]
+        d1, d2 = _orient(q1, q2, p1), _orient(q1, q2, p2)
+        d3, d4 = _orient(p1, p2, q1), _orient(p1, p2, q2)
+        hit = np.flatnonzero((d1 * d2 < 0) & (d3 * d4 < 0))
+        if hit.size:
+            k = int(hit[0])
+            return int(min(ei[k], ej[k])), int(max(ei[k], ej[k]))
+    return None
+
+
+def _orient(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """The sign of the turn a -> b -> c for rows of points (cross product z)."""
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
 
 
 def check_polygon(poly: FloatArray, what: str, source: str) -> FloatArray:
@@ -69,13 +105,10 @@ def check_polygon(poly: FloatArray, what: str, source: str) -> FloatArray:
         raise RoomError(f"{what} needs at least 3 [x, y] vertices", path=source)
     if not np.all(np.isfinite(poly)):
         raise RoomError(f"{what} has a non-finite coordinate", path=source)
-    n = poly.shape[0]
-    for i in range(n):
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
-                continue
-            if _segments_cross(poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n]):
-                raise RoomError(f"{what} intersects itself (edges {i} and {j})", path=source)
+    crossing = _crossing_edges(poly)
+    if crossing is not None:
+        i, j = crossing
+        raise RoomError(f"{what} intersects itself (edges {i} and {j})", path=source)
     area = polygon_area(poly)
     if abs(area) < 1e-9:
         raise RoomError(f"{what} has zero area", path=source)

@@ -173,10 +173,14 @@ def _finite_scan(s: LaserScan) -> bool:
     return all(np.isfinite(v)) and s.n_beams > 0
 
 
+MAX_ABS_IMU = 1e6  # m/s^2, rad/s or tesla: beyond this a value is corrupt, not a motion
+
+
 def _finite_imu(s: ImuSample) -> bool:
-    parts = [np.array([s.t_s]), s.accel_m_s2, s.gyro_rad_s]
+    parts = [s.accel_m_s2, s.gyro_rad_s]
     parts += [p for p in (s.mag_t, s.quaternion) if p is not None]
-    return bool(np.all(np.isfinite(np.concatenate(parts))))
+    v = np.concatenate(parts)
+    return bool(np.isfinite(s.t_s) and np.all(np.isfinite(v) & (np.abs(v) <= MAX_ABS_IMU)))
 
 
 def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Iterator[BagItem]:
@@ -298,6 +302,10 @@ def read_bag_imu(path: str | Path, topic: str | None = None) -> ImuLog:
     """The sensor_msgs/Imu messages of one topic, with <topic>/mag folded in."""
     p = Path(path)
     chosen, samples, meta = _collect(p, ImuSample, "Imu", topic)
+    if len(samples) < 2:
+        raise FormatError(
+            f"{len(samples)} usable Imu message(s) on {chosen}: at least 2 are needed", path=p
+        )
     return ImuLog(
         imu=ImuSeries.from_samples(samples),
         source=str(p),

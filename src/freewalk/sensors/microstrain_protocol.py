@@ -266,6 +266,7 @@ def decode_batch(rows: NDArray[np.uint8]) -> PacketBatch:
 
 
 MAX_RUN = 1024  # packets checked in one numpy step
+MAX_ABS_VALUE = 1e4  # g, rad/s, gauss or a matrix entry: no GX3 field comes near this
 
 
 class PacketStream:
@@ -310,7 +311,20 @@ class PacketStream:
         del buf[:pos]
         if not chunks:
             return np.zeros((0, size), dtype=np.uint8)
-        return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+        return self._plausible(chunks[0] if len(chunks) == 1 else np.concatenate(chunks))
+
+    def _plausible(self, rows: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        """Rows whose float fields are finite and below MAX_ABS_VALUE (the rest counted)."""
+        n_floats = (self.size - 7) // 4
+        f = np.frombuffer(
+            np.ascontiguousarray(rows[:, 1 : 1 + 4 * n_floats]).tobytes(), dtype=">f4"
+        ).reshape(len(rows), n_floats)
+        with np.errstate(invalid="ignore"):
+            ok = np.all(np.isfinite(f) & (np.abs(f) <= MAX_ABS_VALUE), axis=1)
+        if not np.all(ok):
+            self.stats.bad_values += int((~ok).sum())  # type: ignore[attr-defined]
+            rows = rows[ok]
+        return rows
 
     def _aligned_run(self, pos: int) -> int:
         """How many valid packets follow one another from pos (at most MAX_RUN per call).

@@ -25,6 +25,7 @@ class LinkStats:
     garbage_bytes: int = 0
     status_errors: int = 0
     reconnects: int = 0
+    bad_values: int = 0  # packets intact on the wire whose values are nan, inf or absurd
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)

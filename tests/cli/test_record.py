@@ -165,7 +165,7 @@ def test_ctrl_c_closes_the_bag_cleanly(tmp_path: Path) -> None:
         time.sleep(1.0)
         proc.send_signal(signal.SIGINT)
         stdout, _ = proc.communicate(timeout=20)
-    assert proc.returncode == 0, stdout
+    assert proc.returncode == 130, stdout  # Ctrl-C: 128 + SIGINT, after a clean close
     assert "stop requested" in " ".join(stdout.split())
     log = read_bag_imu(out)
     assert log.meta["reader"] == "rosbags" and len(log.imu) > 300  # closed: indexed MCAP

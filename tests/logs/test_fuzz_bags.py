@@ -19,8 +19,9 @@ from hypothesis import given
 from freewalk.core.messages import ImuSample, LaserScan
 from freewalk.errors import FreewalkError
 from freewalk.logs.rosbag import BagWriter, read_bag_imu, read_bag_scans, write_ros1_bag
-from tests.fuzzing import FUZZ, mutate, mutations
-from tests.logs.test_fuzz_readers import check_imu_log, check_laser_log
+from freewalk.logs.sources import ImuLog
+from tests.fuzzing import FUZZ, all_finite, mutate, mutations, strictly_increasing
+from tests.logs.test_fuzz_readers import check_laser_log
 
 pytest.importorskip("rosbags")
 
@@ -72,8 +73,20 @@ def ros2_seed(folder: Path) -> Path:
     return p
 
 
+def check_bag_imu_log(log: ImuLog) -> None:
+    """As for the CSV readers, except that a vector may be all NaN: "not measured" in a bag
+    (the InterSense head tracker's accel and gyro); never partly NaN, never inf."""
+    imu = log.imu
+    assert len(imu) >= 2 and strictly_increasing(imu.t_s) and all_finite(imu.t_s)
+    for v in (imu.accel_m_s2, imu.gyro_rad_s, imu.mag_t, imu.quaternion):
+        if v is None:
+            continue
+        nan_rows = np.all(np.isnan(v), axis=1)
+        assert all_finite(v[~nan_rows])
+
+
 def _read_both(path: Path) -> None:
-    for read, check in ((read_bag_scans, check_laser_log), (read_bag_imu, check_imu_log)):
+    for read, check in ((read_bag_scans, check_laser_log), (read_bag_imu, check_bag_imu_log)):
         try:
             log = read(path)
         except FreewalkError:

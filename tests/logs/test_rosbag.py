@@ -110,7 +110,7 @@ def test_sources_layer_takes_bags_and_topics(tmp_path: Path) -> None:
         for m in _imus(5):
             w.write_imu("/imu/foot", m)
     assert len(load_laser_log(bag, topic="/scan2").scans) == 3
-    assert len(load_laser_log(bag / "run.mcap", topic="/scan").scans) == 3
+    assert len(load_laser_log(bag / "run_0.mcap", topic="/scan").scans) == 3  # a split file
     assert len(load_imu_log(bag).imu) == 5
     with pytest.raises(FormatError, match="several LaserScan topics"):
         load_laser_log(bag)
@@ -189,10 +189,15 @@ def test_sigkilled_recording_is_readable_to_the_last_flush(tmp_path: Path) -> No
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=10)
     assert written >= 1500
+    # rosbags itself reads the killed folder as it is (the closed files of the split bag)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        assert sum(1 for _ in reader.messages()) > 0
     log = load_imu_log(bag)
-    assert log.meta["reader"] == "linear-scan"
+    assert log.meta["reader"] == "rosbags"
     n = len(log.imu)
-    assert n >= written - 300  # all but the last flush interval (0.1 s) survived
+    assert n >= written - 300  # all but the last split interval (0.1 s) survived
     # every recovered sample is intact and in order
     np.testing.assert_array_equal(log.imu.accel_m_s2[:, 0], np.arange(n, dtype=float))
 

@@ -3,12 +3,7 @@
 from __future__ import annotations
 
 import math
-import os
-import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -123,39 +118,3 @@ def test_a_client_that_disconnects_does_not_stop_the_session() -> None:
         time.sleep(0.01)
     stats = stream.stats()
     assert stats["websocket_connections"] == 1 and stats["websocket_disconnects"] == 1
-
-
-def test_recording_survives_sigkill(tmp_path: Path) -> None:
-    """A demo killed mid-session -- the session and its bag writer, both with SIGKILL --
-    leaves a bag readable up to its last flush (at most a second old)."""
-    from freewalk.logs.rosbag import iter_bag
-
-    out = tmp_path / "run"
-    code = (
-        "from freewalk.apps.demo import DemoConfig, run_demo\n"
-        f"run_demo(DemoConfig(room='square-10', minutes=5, mapping_length_m=15, "
-        f"localize_every_n_scans=1000000), {str(out)!r})\n"
-    )
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 40.0
-        mcap = out / "session" / "session.mcap"
-        while time.monotonic() < deadline and not (
-            mcap.exists() and mcap.stat().st_size > 2_000_000
-        ):
-            time.sleep(0.2)
-        assert proc.poll() is None, "the demo ended before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)  # the whole group: no clean close anywhere
-        proc.wait(timeout=10)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    scans = [item for topic, _, item in iter_bag(out / "session") if topic == "/scan"]
-    assert len(scans) > 20
-    t = [s.t_s for s in scans]
-    assert t == sorted(t)

@@ -22,6 +22,12 @@ from pathlib import Path
 from typing import Any
 
 from freewalk import __version__
+from freewalk.apps.interrupt import (
+    Interrupted,
+    holding_interrupts,
+    last_signal,
+    run_until_interrupted,
+)
 from freewalk.core.pose import VirtualPose
 from freewalk.errors import ConfigError, InputError
 from freewalk.logs.atomic import write_text_atomic
@@ -218,14 +224,20 @@ def run_demo(
 
     t0 = time.perf_counter()
     try:
-        poses = session.run(wrapped, duration_s, on_frame=on_frame)
+        poses, interrupted = run_until_interrupted(session, wrapped, duration_s, on_frame=on_frame)
     finally:
-        session.close()
+        with holding_interrupts():
+            session.close()
     elapsed = time.perf_counter() - t0
     truth_t, truth_poses = source.truth()
     extra: dict[str, Any] = {
         "config": {k: v for k, v in asdict(cfg).items() if k != "faults"},
         "faults_injected": dict(getattr(wrapped, "injected", {})),
+        "interrupted": interrupted,
     }
     run = SessionRun(poses, session, elapsed, truth_t, truth_poses, extra)
-    return write_outputs(out, run, plan, line_map, meta)
+    with holding_interrupts():
+        summary = write_outputs(out, run, plan, line_map, meta)
+    if interrupted:
+        raise Interrupted(f"interrupted; wrote the run so far to {out}", last_signal())
+    return summary

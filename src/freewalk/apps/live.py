@@ -91,6 +91,12 @@ def run_live(
     from pathlib import Path
 
     from freewalk.apps.demo import SESSION_SCHEMA, build_session
+    from freewalk.apps.interrupt import (
+        Interrupted,
+        holding_interrupts,
+        last_signal,
+        run_until_interrupted,
+    )
     from freewalk.apps.record import RecordConfig, _open_sources
     from freewalk.errors import ConfigError, InputError
     from freewalk.logs.atomic import write_text_atomic
@@ -142,9 +148,21 @@ def run_live(
     session = build_session(meta, plan, read_map(out / "map.json"), sinks)
     t0 = time.perf_counter()
     try:
-        poses = session.run(source, minutes * 60.0, t0_s=time.time())
+        poses, interrupted = run_until_interrupted(
+            session, source, minutes * 60.0, t0_s=time.time()
+        )
     finally:
-        session.close()
-        source.close()
-    run = SessionRun(poses, session, time.perf_counter() - t0, extra={"devices_lost": source.lost})
-    return write_outputs(out, run, plan, line_map, meta)
+        with holding_interrupts():
+            session.close()
+            source.close()
+    run = SessionRun(
+        poses,
+        session,
+        time.perf_counter() - t0,
+        extra={"devices_lost": source.lost, "interrupted": interrupted},
+    )
+    with holding_interrupts():
+        summary = write_outputs(out, run, plan, line_map, meta)
+    if interrupted:
+        raise Interrupted(f"interrupted; wrote the run so far to {out}", last_signal())
+    return summary

@@ -19,6 +19,12 @@ from typing import Any
 import numpy as np
 
 from freewalk.apps.demo import build_session
+from freewalk.apps.interrupt import (
+    Interrupted,
+    holding_interrupts,
+    last_signal,
+    run_until_interrupted,
+)
 from freewalk.core.messages import ImuSample, LaserScan
 from freewalk.core.pose import VirtualPose
 from freewalk.errors import FormatError, InputError
@@ -121,9 +127,10 @@ def replay(
 
     t0 = time.perf_counter()
     try:
-        poses = session.run(source, duration_s, on_frame=on_frame)
+        poses, interrupted = run_until_interrupted(session, source, duration_s, on_frame=on_frame)
     finally:
-        session.close()
+        with holding_interrupts():
+            session.close()
     elapsed = time.perf_counter() - t0
     result = SessionRun(
         poses,
@@ -131,20 +138,24 @@ def replay(
         elapsed,
         truth_t if len(truth_t) else None,
         truth_poses if len(truth_t) else None,
-        {"replay_of": str(run), "events": len(events)},
+        {"replay_of": str(run), "events": len(events), "interrupted": interrupted},
     )
-    summary = write_outputs(
-        out,
-        result,
-        plan,
-        line_map,
-        meta,
-        title=f"replay of {run.name}: real (blue) and virtual (red) paths",
-    )
+    with holding_interrupts():
+        summary = write_outputs(
+            out,
+            result,
+            plan,
+            line_map,
+            meta,
+            title=f"replay of {run.name}: real (blue) and virtual (red) paths",
+        )
     identical = {}
     for name in COMPARED:
         a, b = run / name, out / name
         identical[name] = a.exists() and b.exists() and a.read_bytes() == b.read_bytes()
     summary["identical"] = identical
-    write_text_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    with holding_interrupts():
+        write_text_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    if interrupted:
+        raise Interrupted(f"interrupted; wrote the replay so far to {out}", last_signal())
     return summary

@@ -38,8 +38,10 @@ def record_cmd(
     from freewalk.apps.record import RecordConfig, record
 
     stop = threading.Event()
+    received: list[int] = []
 
     def on_term(signum: int, frame: FrameType | None) -> None:
+        received.append(signum)
         stop.set()
 
     # Ctrl-C and SIGTERM end the loop between messages, so no write is cut in half
@@ -74,6 +76,8 @@ def record_cmd(
     print_summary("recording", rows)
     if result.stopped_by.startswith("device lost"):
         raise typer.Exit(1)
+    if received:  # the bag is closed and complete; the exit status says what ended it
+        raise typer.Exit(128 + received[0])
 
 
 def _main_thread() -> bool:

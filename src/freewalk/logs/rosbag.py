@@ -23,6 +23,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -177,19 +178,31 @@ MAX_ABS_IMU = 1e6  # m/s^2, rad/s or tesla: beyond this a value is corrupt, not 
 
 
 def _finite_imu(s: ImuSample) -> bool:
+    """A finite stamp; each vector finite and bounded, or all NaN ("not measured", as the
+    InterSense head tracker's accel and gyro), and at least one measured."""
     parts = [s.accel_m_s2, s.gyro_rad_s]
     parts += [p for p in (s.mag_t, s.quaternion) if p is not None]
-    v = np.concatenate(parts)
-    return bool(np.isfinite(s.t_s) and np.all(np.isfinite(v) & (np.abs(v) <= MAX_ABS_IMU)))
+    measured = 0
+    for v in parts:
+        if np.all(np.isnan(v)):
+            continue
+        if not np.all(np.isfinite(v) & (np.abs(v) <= MAX_ABS_IMU)):
+            return False
+        measured += 1
+    return bool(np.isfinite(s.t_s)) and measured > 0
 
 
 def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Iterator[BagItem]:
     """RawMsg -> BagItem, folding each MagneticField into the Imu of the same stamp.
 
-    A scan or IMU sample with a non-finite stamp, angle or reading (ranges aside: REP 117
-    gives inf and nan a meaning) is dropped and counted in ``counts["non_finite"]``.
+    With ``counts`` (the readers of one topic), a scan or IMU sample with a non-finite
+    stamp, angle or reading (ranges aside: REP 117 gives inf and nan a meaning) is dropped
+    and counted in ``counts["non_finite"]``.  Without (iter_bag, the replay), every message
+    is passed on as recorded: the session drops and counts corrupt samples itself, as it
+    did when they were recorded.
     """
     pending: dict[str, tuple[float, Any]] = {}  # imu topic -> (log time, Imu msg)
+    checked = counts is not None
     counts = {} if counts is None else counts
 
     def bad() -> None:
@@ -198,7 +211,7 @@ def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Ite
     def flush() -> Iterator[BagItem]:
         for topic, (_, msg) in pending.items():
             s = codec.msg_to_imu(msg)
-            if _finite_imu(s):
+            if not checked or _finite_imu(s):
                 yield topic, s.t_s, s
             else:
                 bad()
@@ -210,7 +223,7 @@ def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Ite
             held = pending.pop(imu_topic, None)
             if held is not None and held[1].header.stamp == msg.header.stamp:
                 s = codec.msg_to_imu(held[1], msg)
-                if _finite_imu(s):
+                if not checked or _finite_imu(s):
                     yield imu_topic, s.t_s, s
                 else:
                     bad()
@@ -222,7 +235,7 @@ def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Ite
             pending[topic] = (_log_ns, msg)
         elif msgtype == codec.SCAN_TYPE:
             scan = codec.msg_to_scan(msg)
-            if _finite_scan(scan):
+            if not checked or _finite_scan(scan):
                 yield topic, scan.t_s, scan
             else:
                 bad()
@@ -317,12 +330,29 @@ def read_bag_imu(path: str | Path, topic: str | None = None) -> ImuLog:
 # --------------------------------------------------------------------------- writing
 
 
-class BagWriter:
-    """A ROS 2 bag folder (MCAP) written as messages arrive, readable up to the last flush.
+@dataclass
+class _ClosedFile:
+    """One finished MCAP file of a split bag: its name, time span and message counts."""
 
-    Log times: ``log_time_s`` when given (the recorder passes the host receive time), else the
-    message's own stamp.  Use as a context manager; leaving the block (also by an exception or
-    Ctrl-C) closes the bag with everything written so far.
+    name: str
+    start_ns: int
+    end_ns: int
+    counts: dict[int, int]  # connection id -> messages
+
+
+class BagWriter:
+    """A ROS 2 bag folder (MCAP) written as messages arrive, split into closed files.
+
+    Every ``flush_interval_s`` (and at :meth:`flush`) the MCAP file being written is
+    finished -- summary, footer -- renamed ``<name>_<k>.mcap`` and listed in
+    metadata.yaml (rewritten atomically), and a new file is begun, as rosbag2's
+    ``--max-bag-duration`` does.  So at any moment the folder is a complete rosbag2 bag
+    of the closed files: after a SIGKILL, rosbags and every ROS tool read it as it is,
+    and only what came after the last split (at most ``flush_interval_s``) is lost.
+
+    Log times: ``log_time_s`` when given (the recorder passes the host receive time), else
+    the message's own stamp.  Use as a context manager; leaving the block (also by an
+    exception or Ctrl-C) closes the bag with everything written so far.
     """
 
     def __init__(
@@ -346,6 +376,8 @@ class BagWriter:
         self._w.open()
         self._conns: dict[tuple[str, str], Any] = {}
         self.counts: dict[str, int] = {}
+        self.files: list[_ClosedFile] = []
+        self._open = _ClosedFile("", 2**63 - 1, 0, {})  # what the open file holds
         self._last_flush = clock()
         self._closed = False
         self._write_metadata()
@@ -421,34 +453,85 @@ class BagWriter:
             conn = self._w.add_connection(topic, msgtype, typestore=self._ts)
             self._conns[(topic, msgtype)] = conn
         data = self._ts.serialize_cdr(msg, msgtype)
-        self._w.write(conn, max(0, codec.stamp_ns(log_time_s)), data)
+        t_ns = max(0, codec.stamp_ns(log_time_s))
+        self._w.write(conn, t_ns, data)
+        f = self._open
+        f.start_ns, f.end_ns = min(f.start_ns, t_ns), max(f.end_ns, t_ns)
+        f.counts[conn.id] = f.counts.get(conn.id, 0) + 1
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if self._clock() - self._last_flush >= self.flush_interval_s:
             self.flush()
 
     def flush(self) -> None:
-        """Make everything written so far durable: close the chunk, flush, rewrite metadata."""
-        storage = self._w.storage
-        if storage is None:
-            return
-        if storage.chunk.bio.tell():  # a chunk (with its message index) is complete on disk
-            storage.close_chunk()
-        storage.bio.flush()
-        os.fsync(storage.bio.fileno())
-        self._write_metadata()
+        """Make everything written so far durable: finish the open file and begin a new one."""
         self._last_flush = self._clock()
+        if self._w.storage is None or not self._open.counts:
+            return
+        self._finish_file()
+        from rosbags.rosbag2.enums import CompressionMode
+        from rosbags.rosbag2.storage_mcap import McapWriter
+
+        storage = McapWriter(self.path, CompressionMode.NONE)
+        for msgtype in dict.fromkeys(c.msgtype for c in self._w.connections):
+            storage.add_msgtype(next(c for c in self._w.connections if c.msgtype == msgtype))
+        for c in self._w.connections:
+            storage.add_connection(c, _qos_text(c))
+        self._w.storage = storage
+        self._write_metadata()
+
+    def _finish_file(self) -> None:
+        """Summary and footer on the open file, fsync, rename it to the next split name."""
+        storage = self._w.storage
+        storage.close(9, metadata_yaml(self._w, self.files))
+        fd = os.open(storage.path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        name = f"{self.path.name}_{len(self.files)}.mcap"
+        os.replace(storage.path, self.path / name)
+        self._open.name = name
+        self.files.append(self._open)
+        self._open = _ClosedFile("", 2**63 - 1, 0, {})
+        self._w.storage = None
 
     def _write_metadata(self) -> None:
         from freewalk.logs.atomic import write_text_atomic
 
-        write_text_atomic(self.path / "metadata.yaml", metadata_yaml(self._w))
+        write_text_atomic(self.path / "metadata.yaml", metadata_yaml(self._w, self.files))
 
     def close(self) -> None:
-        """Finish the MCAP file (summary, footer) and metadata.yaml; idempotent."""
+        """Finish the open file and metadata.yaml; idempotent."""
         if self._closed:
             return
         self._closed = True
-        self._w.close()
+        if self._w.storage is None:
+            return
+        if self._open.counts or not self.files:
+            self._finish_file()
+        else:  # nothing since the last split: drop the empty file
+            live = self._w.storage.path
+            self._w.storage.close(9, "")
+            live.unlink()
+            self._w.storage = None
+        self._write_metadata()
+
+
+def _qos_text(conn: Any) -> str:
+    """The offered_qos_profiles text rosbags' Writer gives a connection (format 9)."""
+    from io import StringIO
+
+    from rosbags.rosbag2.metadata import dump_qos_v9
+    from ruamel.yaml import YAML
+
+    dumped = dump_qos_v9(list(conn.ext.offered_qos_profiles))
+    if isinstance(dumped, str):
+        return dumped
+    out = StringIO()
+    yaml = YAML(typ="safe")
+    yaml.default_flow_style = False
+    yaml.dump(dumped, out)
+    return out.getvalue().strip()
 
 
 def write_ros1_bag(path: str | Path, items: Iterable[tuple[str, BagObject]]) -> Path:

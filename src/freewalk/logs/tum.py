@@ -47,7 +47,8 @@ def read_tum(path: str | Path) -> tuple[FloatArray, FloatArray, FloatArray]:
             raise FormatError(f"not a number ({exc})", path=p, line=lineno) from exc
         if not all(np.isfinite(vals)):
             raise FormatError("non-finite value", path=p, line=lineno)
-        norm = float(np.linalg.norm(vals[4:]))
+        with np.errstate(over="ignore"):
+            norm = float(np.linalg.norm(vals[4:]))
         if abs(norm - 1.0) > 1e-3:
             raise FormatError(f"quaternion norm {norm:.6g} is not 1", path=p, line=lineno)
         rows.append(vals)

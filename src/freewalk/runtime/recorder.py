@@ -190,13 +190,42 @@ def _write_record(writer: Any, kind: int, buf: memoryview) -> None:
 
 
 def writer_main(path: str) -> int:
-    """The writer subprocess: records from stdin into the bag at path, until EOF."""
+    """The writer subprocess: records from stdin into the bag at path, until EOF.
+
+    Ctrl-C and SIGTERM reach the whole process group; the writer ignores both and ends
+    when the session closes the pipe (after its last message), so it never stops mid-record
+    or prints a traceback of its own.  A SIGKILL leaves the bag's closed files readable.
+    """
+    import signal
+
     from freewalk.logs.rosbag import BagWriter
 
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
     with BagWriter(Path(path), flush_interval_s=1.0) as writer:
         for kind, buf in _records(sys.stdin.buffer):
             _write_record(writer, kind, buf)
     return 0
+
+
+def _spawn_ignoring_signals(argv: list[str]) -> subprocess.Popen[bytes]:
+    """Start the writer with SIGINT and SIGTERM ignored from its first instruction.
+
+    An ignored disposition survives exec and Python keeps it, so even a Ctrl-C while the
+    child is still importing cannot interrupt it; the parent's handlers are put back at once.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return subprocess.Popen(argv, stdin=subprocess.PIPE)
+    sigs = (signal.SIGINT, signal.SIGTERM)
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in sigs}
+    try:
+        return subprocess.Popen(argv, stdin=subprocess.PIPE)
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 class BagRecorderProcess:
@@ -214,9 +243,8 @@ class BagRecorderProcess:
             raise InputError("exists already; give a new output folder", path=self.path)
         self.tf_every = max(1, tf_every)
         self.truth = truth
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "freewalk.runtime.recorder", str(self.path)],
-            stdin=subprocess.PIPE,
+        self._proc = _spawn_ignoring_signals(
+            [sys.executable, "-m", "freewalk.runtime.recorder", str(self.path)]
         )
         self._buf = bytearray(pack_json(SESSION_TOPIC, 0.0, meta))
         self.lost = False

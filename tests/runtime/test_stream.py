@@ -148,3 +148,35 @@ def test_engine_conversions_map_forward_and_up() -> None:
     unreal = to_unreal(pose)
     assert unreal["location_cm"][1] == pytest.approx(-100.0 * pose.position_m[1])
     assert unreal["rotator_deg"]["yaw"] == pytest.approx(-np.degrees(yaw))
+
+
+def test_clients_beyond_the_limit_are_refused_and_counted() -> None:
+    from websockets.exceptions import ConnectionClosed
+
+    stream = PoseStream(StreamConfig(websocket=("127.0.0.1", 0), max_clients=2))
+    url = f"ws://127.0.0.1:{stream.websocket_port}"
+    clients = []
+    try:
+        for _ in range(2):
+            c = connect(url, open_timeout=5)
+            assert json.loads(c.recv(timeout=5))["hello"] is True
+            clients.append(c)
+        extra = connect(url, open_timeout=5)
+        with pytest.raises(ConnectionClosed) as closed:
+            extra.recv(timeout=5)
+        assert closed.value.rcvd is not None and closed.value.rcvd.code == 1013
+        _wait(lambda: stream.stats()["websocket_refused"] == 1)
+        stream.on_frame(make_pose(1))
+        for c in clients:  # the two served still get every pose
+            assert json.loads(c.recv(timeout=5))["frame"] == 1
+    finally:
+        for c in clients:
+            c.close()
+        stream.close()
+    stats = stream.stats()
+    assert stats["websocket_connections"] == 2 and stats["websocket_refused"] == 1
+
+
+def test_max_clients_must_be_positive() -> None:
+    with pytest.raises(ConfigError):
+        StreamConfig(max_clients=0)

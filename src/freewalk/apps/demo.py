@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -29,8 +30,8 @@ from freewalk.apps.interrupt import (
     run_until_interrupted,
 )
 from freewalk.core.pose import VirtualPose
-from freewalk.errors import ConfigError, InputError
-from freewalk.logs.atomic import write_text_atomic
+from freewalk.errors import ConfigError
+from freewalk.logs.atomic import claim_output_folder, write_text_atomic
 from freewalk.logs.mapfile import read_map, write_map
 from freewalk.logs.rooms import load_room, room_to_json
 from freewalk.mapping.linemap import LineMap
@@ -175,11 +176,13 @@ def run_demo(
     out_dir: str | Path,
     extra_sinks: list[SessionSink] | None = None,
     on_progress: ProgressFn | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
-    """Map the room, run the closed-loop session, write the run folder; returns the summary."""
-    out = Path(out_dir)
-    if (out / "session").exists():
-        raise InputError("holds a session already; give a new --out folder", path=out)
+    """Map the room, run the closed-loop session, write the run folder; returns the summary.
+
+    ``out_dir`` must be new or empty unless ``force`` (then its recording is replaced).
+    """
+    out = claim_output_folder(out_dir, force)
     plan = load_room(cfg.room)
     start = cfg.start_pose or (float(plan.center[0]), float(plan.center[1]), 0.0)
     if not plan.contains(start[:2])[0]:
@@ -198,6 +201,8 @@ def run_demo(
 
     line_map = build_room_map(plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed, map_progress)
     out.mkdir(parents=True, exist_ok=True)
+    if force and (out / "session").is_dir():
+        shutil.rmtree(out / "session")  # asked for: the old recording goes
     write_map(out / "map.json", line_map)
     line_map = read_map(out / "map.json")  # what a replay will read, to the last bit
     write_text_atomic(out / "room.json", room_to_json(plan) + "\n")

@@ -80,6 +80,7 @@ def run_live(
     minutes: float = 10.0,
     room: str | None = None,
     extra_sinks: list[Any] | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """A session on live devices (the ports of ``freewalk record``), written like a demo run.
 
@@ -88,7 +89,6 @@ def run_live(
     """
     import json
     import time
-    from pathlib import Path
 
     from freewalk.apps.demo import SESSION_SCHEMA, build_session
     from freewalk.apps.interrupt import (
@@ -98,17 +98,15 @@ def run_live(
         run_until_interrupted,
     )
     from freewalk.apps.record import RecordConfig, _open_sources
-    from freewalk.errors import ConfigError, InputError
-    from freewalk.logs.atomic import write_text_atomic
+    from freewalk.errors import ConfigError
+    from freewalk.logs.atomic import claim_output_folder, write_text_atomic
     from freewalk.logs.mapfile import read_map, write_map
     from freewalk.logs.rooms import load_room, room_to_json
     from freewalk.runtime.outputs import SessionRun, write_outputs
     from freewalk.runtime.recorder import BagRecorderProcess
     from freewalk.runtime.stream import RealtimePacer
 
-    out = Path(out_dir)
-    if (out / "session").exists():
-        raise InputError("holds a session already; give a new --out folder", path=out)
+    out = claim_output_folder(out_dir, force)
     if not (laser or foot_imu):
         raise ConfigError("a live session needs at least --foot-imu (and --laser to steer)")
     line_map = read_map(map_path)
@@ -138,6 +136,10 @@ def run_live(
     stream_of = {"laser": "laser", "foot_imu": "foot", "head_imu": "head"}
     source = DeviceSource({stream_of[s.name]: s.driver for s in sources})
     out.mkdir(parents=True, exist_ok=True)
+    if force and (out / "session").is_dir():
+        import shutil
+
+        shutil.rmtree(out / "session")  # asked for: the old recording goes
     write_map(out / "map.json", line_map)
     write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
     sinks: list[Any] = [

@@ -28,7 +28,7 @@ from freewalk.apps.interrupt import (
 from freewalk.core.messages import ImuSample, LaserScan
 from freewalk.core.pose import VirtualPose
 from freewalk.errors import FormatError, InputError
-from freewalk.logs.atomic import write_text_atomic
+from freewalk.logs.atomic import claim_output_folder, write_text_atomic
 from freewalk.logs.mapfile import read_map
 from freewalk.logs.rooms import room_from_json
 from freewalk.logs.rosbag import iter_bag
@@ -101,6 +101,7 @@ def replay(
     out_dir: str | Path | None = None,
     sinks: list[SessionSink] | None = None,
     on_progress: ProgressFn | None = None,
+    force: bool = False,
 ) -> dict[str, Any]:
     """Rerun RUN/session through the session loop; write RUN/replay (or out_dir).
 
@@ -108,7 +109,7 @@ def replay(
     file, whether it equals the original byte for byte.
     """
     run = Path(run_dir)
-    out = Path(out_dir) if out_dir is not None else run / "replay"
+    out = claim_output_folder(out_dir if out_dir is not None else run / "replay", force)
     meta, events, (truth_t, truth_poses) = read_session_bag(run / "session")
     line_map = read_map(run / str(meta.get("map", "map.json")))
     plan: FloorPlan | None = None

@@ -45,16 +45,20 @@ def _table(summary: dict[str, Any]) -> dict[str, Any]:
     return rows
 
 
-def _stream_sinks(osc: str | None, websocket: str | None, realtime: bool) -> list[Any]:
+def _stream_sinks(
+    osc: str | None, websocket: str | None, realtime: bool, max_clients: int | None = None
+) -> list[Any]:
     from freewalk.runtime.stream import PoseStream, RealtimePacer, StreamConfig, parse_endpoint
 
     sinks: list[Any] = []
     if osc or websocket:
+        limit = {} if max_clients is None else {"max_clients": max_clients}
         sinks.append(
             PoseStream(
                 StreamConfig(
                     osc=parse_endpoint(osc) if osc else None,
                     websocket=parse_endpoint(websocket) if websocket else None,
+                    **limit,
                 )
             )
         )
@@ -70,12 +74,13 @@ def _stream_sinks(osc: str | None, websocket: str | None, realtime: bool) -> lis
 def _free_folder(folder: Path) -> Path:
     """The default run folder, or the next free one (demo-0-2, ...) so make demo can rerun."""
     candidate, n = folder, 1
-    while (candidate / "session").exists():
+    while candidate.exists() and (not candidate.is_dir() or any(candidate.iterdir())):
         n += 1
         candidate = folder.with_name(f"{folder.name}-{n}")
     return candidate
 
 
+FORCE_HELP = "Write into a non-empty --out folder, replacing what is there."
 OSC_HELP = "Stream poses over OSC/UDP to HOST:PORT (e.g. 127.0.0.1:9000)."
 WS_HELP = "Serve poses over WebSocket on HOST:PORT (e.g. 127.0.0.1:8765)."
 
@@ -128,6 +133,7 @@ def demo_cmd(
             "in a window (needs a display; implies --realtime).",
         ),
     ] = False,
+    force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
 ) -> None:
     """A complete simulated session: map the room, walk N minutes, write the run folder."""
     from freewalk.apps.demo import DemoConfig, run_demo
@@ -165,7 +171,7 @@ def demo_cmd(
             )
         )
     with progress(f"demo: mapping {room}, then {minutes:g} min") as update:
-        summary = run_demo(cfg, folder, extra_sinks=sinks, on_progress=update)
+        summary = run_demo(cfg, folder, extra_sinks=sinks, on_progress=update, force=force)
     print_summary(f"freewalk demo ({folder})", _table(summary))
     console.print(
         f"wrote {folder}/ (session/, map.json, trajectory_*.tum, paths.png, summary.json)"
@@ -181,13 +187,18 @@ def replay_cmd(
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="Wall-clock pace.")] = False,
+    force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
 ) -> None:
     """Rerun a recorded session from its bag through the same loop; compare the outputs."""
     from freewalk.apps.replay import replay
 
     with progress(f"replay {run}") as update:
         summary = replay(
-            run, out, sinks=_stream_sinks(osc, websocket, realtime), on_progress=update
+            run,
+            out,
+            sinks=_stream_sinks(osc, websocket, realtime),
+            on_progress=update,
+            force=force,
         )
     print_summary(f"freewalk replay ({run})", _table(summary))
     if not all(summary["identical"].values()):
@@ -206,21 +217,27 @@ def stream_cmd(
     room: Annotated[str, typer.Option("--room", help="--demo: the room.")] = "court",
     out: Annotated[Path | None, typer.Option("--out", help="Where to write the outputs.")] = None,
     fast: Annotated[bool, typer.Option("--fast", help="Do not hold to the wall clock.")] = False,
+    force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
+    max_clients: Annotated[
+        int, typer.Option("--max-clients", help="WebSocket clients served at once (more: refused).")
+    ] = 16,
 ) -> None:
     """Stream VirtualPoses to a VR engine (OSC and/or WebSocket) at the display rate."""
     if (run is None) == (not demo):
         raise ConfigError("give a RUN folder or --demo (not both)")
-    sinks = _stream_sinks(osc, websocket, not fast)
+    sinks = _stream_sinks(osc, websocket, not fast, max_clients)
     if demo:
         from freewalk.apps.demo import DemoConfig, run_demo
 
-        folder = out if out is not None else Path("runs") / "stream-demo"
-        summary = run_demo(DemoConfig(room=room, minutes=minutes), folder, extra_sinks=sinks)
+        folder = out if out is not None else _free_folder(Path("runs") / "stream-demo")
+        summary = run_demo(
+            DemoConfig(room=room, minutes=minutes), folder, extra_sinks=sinks, force=force
+        )
     else:
         from freewalk.apps.replay import replay
 
         assert run is not None
-        summary = replay(run, out, sinks=sinks)
+        summary = replay(run, out, sinks=sinks, force=force)
     print_summary("freewalk stream", _table(summary) | summary.get("stream", {}))
 
 

@@ -12,7 +12,7 @@ import typer
 
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
-from freewalk.errors import ConfigError
+from freewalk.errors import ConfigError, InputError
 
 
 @app.command("record")
@@ -140,9 +140,19 @@ def emulate_cmd(
             "(freewalk.sim.gait's walking person).",
         ),
     ] = "simple",
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace an existing file or link at --link.")
+    ] = False,
 ) -> None:
     """Serve an emulated Hokuyo or MicroStrain on a pseudo-terminal until Ctrl-C."""
     from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
+
+    if link is not None and (link.exists() or link.is_symlink()) and not force:
+        raise InputError(
+            "exists already; the emulator's link would replace it and delete it on exit "
+            "(give a new --link path, or --force)",
+            path=link,
+        )
 
     faults = Faults(checksum_errors, truncations, garbage, seed)
     em: PtyDevice

@@ -63,3 +63,22 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return Path(path)
+
+
+def claim_output_folder(path: str | Path, force: bool = False) -> Path:
+    """A folder to write a run into: new, empty, or (only with ``force``) one to overwrite.
+
+    Never destroys a user's files unasked: an existing non-empty folder, or a file in the
+    way, is an InputError that says to give a new folder or ``--force``.
+    """
+    from freewalk.errors import InputError
+
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise InputError("is a file, not a folder; give a new output folder", path=p)
+    if p.is_dir() and any(p.iterdir()) and not force:
+        raise InputError(
+            "is not empty; give a new output folder, or --force to overwrite what is in it",
+            path=p,
+        )
+    return p

@@ -19,7 +19,9 @@ OSC, address ``/freewalk/pose``, 18 arguments per display frame::
 
 (type tags: i int32, d float64, f float32; t_s is the source clock in seconds.)
 
-WebSocket: the server listens on HOST:PORT; every client gets one text message
+WebSocket: the server listens on HOST:PORT and serves at most ``max_clients`` clients
+at once (16 by default; ``--max-clients``): one more is closed at once with code 1013
+("try again later") and counted (``websocket_refused``).  Every client gets one text message
 ``{"schema": "freewalk.stream/1", "hello": true, ...}`` and then one
 ``freewalk.virtual_pose/1`` JSON object (see pose.py) per frame.
 
@@ -75,6 +77,14 @@ class StreamConfig:
     osc: tuple[str, int] | None = None
     websocket: tuple[str, int] | None = None
     queue_size: int = 8  # poses; older ones are dropped (a VR engine wants the newest)
+    max_clients: int = 16  # WebSocket clients at once; one more is refused (1013) and counted
+
+    def __post_init__(self) -> None:
+        if self.max_clients < 1 or self.queue_size < 1:
+            raise ConfigError(
+                f"max_clients ({self.max_clients}) and queue_size ({self.queue_size}) "
+                "must be at least 1"
+            )
 
 
 def osc_arguments(pose: VirtualPose) -> list[tuple[Any, str]]:
@@ -149,9 +159,11 @@ class _OscSender:
 class _WebSocketServer:
     """A websockets server on its own asyncio loop thread, broadcasting poses as JSON."""
 
-    def __init__(self, host: str, port: int, queue_size: int) -> None:
+    def __init__(self, host: str, port: int, queue_size: int, max_clients: int = 16) -> None:
         self._server_mod = require("websockets.asyncio.server", "stream")
         self._queue_size = queue_size
+        self._max_clients = max_clients
+        self.refused = 0
         self._loop = asyncio.new_event_loop()
         self._clients: dict[Any, asyncio.Queue[str]] = {}
         self._stopped: asyncio.Event | None = None
@@ -188,6 +200,13 @@ class _WebSocketServer:
             await self._stopped.wait()
 
     async def _handler(self, websocket: Any) -> None:
+        if len(self._clients) >= self._max_clients:
+            self.refused += 1  # a client too many: "try again later", nothing queued for it
+            try:
+                await websocket.close(1013, f"at most {self._max_clients} clients")
+            except Exception:
+                pass
+            return
         queue: asyncio.Queue[str] = asyncio.Queue(maxsize=self._queue_size)
         self._clients[websocket] = queue
         self.connections += 1
@@ -264,7 +283,7 @@ class PoseStream:
         self._ws = (
             None
             if config.websocket is None
-            else _WebSocketServer(*config.websocket, config.queue_size)
+            else _WebSocketServer(*config.websocket, config.queue_size, config.max_clients)
         )
 
     @property
@@ -286,7 +305,7 @@ class PoseStream:
             self._ws.push(pose)
 
     def stats(self) -> dict[str, int]:
-        """Counts: sent, dropped (queue full), errors, client connections and disconnects."""
+        """Counts: sent, dropped (queue full), errors, client connections, disconnects, refused."""
         out: dict[str, int] = {}
         if self._osc is not None:
             out.update(
@@ -298,6 +317,7 @@ class PoseStream:
                 websocket_dropped=self._ws.dropped,
                 websocket_connections=self._ws.connections,
                 websocket_disconnects=self._ws.disconnects,
+                websocket_refused=self._ws.refused,
             )
         return out
 

@@ -198,14 +198,16 @@ class HokuyoDriver(ReconnectingStream[LaserScan]):
     # ------------------------------------------------------------------ streaming
     def poll(self, timeout_s: float = 0.0) -> list[LaserScan]:
         """The scans completed by whatever arrives within timeout_s (DeviceError on unplug)."""
-        self._buf += self.link.read(timeout_s)
+        buf = self._buf
+        buf += self.link.read(timeout_s)
         out: list[LaserScan] = []
-        while (i := self._buf.find(b"\n\n")) >= 0:
-            block = bytes(self._buf[:i])
-            del self._buf[: i + 2]
-            scan = self._parse_scan(block)
+        pos = 0
+        while (i := buf.find(b"\n\n", pos)) >= 0:  # one pass, one delete: linear
+            scan = self._parse_scan(bytes(buf[pos:i]))
+            pos = i + 2
             if scan is not None:
                 out.append(scan)
+        del buf[:pos]
         return out
 
     def _parse_scan(self, block: bytes) -> LaserScan | None:

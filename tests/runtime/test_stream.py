@@ -151,27 +151,26 @@ def test_engine_conversions_map_forward_and_up() -> None:
 
 
 def test_clients_beyond_the_limit_are_refused_and_counted() -> None:
+    from contextlib import ExitStack
+
     from websockets.exceptions import ConnectionClosed
 
     stream = PoseStream(StreamConfig(websocket=("127.0.0.1", 0), max_clients=2))
     url = f"ws://127.0.0.1:{stream.websocket_port}"
-    clients = []
     try:
-        for _ in range(2):
-            c = connect(url, open_timeout=5)
-            assert json.loads(c.recv(timeout=5))["hello"] is True
-            clients.append(c)
-        extra = connect(url, open_timeout=5)
-        with pytest.raises(ConnectionClosed) as closed:
-            extra.recv(timeout=5)
-        assert closed.value.rcvd is not None and closed.value.rcvd.code == 1013
-        _wait(lambda: stream.stats()["websocket_refused"] == 1)
-        stream.on_frame(make_pose(1))
-        for c in clients:  # the two served still get every pose
-            assert json.loads(c.recv(timeout=5))["frame"] == 1
+        with ExitStack() as stack:
+            clients = [stack.enter_context(connect(url, open_timeout=5)) for _ in range(2)]
+            for c in clients:
+                assert json.loads(c.recv(timeout=5))["hello"] is True
+            extra = stack.enter_context(connect(url, open_timeout=5))
+            with pytest.raises(ConnectionClosed) as closed:
+                extra.recv(timeout=5)
+            assert closed.value.rcvd is not None and closed.value.rcvd.code == 1013
+            _wait(lambda: stream.stats()["websocket_refused"] == 1)
+            stream.on_frame(make_pose(1))
+            for c in clients:  # the two served still get every pose
+                assert json.loads(c.recv(timeout=5))["frame"] == 1
     finally:
-        for c in clients:
-            c.close()
         stream.close()
     stats = stream.stats()
     assert stats["websocket_connections"] == 2 and stats["websocket_refused"] == 1

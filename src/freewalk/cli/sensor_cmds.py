@@ -90,7 +90,9 @@ def devices_cmd(
         list[str] | None,
         typer.Option("--port", help="Also probe this path (e.g. an emulator's pty)."),
     ] = None,
-    timeout: Annotated[float, typer.Option("--timeout", help="Seconds per probe.")] = 0.25,
+    timeout: Annotated[
+        float, typer.Option("--timeout", help="Seconds to wait for the first byte of a reply.")
+    ] = 0.5,
 ) -> None:
     """List the serial ports and what answers on each (Hokuyo SCIP 2.0, MicroStrain)."""
     from rich.table import Table

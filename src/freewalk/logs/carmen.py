@@ -49,6 +49,7 @@ log = get_logger(__name__)
 
 DEFAULT_MAX_RANGE_M = 50.0
 MAX_TIME_S = 1e11  # about the year 5138: a larger stamp is a corrupt field
+MAX_POSE = 1e6  # m (and rad): a corrected pose beyond 1000 km is a corrupt field
 
 
 def _lines(path: Path) -> Iterator[tuple[int, str]]:
@@ -284,10 +285,15 @@ def _ground_truth(
     t_s: np.ndarray, poses: list[list[float]], offset_m: float, path: Path, lines: list[int]
 ) -> tuple[Trajectory2D | None, str]:
     """The corrected poses as T_world_laser, or None (and why) when any is not finite."""
-    bad = [i for i, pose in enumerate(poses) if not all(math.isfinite(v) for v in pose[:3])]
+    bad = [
+        i
+        for i, pose in enumerate(poses)
+        if not all(math.isfinite(v) and abs(v) <= MAX_POSE for v in pose[:3])
+    ]
     if bad:
         why = (
             f"none: {len(bad)} of {len(poses)} corrected poses are not finite "
+            f"(or beyond {MAX_POSE:g} m) "
             f"(first at {path}:{lines[bad[0]]})"
         )
         log.warning("%s: %s; the log has no ground truth", path, why)

@@ -131,3 +131,15 @@ def test_sigkilled_record_keeps_all_but_the_last_second(tmp_path: Path) -> None:
     # log times are the host receive times: the newest kept is at most ~1 s before the kill
     lost_s = t_kill - max(imu_ns) / 1e9
     assert 0.0 <= lost_s < 1.0 + 0.75, lost_s
+
+
+def test_interrupted_simulate_reports_the_paths_walked() -> None:
+    from freewalk.apps.simulate import simulate
+
+    def progress(done: int, total: int) -> None:
+        if done == 2:
+            raise KeyboardInterrupt
+
+    rep = simulate("square-10", "none", paths=5, length_m=20.0, on_progress=progress).report
+    assert rep["interrupted"] is True and len(rep["runs"]) == 2
+    assert simulate("square-10", "none", paths=1, length_m=20.0).report["interrupted"] is False

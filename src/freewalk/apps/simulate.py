@@ -67,13 +67,19 @@ def simulate(
     walk = make_walker(walker)
     cfg = SimConfig(laser_beams=beams)
     results: list[RunResult] = []
-    for i in range(paths):
-        vp = make_path(path, length_m, seed=seed + i)
-        results.append(
-            simulate_run(plan, ctrl, vp, walker=walk, start=start, config=cfg, seed=seed + i)
-        )
-        if on_progress is not None:
-            on_progress(i + 1, paths)
+    interrupted = False
+    try:
+        for i in range(paths):
+            vp = make_path(path, length_m, seed=seed + i)
+            results.append(
+                simulate_run(plan, ctrl, vp, walker=walk, start=start, config=cfg, seed=seed + i)
+            )
+            if on_progress is not None:
+                on_progress(i + 1, paths)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: report the paths walked so far
+        if not results:
+            raise
+        interrupted = True
     runs = [dict(r.metrics, seed=seed + i) for i, r in enumerate(results)]
     report = {
         "room": plan.name,
@@ -87,5 +93,6 @@ def simulate(
         "seed": seed,
         "runs": runs,
         "summary": summarize(runs),
+        "interrupted": interrupted,
     }
     return SimulationReport(report=report, results=results)

@@ -88,3 +88,7 @@ def simulate_cmd(
             resets_xy=r.resets_xy,
         )
         typer.echo(f"wrote {plot}")
+    if rep.get("interrupted"):
+        from freewalk.apps.interrupt import Interrupted, last_signal
+
+        raise Interrupted(f"interrupted after {len(rep['runs'])} of {paths} paths", last_signal())

@@ -115,12 +115,20 @@ def replay(
     plan: FloorPlan | None = None
     if meta.get("room_plan") is not None:
         plan = room_from_json(json.dumps(meta["room_plan"]), source=f"{run}/session")
-    session = build_session(meta, plan, line_map, list(sinks or []))
+    try:
+        session = build_session(meta, plan, line_map, list(sinks or []))
+        duration_s = float(meta.get("minutes", 0.0)) * 60.0
+        total = int(duration_s * float(meta["display_rate_hz"])) + 1
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:  # edited or corrupt
+        raise FormatError(
+            f"the {SESSION_TOPIC} record lacks or garbles a setting ({type(exc).__name__}: "
+            f"{exc})",
+            path=run / "session",
+        ) from None
     source = RecordingSource(events)
-    duration_s = float(meta.get("minutes", 0.0)) * 60.0
     if events:
         duration_s = max(duration_s, events[-1][1].t_s)
-    total = int(duration_s * float(meta["display_rate_hz"])) + 1
+        total = int(duration_s * float(meta["display_rate_hz"])) + 1
 
     def on_frame(pose: VirtualPose) -> None:
         if on_progress is not None and pose.frame % 60 == 0:

@@ -143,3 +143,36 @@ def test_interrupted_simulate_reports_the_paths_walked() -> None:
     rep = simulate("square-10", "none", paths=5, length_m=20.0, on_progress=progress).report
     assert rep["interrupted"] is True and len(rep["runs"]) == 2
     assert simulate("square-10", "none", paths=1, length_m=20.0).report["interrupted"] is False
+
+
+class _InterruptAt:
+    """A session sink that raises KeyboardInterrupt at one frame, as Ctrl-C would there."""
+
+    def __init__(self, frame: int) -> None:
+        self.frame = frame
+
+    def on_events(self, events: object) -> None:
+        pass
+
+    def on_frame(self, pose: object) -> None:
+        if getattr(pose, "frame", -1) == self.frame:
+            raise KeyboardInterrupt
+
+    def close(self) -> None:
+        pass
+
+
+def test_interrupted_replay_writes_what_it_replayed(tmp_path: Path) -> None:
+    from freewalk.apps.demo import DemoConfig, run_demo
+    from freewalk.apps.interrupt import Interrupted
+    from freewalk.apps.replay import replay
+
+    run = tmp_path / "run"
+    run_demo(DemoConfig(room="square-10", minutes=0.1, mapping_length_m=15, seed=2), run)
+    with pytest.raises(Interrupted, match="wrote the replay so far"):
+        replay(run, sinks=[_InterruptAt(120)])
+    summary = json.loads((run / "replay" / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["frames"] == 120
+    with pytest.raises(Exception, match="not empty"):  # a second replay needs --force
+        replay(run)
+    assert replay(run, force=True)["interrupted"] is False

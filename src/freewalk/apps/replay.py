@@ -121,8 +121,7 @@ def replay(
         total = int(duration_s * float(meta["display_rate_hz"])) + 1
     except (KeyError, TypeError, ValueError, OverflowError) as exc:  # edited or corrupt
         raise FormatError(
-            f"the {SESSION_TOPIC} record lacks or garbles a setting ({type(exc).__name__}: "
-            f"{exc})",
+            f"the {SESSION_TOPIC} record lacks or garbles a setting ({type(exc).__name__}: {exc})",
             path=run / "session",
         ) from None
     source = RecordingSource(events)

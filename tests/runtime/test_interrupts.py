@@ -72,6 +72,10 @@ def test_interrupted_demo_writes_the_run_so_far(tmp_path: Path, sig: int, code: 
     assert not (out / "session" / "session.mcap").exists()
     topics = {t for t, _ in _rosbags_messages(out / "session")}
     assert {"/scan", "/imu/foot", "/imu/head", "/freewalk/virtual_pose"} <= topics
+    if sig == signal.SIGINT:  # the interrupted run replays bit for bit, as far as it went
+        from freewalk.apps.replay import replay
+
+        assert all(replay(out)["identical"].values())
 
 
 def test_sigkilled_demo_leaves_a_bag_rosbags_reads(tmp_path: Path) -> None:

@@ -96,6 +96,17 @@ def read_session_bag(
     return meta, events, (np.array(truth_t), np.array(truth).reshape(-1, 3))
 
 
+def _interrupted_at(run: Path, rate_hz: float) -> float | None:
+    """The session time of the last frame of an interrupted run (None: it ran to its end)."""
+    try:
+        summary = json.loads((run / "summary.json").read_text(encoding="utf-8"))
+        if summary.get("interrupted") is True and int(summary["frames"]) > 0:
+            return (int(summary["frames"]) - 1) / rate_hz
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    return None
+
+
 def replay(
     run_dir: str | Path,
     out_dir: str | Path | None = None,
@@ -127,7 +138,10 @@ def replay(
     source = RecordingSource(events)
     if events:
         duration_s = max(duration_s, events[-1][1].t_s)
-        total = int(duration_s * float(meta["display_rate_hz"])) + 1
+    stopped_s = _interrupted_at(run, float(meta["display_rate_hz"]))
+    if stopped_s is not None:  # the original was interrupted: replay as far as it went
+        duration_s = stopped_s
+    total = int(duration_s * float(meta["display_rate_hz"])) + 1
 
     def on_frame(pose: VirtualPose) -> None:
         if on_progress is not None and pose.frame % 60 == 0:

@@ -122,8 +122,8 @@ def checked_timeline(
     if dropped > MAX_DROPPED_SHARE * len(t_s):
         first = int(table.lines[int(np.flatnonzero(~keep)[0])])
         raise FormatError(
-            f"{dropped} of {len(t_s)} rows have NaN or out-of-range values, or repeated or "
-            "backward timestamps (first at this line)",
+            f"{dropped} of {len(t_s)} rows have NaN, out-of-range or flagged-invalid values, "
+            "or repeated or backward timestamps (first at this line)",
             path=path,
             line=first,
         )
@@ -154,3 +154,38 @@ def require_columns(header: list[str], names: list[str], path: Path) -> None:
     missing = [c for c in names if c not in header]
     if missing:
         raise FormatError(f"missing column(s) {', '.join(missing)}", path=path, line=1)
+
+
+RATE_BLOCK = 100  # samples per block when looking for a change of sample rate
+RATE_TOLERANCE = 0.2  # a block whose median step differs by more than this share is a change
+
+
+def check_rate(
+    t_s: FloatArray, lines: NDArray[np.int64] | None, path: Path, unit: str = "line"
+) -> None:
+    """One FormatError when the sample rate changes part-way through the file.
+
+    The median time step of each block of ``RATE_BLOCK`` samples is compared with
+    the whole file's median; a block off by more than ``RATE_TOLERANCE`` means the
+    device was switched to another rate mid-recording.  Every estimator's noise
+    model and window is set per rate, so such a file is refused (split it) rather
+    than tracked with the wrong settings.  Isolated gaps do not move a block's median.
+    """
+    if t_s.shape[0] < 2 * RATE_BLOCK:
+        return
+    dt = np.diff(t_s)
+    ref = float(np.median(dt))
+    nb = dt.shape[0] // RATE_BLOCK
+    med = np.median(dt[: nb * RATE_BLOCK].reshape(nb, RATE_BLOCK), axis=1)
+    off = np.flatnonzero(np.abs(med - ref) > RATE_TOLERANCE * ref)
+    if off.size:
+        b = int(off[0])
+        where = b * RATE_BLOCK
+        at = f" near sample {where}" if lines is None else ""
+        raise FormatError(
+            f"the sample rate changes from {1 / ref:.1f} Hz to {1 / med[b]:.1f} Hz{at}"
+            f"{' (this ' + unit + ')' if lines is not None else ''}; "
+            "split the recording where the rate changes",
+            path=path,
+            line=None if lines is None else int(lines[where]),
+        )

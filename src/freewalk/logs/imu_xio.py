@@ -25,6 +25,7 @@ import numpy as np
 
 from freewalk.core.messages import ImuSeries
 from freewalk.logs.imu_csv import (
+    check_rate,
     checked_timeline,
     count_saturated,
     read_table,
@@ -58,6 +59,7 @@ def read_xio(path: str | Path, topic: str | None = None) -> ImuLog:
     has_mag = all(c in table.header for c in MAG)
     mag = np.column_stack([table.column(c) for c in MAG]) if has_mag else None
     keep, counts, longest = checked_timeline(table, t, np.hstack([gyr, acc]), p)
+    check_rate(t[keep], table.lines[keep], p)
     t, gyr, acc = t[keep], gyr[keep], acc[keep]
     counts.update(
         saturated_accel=count_saturated(acc, ACCEL_RANGE_G),

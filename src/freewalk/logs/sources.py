@@ -57,6 +57,7 @@ IMU_FORMATS: dict[str, tuple[str, str]] = {
         "freewalk.logs.imu_sensorconnect:read_sensorconnect",
     ),
     "xio": ("freewalk.logs.imu_xio:sniff", "freewalk.logs.imu_xio:read_xio"),
+    "pyshoe": ("freewalk.logs.imu_pyshoe:sniff", "freewalk.logs.imu_pyshoe:read_pyshoe"),
 }
 IMU_BAG_READER = "freewalk.logs.rosbag:read_bag_imu"
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
@@ -113,7 +114,8 @@ def detect_imu_format(path: str | Path) -> str:
         if _resolve(sniff)(head):
             return name
     raise FormatError(
-        "unknown IMU file format (not SensorConnect CSV, xio CSV or a ROS bag); "
+        "unknown IMU file format (not SensorConnect CSV, xio CSV, a PyShoe .mat walk "
+        "or a ROS bag); "
         f"give --format one of {', '.join([*IMU_FORMATS, 'rosbag'])}",
         path=p,
     )

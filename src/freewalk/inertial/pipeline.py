@@ -36,12 +36,17 @@ from numpy.typing import NDArray
 from freewalk.core.messages import ImuSeries
 from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
+from freewalk.inertial.adaptive import AdaptiveConfig, detect_adaptive
 from freewalk.inertial.complementary import ComplementaryConfig, complementary_batch
+from freewalk.inertial.eskf import EskfConfig, eskf_navigate
 from freewalk.inertial.gait import GaitConfig, detect_stance, stance_intervals
 from freewalk.inertial.shoe import ShoeConfig, detect_zero_velocity
 from freewalk.inertial.strapdown import ZuptConfig, ZuptResult, zupt_navigate
 
-DETECTORS = ("zupt", "gait", "shoe")
+DETECTORS = ("zupt", "gait", "shoe", "adaptive")
+ESTIMATORS = ("strapdown", "eskf")
+# detectors followed by the speed-based second and third passes (recover, split)
+SPEED_PASSES = ("zupt", "adaptive")
 ZUPT_GAIT = GaitConfig(threshold_rad_s=1.0, min_stance_s=0.04, accel_tol_m_s2=2.0)
 # Indoors the magnetometer made the footprint error worse on every GX5 walk (2.7-5.3%
 # against 0.4-1.9% with gyro-only yaw, benchmarks/inertial.py), so the foot track
@@ -54,7 +59,10 @@ class FootTrackConfig:
     """One config for the whole foot pipeline (each part's defaults are documented there)."""
 
     detector: str = "zupt"
+    estimator: str = "strapdown"
     zupt_gait: GaitConfig = ZUPT_GAIT
+    adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
+    eskf: EskfConfig = field(default_factory=EskfConfig)
     gait: GaitConfig = field(default_factory=GaitConfig)
     shoe: ShoeConfig = field(default_factory=ShoeConfig)
     filter: ComplementaryConfig = FOOT_FILTER
@@ -93,6 +101,8 @@ def detect(imu: ImuSeries, config: FootTrackConfig) -> NDArray[np.bool_]:
         return detect_stance(imu, config.gait)
     if config.detector == "shoe":
         return detect_zero_velocity(imu, config.shoe)
+    if config.detector == "adaptive":
+        return detect_adaptive(imu, config.adaptive)
     raise ConfigError(
         f"unknown stance detector {config.detector!r}; choose one of {', '.join(DETECTORS)}"
     )
@@ -115,6 +125,13 @@ def heading_offset(z: ZuptResult, min_stride_m: float = 0.3) -> float:
 def _orient_and_navigate(
     imu: ImuSeries, stance: NDArray[np.bool_], config: FootTrackConfig
 ) -> tuple[FloatArray, ZuptResult]:
+    if config.estimator == "eskf":  # the filter estimates its own attitude
+        z = eskf_navigate(imu, stance, None, config.eskf)
+        return np.asarray(z.meta["q"], dtype=float), z
+    if config.estimator != "strapdown":
+        raise ConfigError(
+            f"unknown estimator {config.estimator!r}; choose one of {', '.join(ESTIMATORS)}"
+        )
     q = complementary_batch(imu, stance, config.filter)
     ok = np.all(np.isfinite(q), axis=1)
     if not np.any(ok):
@@ -187,13 +204,13 @@ def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> F
     stance = detect(imu, config)
     q, z = _orient_and_navigate(imu, stance, config)
     added = 0
-    if config.detector == "zupt" and config.recover_max_speed_m_s > 0:
+    if config.detector in SPEED_PASSES and config.recover_max_speed_m_s > 0:
         speed = np.linalg.norm(z.velocities_m_s, axis=1)
         stance, added = recover_stances(imu, stance, speed, config)
         if added:
             q, z = _orient_and_navigate(imu, stance, config)
     split = 0
-    if config.detector == "zupt" and config.split_swing_s > 0:
+    if config.detector in SPEED_PASSES and config.split_swing_s > 0:
         for _ in range(config.split_max_rounds):
             speed = np.linalg.norm(z.velocities_m_s, axis=1)
             stance, n_new = split_long_swings(imu, stance, speed, config)

@@ -127,17 +127,30 @@ def zupt_navigate(
     v = zupt_velocity(acc_w, t, stance, dt, config.dedrift)
     # 5. integrate to position, origin at the first sample
     p = _trapezoid_cumulative(v, dt)
+    return zupt_result(t, p, v, stance, q, g, {"n_gaps": n_gaps, "n_bad_samples": int(bad.sum())})
+
+
+def zupt_result(
+    t_s: FloatArray,
+    p: FloatArray,
+    v: FloatArray,
+    stance: BoolArray,
+    q: FloatArray,
+    gravity_m_s2: float,
+    meta: dict[str, object],
+) -> ZuptResult:
+    """A ZuptResult from a track: one footprint per stance, heading at mid-stance."""
     iv = stance_intervals(stance)
     mid = (iv[:, 0] + iv[:, 1] - 1) // 2 if len(iv) else np.zeros(0, dtype=np.int64)
     return ZuptResult(
-        t_s=t,
+        t_s=t_s,
         positions_m=p,
         velocities_m_s=v,
         stance=stance,
         stance_intervals=iv,
-        stride_t_s=t[iv[:, 0]] if len(iv) else np.zeros(0),
+        stride_t_s=t_s[iv[:, 0]] if len(iv) else np.zeros(0),
         stride_positions_m=p[iv[:, 0]] if len(iv) else np.zeros((0, 3)),
         stride_yaw_rad=q_to_euler(q[mid])[:, 2] if len(iv) else np.zeros(0),
-        gravity_m_s2=g,
-        meta={"n_gaps": n_gaps, "n_bad_samples": int(bad.sum())},
+        gravity_m_s2=gravity_m_s2,
+        meta=meta,
     )

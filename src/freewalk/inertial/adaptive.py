@@ -1,0 +1,185 @@
+"""A zero-velocity detector whose threshold follows the gait: one setting for walking and running.
+
+The SHOE/GLRT statistic T_k (Skog et al. 2010, ``shoe.py``) separates a still
+foot from a moving one by decades, but where the boundary lies moves with the
+gait: a running foot's short stance, full of heel-strike impacts, scores
+several decades higher than a walking foot's (on the PyShoe Vicon walks the
+per-walk best SHOE threshold spans 10^4.3 to 10^7.0).  So the threshold is set
+from the recent gait itself, on a log scale, by
+
+    L_k    = log10 T_k                                            (statistic)
+    lo_k   = min  L_j over the last ``window_s`` seconds           (stance floor)
+    hi_k   = max  L_j over the same window                         (swing energy)
+    thr_k  = clip(lo_k + alpha (hi_k - lo_k), floor, ceiling)      (adaptive threshold)
+    still_k = L_k < thr_k
+
+i.e. a fixed fraction ``alpha`` of the way from the quietest to the most
+energetic sample of the last strides.  When the foot has stood for a whole
+window (hi - lo small) the clip keeps everything under ``floor`` still and
+never accepts anything above ``ceiling``.  The windows trail the sample, so the
+rule is causal (the streaming and batch forms agree; the SHOE window's own
+W//2-sample centring is the only look-ahead).
+
+An optional accelerometer gate (``accel_tol_m_s2``) also requires
+| |a| - g | to be small, with g the median |a| of the samples the threshold
+calls still (on the GX5 walks the statistic dips mid-swing while the foot
+accelerates; see gait.py).
+
+Stride counting: a stance shorter than ``min_stance_s`` is dropped (a mid-swing
+lull) and a "swing" shorter than ``min_swing_s`` between two stances is closed
+(a flicker inside one stance, or a shuffle that does not move the foot), so
+turns, shuffles and stops neither add nor drop strides.
+
+All parameters that were chosen from data (``alpha``, ``window_s``, ``floor``,
+``ceiling``) are chosen in ``benchmarks/inertial.py`` by leave-one-out over the
+shared real walks; the defaults below are that benchmark's pick on all walks.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+from freewalk.core.messages import ImuSample, ImuSeries
+from freewalk.core.types import BoolArray, FloatArray
+from freewalk.errors import ConfigError
+from freewalk.inertial.gait import stance_intervals
+from freewalk.inertial.shoe import ShoeConfig, ShoeDetector, _statistic, shoe_statistic
+
+
+@dataclass(frozen=True)
+class AdaptiveConfig:
+    """The gait-adaptive SHOE threshold (see the module docstring for each symbol)."""
+
+    alpha: float = 0.5
+    window_s: float = 1.5
+    floor: float = 4.0  # log10 T: always still below this
+    ceiling: float = 6.5  # log10 T: never still above this
+    window_shoe_s: float = 0.025  # SHOE window (5 samples at 200 Hz)
+    min_stance_s: float = 0.02
+    min_swing_s: float = 0.08
+    accel_tol_m_s2: float | None = None  # also require | |a| - g | <= this (None: off)
+    shoe: ShoeConfig = field(default_factory=ShoeConfig)
+
+    def validated(self) -> AdaptiveConfig:
+        if not (0 < self.alpha < 1 and self.window_s > 0 and self.floor <= self.ceiling):
+            raise ConfigError(f"invalid adaptive detector parameters: {self}")
+        if self.min_stance_s < 0 or self.min_swing_s < 0 or self.window_shoe_s <= 0:
+            raise ConfigError(f"invalid adaptive detector durations: {self}")
+        return self
+
+
+def log_statistic(imu: ImuSeries, config: AdaptiveConfig) -> FloatArray:
+    """log10 of the SHOE statistic, with its window set in seconds for the series' rate."""
+    rate = imu.rate_hz if len(imu) > 1 and np.isfinite(imu.rate_hz) else 200.0
+    w = max(1, round(config.window_shoe_s * rate))
+    shoe = ShoeConfig(
+        window=w,
+        sigma_a_m_s2=config.shoe.sigma_a_m_s2,
+        sigma_w_rad_s=config.shoe.sigma_w_rad_s,
+        gamma=config.shoe.gamma,
+        gravity_m_s2=config.shoe.gravity_m_s2,
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lt = np.log10(shoe_statistic(imu, shoe))
+    return np.asarray(np.where(np.isfinite(lt), lt, np.inf), dtype=float)  # NaN: motion
+
+
+def adaptive_threshold(log_t: FloatArray, n_window: int, config: AdaptiveConfig) -> FloatArray:
+    """thr_k from the trailing min and max of log T over ``n_window`` samples."""
+    n = log_t.shape[0]
+    n_window = max(1, min(int(n_window), max(n, 1)))
+    finite = np.where(np.isfinite(log_t), log_t, config.ceiling + 10.0)
+    origin = (n_window - 1) // 2  # shift the centred filter so it only looks back
+    lo = minimum_filter1d(finite, n_window, mode="nearest", origin=origin)
+    hi = maximum_filter1d(finite, n_window, mode="nearest", origin=origin)
+    thr = lo + config.alpha * (hi - lo)
+    return np.asarray(np.clip(thr, config.floor, config.ceiling), dtype=float)
+
+
+def clean_phases(
+    stance: BoolArray, t_s: FloatArray, min_stance_s: float, min_swing_s: float
+) -> BoolArray:
+    """Close swings shorter than min_swing_s, then drop stances shorter than min_stance_s."""
+    out = np.asarray(stance, dtype=bool).copy()
+    iv = stance_intervals(out)
+    for (_, b), (a2, _) in itertools.pairwise(iv):
+        if t_s[a2] - t_s[b - 1] < min_swing_s:
+            out[b:a2] = True
+    for a, b in stance_intervals(out):
+        if t_s[b - 1] - t_s[a] < min_stance_s:
+            out[a:b] = False
+    return out
+
+
+def detect_adaptive(imu: ImuSeries, config: AdaptiveConfig = AdaptiveConfig()) -> BoolArray:
+    """Stance flags with the gait-adaptive threshold, then the stride-count clean-up."""
+    c = config.validated()
+    n = len(imu)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    lt = log_statistic(imu, c)
+    rate = imu.rate_hz if n > 1 and np.isfinite(imu.rate_hz) else 200.0
+    thr = adaptive_threshold(lt, round(c.window_s * rate), c)
+    still = lt < thr
+    if c.accel_tol_m_s2 is not None:  # the accelerometer gate of gait.py, same g
+        g = float(np.median(np.linalg.norm(imu.accel_m_s2[still], axis=1))) if still.any() else 9.81
+        with np.errstate(invalid="ignore"):
+            still &= np.abs(np.linalg.norm(imu.accel_m_s2, axis=1) - g) <= c.accel_tol_m_s2
+    t = np.maximum.accumulate(imu.t_s)
+    return clean_phases(still, t, c.min_stance_s, c.min_swing_s)
+
+
+class AdaptiveDetector:
+    """Streaming form of the adaptive threshold: ``update(sample) -> bool`` (the raw flag).
+
+    The SHOE statistic of the W most recent samples is the batch's centred statistic of
+    sample k - (W - 1 - (W - 1) // 2), so the flag returned at sample k is the batch's
+    ``log T < thr`` for that sample (a delay of W//2 samples, 10 ms at 200 Hz).  The
+    trailing min / max use monotonic deques (O(1) amortised).  The batch's stride clean-up
+    (``clean_phases``) needs the next samples and is not part of the streaming flag;
+    ``min_stance_s`` is applied causally here (a stance counts once it has lasted that long).
+    """
+
+    def __init__(self, rate_hz: float, config: AdaptiveConfig = AdaptiveConfig()) -> None:
+        c = config.validated()
+        self.config = c
+        w = max(1, round(c.window_shoe_s * rate_hz))
+        self._shoe = ShoeDetector(replace(c.shoe, window=w))
+        self._n = max(1, round(c.window_s * rate_hz))
+        self._lo: deque[tuple[int, float]] = deque()
+        self._hi: deque[tuple[int, float]] = deque()
+        self._k = 0
+        self._since = -1
+        self._dt = 1.0 / rate_hz
+
+    def update(self, sample: ImuSample) -> bool:
+        sh = self._shoe
+        sh._acc.append(np.asarray(sample.accel_m_s2, dtype=float))
+        sh._gyr.append(np.asarray(sample.gyro_rad_s, dtype=float))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_stat = float(_statistic(np.array(sh._acc).T, np.array(sh._gyr).T, sh.config))
+            lt = math.log10(t_stat) if t_stat > 0 and math.isfinite(t_stat) else math.inf
+        c = self.config
+        x = lt if math.isfinite(lt) else c.ceiling + 10.0
+        k = self._k
+        self._k += 1
+        for dq, worse in ((self._lo, lambda a, b: a >= b), (self._hi, lambda a, b: a <= b)):
+            while dq and worse(dq[-1][1], x):
+                dq.pop()
+            dq.append((k, x))
+            while dq[0][0] <= k - self._n:
+                dq.popleft()
+        lo, hi = self._lo[0][1], self._hi[0][1]
+        thr = min(max(lo + c.alpha * (hi - lo), c.floor), c.ceiling)
+        if not lt < thr:
+            self._since = -1
+            return False
+        if self._since < 0:
+            self._since = k
+        return (k - self._since) * self._dt >= c.min_stance_s

@@ -1,0 +1,310 @@
+"""The zero-velocity-aided error-state Kalman filter of OpenShoe / PyShoe, in our frames.
+
+References: J.-O. Nilsson, I. Skog, P. Händel, K. V. S. Hari, "Foot-mounted INS for
+everybody -- an open-source embedded implementation", IEEE/ION PLANS 2012 (OpenShoe);
+B. Wagstaff, V. Peretroukhin, J. Kelly, "Improving foot-mounted inertial navigation
+through real-time motion classification", IPIN 2017 (PyShoe, ``ins_tools/INS.py``);
+I. Skog, P. Händel, J.-O. Nilsson, J. Rantakokko, "Zero-velocity detection -- an
+algorithm evaluation", IEEE TBME 57(11), 2010 (the detectors feeding it).
+
+**Frames.**  Body FLU, navigation frame level ENU (z up), accelerometer = specific
+force (+g on the up axis at rest).  OpenShoe works in NED with the sensor's FRD
+axes; every equation below keeps its form, only gravity's sign moves (eq. 2).
+
+**Nominal state** x = (p, v, q, b_a, b_g), propagated with the bias-corrected
+measurements f = f_m - b_a, w = w_m - b_g:
+
+    q_k = q_{k-1} (x) exp(w dt / 2)                        (1) attitude, body -> ENU
+    a   = R(q_k) f - (0, 0, g)                             (2) world acceleration
+    v_k = v_{k-1} + a dt                                   (3)
+    p_k = p_{k-1} + v_{k-1} dt + a dt^2 / 2                (4)
+
+**Error state** dx = (dp, dv, dth, db_a, db_g) (15), with the attitude error in the
+world frame, R_true = (I + [dth]x) R.  Linearising (1)-(4) (Nilsson 2012, eq. 5):
+
+    d(dp)/dt  = dv
+    d(dv)/dt  = -[R f]x dth - R db_a - R n_a               (5)
+    d(dth)/dt = -R db_g - R n_g
+    d(db)/dt  = n_b   (random walks)
+
+discretised as Phi = I + F dt, and Q_d = diag(sigma_a^2 dt^2, sigma_g^2 dt^2,
+sigma_ba^2 dt, sigma_bg^2 dt) (the noise is isotropic, so R n R^T has the same
+covariance as n and needs no rotation).  P_k = Phi P Phi^T + Q_d.              (6)
+
+**Measurements.**  In stance (the detector's flag) the velocity is zero (ZUPT),
+z = 0 - v = H dx + n with H = [0 I 0 0 0] and sigma_zupt (OpenShoe: 0.01 m/s).
+Optionally (``zaru``) a still foot also turns at zero rate (zero-angular-rate
+update, ZARU): z = w_m - b_g with H = [0 0 0 0 I], only when |w_m - b_g| <
+``zaru_max_rad_s`` (a stance foot rolls heel to toe, which is not zero rate).
+The Kalman update K = P H^T (H P H^T + R)^-1, dx = K z, P = (I - K H) P  (7)
+is followed by injection: p += dp, v += dv, q = exp(dth) (x) q, b += db, and dx
+is reset to zero.  Yaw is unobservable from ZUPTs: it drifts with the gyro bias
+about z, as in every foot-INS without a heading aid.
+
+**Initialisation.**  Roll and pitch level the mean specific force of the first
+``init_s`` seconds (yaw 0; or q0 when given); g is that mean's norm unless
+``gravity_m_s2`` is set (it absorbs an accelerometer scale error, as in the
+strapdown).  Defaults: OpenShoe/PyShoe's process noise (0.5 m/s^2, 0.5 deg/s)
+and ZUPT noise (0.01 m/s); bias random walks are ours (small: biases are nearly
+constant over a walk).
+
+``ZuptEskf.step`` runs one sample (the streaming form); ``eskf_navigate`` runs a
+series and returns the same ``ZuptResult`` as the strapdown with per-swing de-drift
+(``strapdown.zupt_navigate``), so either can feed ``track`` and the runtime.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from freewalk.core.messages import ImuSeries
+from freewalk.core.types import BoolArray, FloatArray
+from freewalk.errors import ConfigError
+from freewalk.geometry.quaternion import q_from_euler
+from freewalk.inertial.strapdown import ZuptResult, zupt_result
+
+IV = slice(3, 6)  # velocity block of the error state
+IG = slice(12, 15)  # gyro-bias block
+
+
+@dataclass(frozen=True)
+class EskfConfig:
+    """Noise densities and switches of the ZUPT error-state filter (OpenShoe / PyShoe values)."""
+
+    sigma_acc_m_s2: float = 0.5  # process noise, PyShoe INS.py sigma_acc
+    sigma_gyro_rad_s: float = math.radians(0.5)  # PyShoe sigma_gyro
+    sigma_acc_bias_m_s3: float = 1e-4  # ours: random walk of the accelerometer bias
+    sigma_gyro_bias_rad_s2: float = 1e-5  # ours: random walk of the gyro bias
+    sigma_zupt_m_s: float = 0.01  # ZUPT measurement noise, OpenShoe sigma_vel
+    zaru: bool = False  # zero-angular-rate updates in stance
+    sigma_zaru_rad_s: float = math.radians(0.1)
+    zaru_max_rad_s: float = 0.05
+    init_p_m: float = 1e-5  # initial standard deviations (PyShoe init)
+    init_v_m_s: float = 1e-5
+    init_att_rad: float = math.radians(0.1)
+    init_acc_bias_m_s2: float = 0.05
+    init_gyro_bias_rad_s: float = math.radians(0.2)
+    gravity_m_s2: float | None = None  # None: |mean specific force| over init_s
+    init_s: float = 0.1
+    max_dt_s: float = 0.1  # longer steps are integrated as this long and counted
+
+    def validated(self) -> EskfConfig:
+        pos = [
+            self.sigma_acc_m_s2,
+            self.sigma_gyro_rad_s,
+            self.sigma_zupt_m_s,
+            self.sigma_zaru_rad_s,
+            self.init_s,
+            self.max_dt_s,
+        ]
+        if not all(x > 0 for x in pos) or self.sigma_acc_bias_m_s3 < 0:
+            raise ConfigError(f"EskfConfig noise levels and times must be > 0: {self}")
+        if self.gravity_m_s2 is not None and not 5.0 < self.gravity_m_s2 < 15.0:
+            raise ConfigError(f"gravity_m_s2 {self.gravity_m_s2} is not a plausible g")
+        return self
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    x, y, z = v.tolist()
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def _rotvec_quat(r: FloatArray) -> FloatArray:
+    """exp(r / 2) as a unit quaternion [w, x, y, z]."""
+    x, y, z = r.tolist()
+    a = math.sqrt(x * x + y * y + z * z)
+    if a < 1e-12:
+        return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z])
+    s = math.sin(0.5 * a) / a
+    return np.array([math.cos(0.5 * a), s * x, s * y, s * z])
+
+
+def _qmul(p: FloatArray, q: FloatArray) -> FloatArray:
+    pw, px, py, pz = p.tolist()
+    qw, qx, qy, qz = q.tolist()
+    return np.array(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ]
+    )
+
+
+def _rot(q: FloatArray) -> FloatArray:
+    w, x, y, z = q.tolist()
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def level_quaternion(accel_m_s2: FloatArray) -> FloatArray:
+    """Roll and pitch that put a (FLU) specific force on +z of ENU, yaw 0."""
+    ax, ay, az = (float(c) for c in accel_m_s2)
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    if not n > 0:
+        raise ConfigError("cannot level on a zero or NaN specific force")
+    pitch = math.asin(max(-1.0, min(1.0, -ax / n)))
+    roll = math.atan2(ay, az)
+    return np.asarray(q_from_euler(roll, pitch, 0.0), dtype=float)
+
+
+class ZuptEskf:
+    """Streaming ZUPT-aided ESKF: ``step(dt, f_m, w_m, stance)`` per sample (eq. 1-7)."""
+
+    def __init__(self, q0: FloatArray, gravity_m_s2: float, config: EskfConfig = EskfConfig()):
+        c = config.validated()
+        self.config = c
+        self.g = float(gravity_m_s2)
+        self.p = np.zeros(3)
+        self.v = np.zeros(3)
+        self.q = np.asarray(q0, dtype=float) / np.linalg.norm(q0)
+        self.b_a = np.zeros(3)
+        self.b_g = np.zeros(3)
+        d0 = [c.init_p_m] * 3 + [c.init_v_m_s] * 3 + [c.init_att_rad] * 3
+        d0 += [c.init_acc_bias_m_s2] * 3 + [c.init_gyro_bias_rad_s] * 3
+        self.P = np.diag(np.square(d0))
+        self._phi = np.eye(15)
+        self._r_zupt = c.sigma_zupt_m_s**2 * np.eye(3)
+        self._r_both = np.diag([c.sigma_zupt_m_s**2] * 3 + [c.sigma_zaru_rad_s**2] * 3)
+        self._both = np.r_[3:6, 12:15]
+        self._dt_q = -1.0
+        self._dt_phi = -1.0
+        self._qd = np.zeros(15)
+        self.n_updates = 0
+
+    def _process_noise(self, dt: float) -> FloatArray:
+        if dt != self._dt_q:  # the discrete Q only changes with dt (eq. 6)
+            c = self.config
+            self._qd = np.array(
+                [0.0] * 3
+                + [(c.sigma_acc_m_s2 * dt) ** 2] * 3
+                + [(c.sigma_gyro_rad_s * dt) ** 2] * 3
+                + [c.sigma_acc_bias_m_s3**2 * dt] * 3
+                + [c.sigma_gyro_bias_rad_s2**2 * dt] * 3
+            )
+            self._dt_q = dt
+        return self._qd
+
+    def step(self, dt: float, f_m: FloatArray, w_m: FloatArray, stance: bool) -> None:
+        """Propagate one sample (eq. 1-6), then update when the foot is in stance (eq. 7)."""
+        f = f_m - self.b_a
+        w = w_m - self.b_g
+        # (1) attitude, (2) world acceleration, (3)-(4) velocity and position
+        self.q = _qmul(self.q, _rotvec_quat(w * dt))
+        R = _rot(self.q)
+        a = R @ f
+        fw = a.copy()
+        a[2] -= self.g
+        self.p += self.v * dt + 0.5 * dt * dt * a
+        self.v += a * dt
+        # (5)-(6) error-state covariance
+        phi = self._phi
+        if dt != self._dt_phi:
+            phi[0:3, 3:6] = dt * np.eye(3)
+            self._dt_phi = dt
+        phi[3:6, 6:9] = _skew(-dt * fw)
+        mdr = -dt * R
+        phi[3:6, 9:12] = mdr
+        phi[6:9, 12:15] = mdr
+        P = phi @ self.P @ phi.T
+        P.ravel()[::16] += self._process_noise(dt)  # the diagonal of a C-contiguous 15x15
+        self.P = P
+        if stance:
+            self._update(w)
+
+    def _update(self, w: FloatArray) -> None:
+        """(7): ZUPT (and ZARU when enabled and the foot is not turning), then inject."""
+        c = self.config
+        P = self.P
+        if c.zaru and float(w @ w) < c.zaru_max_rad_s**2:
+            idx = self._both
+            z = np.concatenate([-self.v, w])
+            PHt = P[:, idx]
+            S = PHt[idx] + self._r_both
+        else:  # H = [0 I 0 0 0]: the velocity columns of P
+            z = -self.v
+            PHt = P[:, 3:6]
+            S = PHt[3:6] + self._r_zupt
+        K = PHt @ np.linalg.inv(S)
+        dx = K @ z
+        P = P - K @ PHt.T
+        self.P = 0.5 * (P + P.T)
+        self.p += dx[0:3]
+        self.v += dx[3:6]
+        self.q = _qmul(_rotvec_quat(dx[6:9]), self.q)
+        self.q /= math.sqrt(float(self.q @ self.q))
+        self.b_a += dx[9:12]
+        self.b_g += dx[12:15]
+        self.n_updates += 1
+
+
+def initial_state(
+    imu: ImuSeries, config: EskfConfig, q0: FloatArray | None = None
+) -> tuple[FloatArray, float]:
+    """q0 (levelled on the first init_s seconds unless given) and g."""
+    t = imu.t_s
+    head = imu.accel_m_s2[t - t[0] <= config.init_s]
+    head = head[np.all(np.isfinite(head), axis=1)]
+    if not head.shape[0]:
+        raise ConfigError("no finite accelerometer sample in the first init_s to level on")
+    mean = head.mean(axis=0)
+    g = config.gravity_m_s2 or float(np.linalg.norm(mean))
+    q = level_quaternion(mean) if q0 is None else np.asarray(q0, dtype=float)
+    return q, g
+
+
+def eskf_navigate(
+    imu: ImuSeries,
+    stance: BoolArray,
+    q: FloatArray | None = None,
+    config: EskfConfig = EskfConfig(),
+) -> ZuptResult:
+    """Run the filter over a series; the same result type as ``strapdown.zupt_navigate``.
+
+    ``q`` (N, 4), when given, only sets the initial attitude (its first row): the
+    filter estimates its own.  The estimated attitude is in ``meta['q']`` and the
+    final biases in ``meta['acc_bias_m_s2']`` / ``meta['gyro_bias_rad_s']``.
+    """
+    c = config.validated()
+    n = len(imu)
+    stance = np.asarray(stance, dtype=bool)
+    if stance.shape != (n,):
+        raise ValueError(f"stance {stance.shape} must match {n} samples")
+    if n < 2:
+        raise ConfigError(f"need at least 2 IMU samples, got {n}")
+    q0, g = initial_state(imu, c, None if q is None else q[0])
+    kf = ZuptEskf(q0, g, c)
+    t = np.maximum.accumulate(imu.t_s)
+    dt = np.diff(t)
+    n_gaps = int(np.sum(dt > c.max_dt_s))
+    dt = np.minimum(dt, c.max_dt_s)
+    acc, gyr = imu.accel_m_s2, imu.gyro_rad_s
+    finite = np.all(np.isfinite(acc), axis=1) & np.all(np.isfinite(gyr), axis=1)
+    P = np.zeros((n, 3))
+    V = np.zeros((n, 3))
+    Q = np.zeros((n, 4))
+    Q[0] = kf.q
+    for k in range(1, n):
+        if finite[k]:
+            kf.step(float(dt[k - 1]), acc[k], gyr[k], bool(stance[k]))
+        else:  # a bad sample: hold the state, keep the clock
+            kf.p += kf.v * dt[k - 1]
+        P[k], V[k], Q[k] = kf.p, kf.v, kf.q
+    meta: dict[str, object] = {
+        "n_gaps": n_gaps,
+        "n_bad_samples": int((~finite).sum()),
+        "q": Q,
+        "acc_bias_m_s2": kf.b_a.copy(),
+        "gyro_bias_rad_s": kf.b_g.copy(),
+        "n_updates": kf.n_updates,
+    }
+    return zupt_result(t, P, V, stance, Q, g, meta)

@@ -45,6 +45,7 @@ def test_track_sensorconnect_reports_footprint_error(shared_data: Path) -> None:
     [
         (["--format", "nope"], "unknown IMU format"),
         (["--detector", "nope"], "--detector must be one of"),
+        (["--estimator", "nope"], "--estimator must be one of"),
         ([], "unknown IMU file format"),
     ],
 )
@@ -84,3 +85,42 @@ def test_track_reads_a_ros2_bag(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     found = re.search(r"\bstrides\W+(\d+)", res.output)
     assert found is not None and int(found.group(1)) == len(walk.steps)
+
+
+def test_track_pyshoe_walk_reports_the_mocap_error(shared_data: Path) -> None:
+    path = shared_data / "imu/pyshoe-vicon/2017-11-22-11-52-02.mat"
+    for est in ("eskf", "strapdown"):
+        res = CliRunner().invoke(app, ["track", str(path), "--estimator", est])
+        assert res.exit_code == 0, res.output
+        assert "truth_error_armse_2d_m" in res.output and "authors_best_armse_2d_m" in res.output
+        m = re.search(r"truth_error_armse_2d_m\W+([0-9.]+)", res.output)
+        assert m is not None and float(m.group(1)) < 0.3  # a 16 m walk: not a wrong trajectory
+
+
+def test_standing_only_walk_says_so(tmp_path: Path) -> None:
+    import numpy as np
+    import scipy.io
+
+    n = 2000
+    rng = np.random.default_rng(0)
+    imu = np.tile([0.0, 0.0, -9.81, 0.0, 0.0, 0.0], (n, 1)) + rng.normal(0, 1e-3, (n, 6))
+    p = tmp_path / "still.mat"
+    scipy.io.savemat(p, {"imu": imu, "ts": (np.arange(n) * 0.005)[None], "gt": np.zeros((n, 3))})
+    res = CliRunner().invoke(app, ["track", str(p)])
+    assert res.exit_code == 0, res.output
+    assert "no stride detected" in res.output
+    m = re.search(r"truth_error_mean_m\W+([0-9.e-]+)", res.output)
+    assert m is not None and float(m.group(1)) < 0.05
+
+
+def test_rate_change_is_one_line_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    head = "Time," + ",".join(f"d:scaled{q}{a}" for q in ("Accel", "Gyro") for a in "XYZ")
+    rows = [f"{i * 0.005:.4f},0,0,-1,0,0,0" for i in range(300)]
+    rows += [f"{1.5 + i * 0.02:.4f},0,0,-1,0,0,0" for i in range(300)]
+    bad = tmp_path / "rate.csv"
+    bad.write_text("\n".join([head, *rows]) + "\n")
+    with pytest.raises(SystemExit) as info:
+        main(["track", str(bad)])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sample rate changes" in err[0]

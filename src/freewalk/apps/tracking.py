@@ -4,7 +4,10 @@
 loads the file (format from the header unless given), runs
 :func:`freewalk.inertial.pipeline.track_foot`, and evaluates against whatever
 ground truth the file has (SensorConnect footprints; loop closure when the
-caller says the walk is a loop).  The trajectory has one pose per detected
+caller says the walk is a loop; the motion-capture position at every sample
+for a PyShoe walk, after aligning the start point and initial heading).  A walk
+in which no stride is detected says so in the summary (``note``) rather than
+reporting a zero-length track as a result.  The trajectory has one pose per detected
 stance in the level ``odom`` frame whose origin is the first footprint; its
 heading is the direction the foot travels (foot yaw + the measured mounting
 offset).  Output files are written atomically.
@@ -18,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.inertial.evaluation import truth_error
 from freewalk.inertial.pipeline import (
     FootTrack,
     FootTrackConfig,
@@ -40,6 +44,7 @@ class TrackReport:
     summary: dict[str, object] = field(default_factory=dict)
     footprints: dict[str, float | int] | None = None
     loop: dict[str, float] | None = None
+    truth: dict[str, float] | None = None
 
 
 def trajectory_of(track: FootTrack) -> Trajectory2D:
@@ -70,7 +75,10 @@ def track_log(
         "duration_s": float(imu.t_s[-1] - imu.t_s[0]),
         "rate_hz": imu.rate_hz,
         "detector": config.detector,
-        "magnetometer": bool(config.filter.use_mag and imu.mag_t is not None),
+        "estimator": config.estimator,
+        "magnetometer": bool(
+            config.estimator == "strapdown" and config.filter.use_mag and imu.mag_t is not None
+        ),
         "strides": tr.zupt.n_strides,
         "distance_m": tr.zupt.distance_m,
         "start_to_end_m": float(np.linalg.norm(tr.zupt.positions_m[-1, :2])),
@@ -84,6 +92,9 @@ def track_log(
             "non_monotonic",
             "nan_rows",
             "gaps",
+            "invalid_samples",
+            "invalid_orientation",
+            "truth_nan_rows",
             "saturated_accel",
             "saturated_gyro",
         ):
@@ -102,13 +113,28 @@ def track_log(
                 "footprint_error_pct": fp["mean_error_pct"],
             }
         )
+    if tr.zupt.n_strides == 0:
+        summary["note"] = "no stride detected: the foot never left stance (a standing-only walk?)"
+    gt = None
+    if "truth_positions_m" in log.meta:
+        gt = truth_error(tr.zupt.positions_m, np.asarray(log.meta["truth_positions_m"]))
+        summary.update(
+            {
+                "truth_path_m": gt["path_length_truth_m"],
+                "truth_error_armse_2d_m": gt["armse_2d_m"],
+                "truth_error_mean_m": gt["mean_error_m"],
+                "truth_error_pct": gt["mean_error_pct"],
+            }
+        )
+        if "authors_best_error_m" in log.meta:
+            summary["authors_best_armse_2d_m"] = log.meta["authors_best_error_m"]
     lp = None
     if loop:
         lp = loop_closure_error(tr)
         summary.update(
             {"loop_closure_m": lp["end_to_start_m"], "loop_closure_pct": lp["error_pct"]}
         )
-    return TrackReport(log, tr, trajectory_of(tr), summary, fp, lp)
+    return TrackReport(log, tr, trajectory_of(tr), summary, fp, lp, gt)
 
 
 def track_file(

@@ -11,7 +11,7 @@ import typer
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary
 from freewalk.errors import ConfigError
-from freewalk.inertial.pipeline import DETECTORS, FootTrackConfig
+from freewalk.inertial.pipeline import DETECTORS, ESTIMATORS, FootTrackConfig
 
 
 @app.command("track")
@@ -19,13 +19,15 @@ def track(
     imufile: Annotated[
         Path,
         typer.Argument(
-            help="Foot-IMU recording (SensorConnect CSV, xio CSV, ROS bag); .gz is fine."
+            help="Foot-IMU recording (SensorConnect CSV, xio CSV, PyShoe .mat, ROS bag); "
+            ".gz is fine."
         ),
     ],
     fmt: Annotated[
         str | None,
         typer.Option(
-            "--format", help="sensorconnect | xio | rosbag (default: detected from the header)."
+            "--format",
+            help="sensorconnect | xio | pyshoe | rosbag (default: detected from the header).",
         ),
     ] = None,
     imu_topic: Annotated[
@@ -39,9 +41,18 @@ def track(
         str,
         typer.Option(
             "--detector",
-            help="Stance detector: zupt (gait rule + accel gate), gait (|w_xy| > 1 rad/s), shoe.",
+            help="Stance detector: adaptive (gait-adaptive SHOE), zupt (gait rule + accel "
+            "gate), gait (|w_xy| > 1 rad/s), shoe.",
         ),
-    ] = "zupt",
+    ] = FootTrackConfig.detector,
+    estimator: Annotated[
+        str,
+        typer.Option(
+            "--estimator",
+            help="eskf (OpenShoe/PyShoe error-state Kalman filter) or strapdown "
+            "(complementary filter + ZUPT with per-swing de-drift).",
+        ),
+    ] = FootTrackConfig.estimator,
     use_mag: Annotated[
         bool,
         typer.Option("--mag/--no-mag", help="Let the magnetometer set yaw (off: gyro-only yaw)."),
@@ -56,7 +67,9 @@ def track(
 
     if detector not in DETECTORS:
         raise ConfigError(f"--detector must be one of {', '.join(DETECTORS)}, got {detector!r}")
-    base = FootTrackConfig(detector=detector)
+    if estimator not in ESTIMATORS:
+        raise ConfigError(f"--estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
+    base = FootTrackConfig(detector=detector, estimator=estimator)
     config = replace(base, filter=replace(base.filter, use_mag=use_mag))
     report = track_file(imufile, fmt, imu_topic, config, loop)
     print_summary(f"track {imufile.name}", report.summary)

@@ -23,10 +23,15 @@ from freewalk.logs.sources import load_imu_log
 from .test_strapdown import strides
 
 
-@pytest.mark.parametrize(("walk", "max_pct"), [(31, 1.0), (35, 3.0)])
-def test_real_walks_find_every_stride(shared_data: Path, walk: int, max_pct: float) -> None:
+@pytest.mark.parametrize(
+    ("walk", "detector", "max_pct"),
+    [(31, "zupt", 1.0), (35, "zupt", 3.0), (35, "adaptive", 2.0), (34, "adaptive", 1.0)],
+)
+def test_real_walks_find_every_stride(
+    shared_data: Path, walk: int, detector: str, max_pct: float
+) -> None:
     log = load_imu_log(shared_data / f"imu/gait-driven/SensorConnectData_{walk}.csv.gz")
-    tr = track_foot(log.imu)
+    tr = track_foot(log.imu, FootTrackConfig(detector=detector))
     e = footprint_error(
         tr, np.asarray(log.meta["footprints_m"]), np.asarray(log.meta["footprint_strides"])
     )

@@ -30,9 +30,11 @@ lull) and a "swing" shorter than ``min_swing_s`` between two stances is closed
 (a flicker inside one stance, or a shuffle that does not move the foot), so
 turns, shuffles and stops neither add nor drop strides.
 
-All parameters that were chosen from data (``alpha``, ``window_s``, ``floor``,
-``ceiling``) are chosen in ``benchmarks/inertial.py`` by leave-one-out over the
-shared real walks; the defaults below are that benchmark's pick on all walks.
+``alpha``, ``floor`` and ``min_stance_s`` are chosen in ``benchmarks/inertial.py``
+by leave-one-out over the shared real walks; the defaults below are that
+benchmark's in-sample pick on all walks (0.2, 4.0, 40 ms; its out-of-sample
+figures are the ones to quote).  ``window_s`` (1.5 s: about one stride at a slow
+walk), ``ceiling`` and ``min_swing_s`` were set by hand, not tuned.
 """
 
 from __future__ import annotations
@@ -56,12 +58,12 @@ from freewalk.inertial.shoe import ShoeConfig, ShoeDetector, _statistic, shoe_st
 class AdaptiveConfig:
     """The gait-adaptive SHOE threshold (see the module docstring for each symbol)."""
 
-    alpha: float = 0.5
+    alpha: float = 0.2
     window_s: float = 1.5
     floor: float = 4.0  # log10 T: always still below this
     ceiling: float = 6.5  # log10 T: never still above this
     window_shoe_s: float = 0.025  # SHOE window (5 samples at 200 Hz)
-    min_stance_s: float = 0.02
+    min_stance_s: float = 0.04
     min_swing_s: float = 0.08
     accel_tol_m_s2: float | None = None  # also require | |a| - g | <= this (None: off)
     shoe: ShoeConfig = field(default_factory=ShoeConfig)

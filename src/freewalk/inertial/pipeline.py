@@ -8,7 +8,9 @@ numbers (``footprint_error``) or a walk that ends where it started
 
 Detector choices (``FootTrackConfig.detector``):
 
-* ``"zupt"`` (default): eq. 5.2's |omega_xy| < 1.0 rad/s plus a 40 ms minimum
+* ``"adaptive"`` (default): the SHOE statistic under a threshold that follows the
+  gait (``adaptive.py``), then the second and third passes below;
+* ``"zupt"``: eq. 5.2's |omega_xy| < 1.0 rad/s plus a 40 ms minimum
   stance and the accelerometer gate | |a| - g | <= 2 m/s^2 (``ZUPT_GAIT``); chosen on
   the real GX5 walks, where the bare rule fires mid-swing (see gait.py).  A second
   pass then recovers short stances the gate refused (fast walking: impacts keep
@@ -23,6 +25,12 @@ Detector choices (``FootTrackConfig.detector``):
   (there is no held-out set): treat them as tuned;
 * ``"gait"``: the dissertation's rule as configured in ``gait`` (what locomotion uses);
 * ``"shoe"``: the SHOE GLRT detector (Skog 2010).
+
+Estimator choices (``FootTrackConfig.estimator``): ``"strapdown"`` (default: the
+complementary filter, then ZUPT strapdown with per-swing de-drift, ``strapdown.py``)
+or ``"eskf"`` (the OpenShoe/PyShoe error-state Kalman filter, ``eskf.py``, which
+estimates its own attitude).  The defaults are the pair with the best
+out-of-sample score over all shared real walks in ``benchmarks/inertial.py``.
 """
 
 from __future__ import annotations
@@ -58,7 +66,8 @@ FOOT_FILTER = ComplementaryConfig(use_mag=False)
 class FootTrackConfig:
     """One config for the whole foot pipeline (each part's defaults are documented there)."""
 
-    detector: str = "zupt"
+    # the default pair is the best out-of-sample (leave-one-out) in benchmarks/inertial.py
+    detector: str = "adaptive"
     estimator: str = "strapdown"
     zupt_gait: GaitConfig = ZUPT_GAIT
     adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)

@@ -11,13 +11,20 @@ Prints tables and writes benchmarks/results/inertial.json (atomically).
    convention their code expects: Madgwick/Mahony z-up specific force (checked on a static
    case), FQA NED/FRD (its docstring), and their quaternions are converted back.
 2. Dead reckoning: error as % of distance on synthetic walks (footprints from the
-   simulator's step truth) and on every real recording in ../shared/data/imu/ (footprint
-   error vs the measured footprints; loop-closure error for the xio loop), per detector.
-3. Locomotion fidelity: benchmarks/locomotion_fidelity.py's run(quick) (helper I2).
-4. Time per sample: the streaming API (median us per sample, filter + gait detector) and the
-   batch pipeline on a 10-minute 200 Hz recording (a real walk tiled to 10 minutes).
+   simulator's step truth).
+3. Every estimator (strapdown + de-drift, ESKF) x detector (gait, zupt, shoe, adaptive) on
+   every shared real walk -- SensorConnect footprints, the 42 PyShoe Vicon walks (the
+   authors' per-walk best side by side), the xio loop -- with leave-one-out for every
+   setting chosen from data, in-sample and out-of-sample side by side
+   (benchmarks/inertial_real.py).
+4. The locomotion mapping (freewalk.locomotion, foot only) on the motion-capture walks:
+   the virtual body's path against the true path (position and heading).
+5. Locomotion fidelity: benchmarks/locomotion_fidelity.py's run(quick) (helper I2).
+6. Time per sample: the streaming forms (median us per sample: complementary filter + gait
+   detector; adaptive detector + ESKF step) and the batch pipeline on a 10-minute 200 Hz
+   recording (a real walk tiled to 10 minutes).
 
-Usage: .venv/bin/python benchmarks/inertial.py [--quick]
+Usage: .venv/bin/python benchmarks/inertial.py [--quick]   (--quick writes inertial_quick.json)
 """
 
 from __future__ import annotations
@@ -51,15 +58,17 @@ from freewalk.inertial.gait import GaitPhaseDetector, detect_stance  # noqa: E40
 from freewalk.inertial.pipeline import (  # noqa: E402
     FootTrackConfig,
     footprint_error,
-    loop_closure_error,
     track_foot,
 )
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.logs.imu_sensorconnect import Q_ENU_NED, Q_FRD_FLU  # noqa: E402
 from freewalk.logs.sources import load_imu_log  # noqa: E402
+from inertial_real import load_walks, locomotion_on_mocap  # noqa: E402
+from inertial_real import run as run_real  # noqa: E402
 
 DATA = REPO.parent / "shared" / "data" / "imu"
 OUT = REPO / "benchmarks" / "results" / "inertial.json"
+OUT_QUICK = REPO / "benchmarks" / "results" / "inertial_quick.json"
 
 
 # ---------------------------------------------------------------- orientation
@@ -163,48 +172,6 @@ def synthetic_dr(quick: bool) -> list[dict[str, Any]]:
     return rows
 
 
-def real_dr(quick: bool) -> list[dict[str, Any]]:
-    rows: list[dict[str, Any]] = []
-    files = sorted(DATA.glob("*/*.csv.gz"))
-    configs: list[tuple[str, FootTrackConfig]] = [("zupt, no mag", FootTrackConfig())]
-    if not quick:
-        base = FootTrackConfig()
-        configs += [
-            ("gait 1.0 rad/s, no mag", replace(base, detector="gait")),
-            ("shoe, no mag", replace(base, detector="shoe")),
-            ("zupt, mag", replace(base, filter=replace(base.filter, use_mag=True))),
-        ]
-    for f in files:
-        log = load_imu_log(f)
-        for label, cfg in configs:
-            if label.endswith(", mag") and log.imu.mag_t is None:
-                continue
-            tr = track_foot(log.imu, cfg)
-            row: dict[str, Any] = {"data": f.name, "config": label}
-            if "footprints_m" in log.meta:
-                e = footprint_error(
-                    tr,
-                    np.asarray(log.meta["footprints_m"]),
-                    np.asarray(log.meta["footprint_strides"]),
-                )
-                row.update(
-                    metric="mean footprint error",
-                    distance_m=e["distance_truth_m"],
-                    strides=f"{e['strides_detected']}/{e['strides_truth']}",
-                    error_pct=e["mean_error_pct"],
-                )
-            else:
-                lp = loop_closure_error(tr)
-                row.update(
-                    metric="loop closure",
-                    distance_m=lp["path_length_m"],
-                    strides=f"{tr.zupt.n_strides}/?",
-                    error_pct=lp["error_pct"],
-                )
-            rows.append(row)
-    return rows
-
-
 # ---------------------------------------------------------------- speed
 def speed_bench(quick: bool) -> dict[str, Any]:
     log = load_imu_log(DATA / "gait-driven" / "SensorConnectData_32.csv.gz")
@@ -219,6 +186,20 @@ def speed_bench(quick: bool) -> dict[str, Any]:
         filt.update_tuple(s, det.update(s))
         per.append(clock() - t0)
     stream_us = float(np.median(per)) / 1000.0
+    # the ESKF path in streaming form: adaptive detector + one filter step per sample
+    from freewalk.inertial.adaptive import AdaptiveDetector
+    from freewalk.inertial.eskf import ZuptEskf, initial_state
+
+    q0, g = initial_state(imu, FootTrackConfig().eskf)
+    kf = ZuptEskf(q0, g, FootTrackConfig().eskf)
+    adet = AdaptiveDetector(imu.rate_hz, FootTrackConfig().adaptive)
+    per_e: list[int] = []
+    prev = samples[0].t_s
+    for s in samples[1:]:
+        t0 = clock()
+        kf.step(s.t_s - prev, s.accel_m_s2, s.gyro_rad_s, adet.update(s))
+        per_e.append(clock() - t0)
+        prev = s.t_s
     # batch: the walk tiled to 10 minutes at 200 Hz
     n_target = 200 * (60 if quick else 600)
     reps = math.ceil(n_target / len(imu))
@@ -236,14 +217,21 @@ def speed_bench(quick: bool) -> dict[str, Any]:
         t0 = time.perf_counter()
         track_foot(big, FootTrackConfig())
         times.append(time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    track_foot(big, replace(FootTrackConfig(), estimator="eskf"))
+    eskf_batch_s = time.perf_counter() - t0
     return {
         "streaming_median_us_per_sample": stream_us,
         "streaming_p90_us_per_sample": float(np.percentile(per, 90)) / 1000.0,
         "streaming_samples": len(per),
+        "eskf_streaming_median_us_per_sample": float(np.median(per_e)) / 1000.0,
+        "eskf_streaming_p90_us_per_sample": float(np.percentile(per_e, 90)) / 1000.0,
         "batch_samples": n_target,
         "batch_duration_s_of_data": n_target / 200.0,
         "batch_s_best": min(times),
         "batch_s_all": times,
+        "batch_default_config": f"{FootTrackConfig().detector} + {FootTrackConfig().estimator}",
+        "batch_eskf_s": eskf_batch_s,
     }
 
 
@@ -273,6 +261,85 @@ def table(title: str, rows: list[dict[str, Any]], cols: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _json(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.integer | np.bool_):
+        return x.item()
+    return float(x)
+
+
+def _f(v: Any, nd: int = 3) -> str:
+    return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+
+
+def print_real(real: dict[str, Any]) -> None:
+    """The in-sample / out-of-sample table and the per-walk table of the default method."""
+    for u in real["unreadable"]:
+        print(f"UNREADABLE {u['kind']} {u['walk']}: {u['error']}")
+    cols = [
+        ("sc_footprint_pct_max", "SC fp% max", 2),
+        ("sc_strides_exact", "SC strides exact", 0),
+        ("ps_armse_median_m", "PS median m", 3),
+        ("ps_ratio_max", "PS worst x best", 1),
+        ("ps_over_3x", "PS >3x", 0),
+        ("xio_loop_pct", "xio loop %", 2),
+        ("gmean_ratio", "gmean ratio", 2),
+    ]
+    rows = []
+    for m in real["methods"]:
+        for which in ("in_sample", "out_of_sample"):
+            r = {"method": m["method"], "figures": which.replace("_", "-")}
+            r.update({lab: _f(m[which].get(k, ""), nd) for k, lab, nd in cols})
+            rows.append(r)
+    title = (
+        "Real walks: every estimator x detector (in-sample: one setting picked on all walks; "
+        "out-of-sample: leave-one-out)"
+    )
+    print(table(title, rows, ["method", "figures", *[lab for _, lab, _ in cols]]))
+    ps_med = next((m["in_sample"].get("ps_authors_median_m") for m in real["methods"]), None)
+    print(f"  PyShoe authors' per-walk best (in-sample optimum per walk): median {_f(ps_med)} m")
+    default = f"{FootTrackConfig().detector} + {FootTrackConfig().estimator}"
+    best = min(real["methods"], key=lambda m: m["out_of_sample"]["gmean_ratio"])["method"]
+    why = {best: "best out-of-sample", "zupt + strapdown": "the previous default"}
+    why[default] = "default"
+    for name in dict.fromkeys([default, best, "zupt + strapdown"]):
+        print_per_walk(real, name, why[name])
+
+
+def print_per_walk(real: dict[str, Any], default: str, why: str) -> None:
+    pw = real["per_walk"].get(default)
+    if pw:
+        rows = []
+        for ri, ro in zip(pw["in_sample"], pw["out_of_sample"], strict=True):
+            rows.append(
+                {
+                    "walk": ri["walk"],
+                    "unit": ri.get("unit", ""),
+                    "in-sample": _f(ri.get("error")),
+                    "out-of-sample": _f(ro.get("error")),
+                    "authors best": _f(ri.get("authors_best", "")),
+                    "x best (oos)": _f(ro.get("ratio"), 2),
+                    "strides": f"{ro.get('strides')}/{ro.get('strides_truth', '?')}",
+                    "oos setting": ro.get("setting", ""),
+                }
+            )
+        print()
+        print(table(f"Per walk, {why} ({default})", rows, list(rows[0])))
+
+
+def print_loco(loco: dict[str, Any]) -> None:
+    print()
+    rows = [{"variant": k, **{c: _f(v) for c, v in o.items()}} for k, o in loco["overall"].items()]
+    if rows:
+        print(
+            table("Locomotion (foot only) on the PyShoe mocap walks, overall", rows, list(rows[0]))
+        )
+    rows = [{k: _f(v, 2) for k, v in r.items() if k not in ("cpu_s",)} for r in loco["per_walk"]]
+    if rows:
+        print(table("Locomotion on mocap, per walk", rows, list(rows[0])))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a fast smoke run")
@@ -291,7 +358,8 @@ def main() -> None:
         },
         "orientation": orientation_bench(quick),
         "dead_reckoning_synthetic": synthetic_dr(quick),
-        "dead_reckoning_real": real_dr(quick),
+        "real_walks": run_real(DATA, quick),
+        "locomotion_on_mocap": locomotion_on_mocap(load_walks(DATA, quick)),
         "speed": speed_bench(quick),
         "locomotion_fidelity": locomotion(quick),
     }
@@ -311,19 +379,16 @@ def main() -> None:
         )
     )
     print()
-    print(
-        table(
-            "Dead reckoning, real recordings (% of distance)",
-            res["dead_reckoning_real"],
-            ["data", "config", "metric", "distance_m", "strides", "error_pct"],
-        )
-    )
-    print()
+    print_real(res["real_walks"])
+    print_loco(res["locomotion_on_mocap"])
     sp = res["speed"]
     print(
         f"Speed: streaming median {sp['streaming_median_us_per_sample']:.2f} us/sample "
         f"(p90 {sp['streaming_p90_us_per_sample']:.2f}); batch "
-        f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s"
+        f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s "
+        f"({sp['batch_default_config']}; eskf {sp['batch_eskf_s']:.2f} s); adaptive + ESKF "
+        f"streaming median {sp['eskf_streaming_median_us_per_sample']:.1f} us/sample "
+        f"(p90 {sp['eskf_streaming_p90_us_per_sample']:.1f})"
     )
     loco = res["locomotion_fidelity"]
     if loco.get("available") and isinstance(loco.get("summary"), dict):
@@ -352,9 +417,11 @@ def main() -> None:
         )
     else:
         print(f"Locomotion fidelity: not available ({loco.get('reason')})")
+    res["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
     print(f"Machine: {res['machine']}")
-    write_text_atomic(OUT, json.dumps(res, indent=2, default=float) + "\n")
-    print(f"wrote {OUT}")
+    out = OUT_QUICK if quick else OUT
+    write_text_atomic(out, json.dumps(res, indent=2, default=_json) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -64,6 +64,7 @@ from freewalk.core.messages import ImuSeries
 from freewalk.core.types import BoolArray, FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.quaternion import q_from_euler
+from freewalk.geometry.scalar import quat_mul
 from freewalk.inertial.strapdown import ZuptResult, zupt_result
 
 IV = slice(3, 6)  # velocity block of the error state
@@ -123,16 +124,10 @@ def _rotvec_quat(r: FloatArray) -> FloatArray:
 
 
 def _qmul(p: FloatArray, q: FloatArray) -> FloatArray:
+    """p (x) q on numpy 4-vectors through the plain-float twin (geometry.scalar)."""
     pw, px, py, pz = p.tolist()
     qw, qx, qy, qz = q.tolist()
-    return np.array(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ]
-    )
+    return np.array(quat_mul((pw, px, py, pz), (qw, qx, qy, qz)))
 
 
 def _rot(q: FloatArray) -> FloatArray:

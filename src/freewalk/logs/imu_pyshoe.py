@@ -113,6 +113,8 @@ def read_pyshoe(path: str | Path, topic: str | None = None) -> ImuLog:
             f"(first at sample {int(np.flatnonzero(~keep)[0])})",
             path=p,
         )
+    if int(keep.sum()) < 2:
+        raise FormatError(f"{int(keep.sum())} usable IMU sample(s): at least 2 are needed", path=p)
     check_rate(t[keep], None, p)
     t, raw, gt = t[keep], raw[keep], gt[keep]
     gaps, longest = count_gaps(t)

@@ -175,7 +175,7 @@ def read_sensorconnect(path: str | Path, topic: str | None = None) -> ImuLog:
     # the device's own flags: a sample with an invalid accel or gyro is dropped and counted
     valid = _valid(table, ch.accel + ch.gyro)
     t = table.column("Time")
-    acc = np.column_stack([table.column(c) for c in ch.accel]) * ch.accel_to_m_s2
+    acc = np.column_stack([table.column(c) for c in ch.accel])  # file units until cleaned
     gyr = np.column_stack([table.column(c) for c in ch.gyro])
     mag = np.column_stack([table.column(c) for c in ch.mag]) if has_mag else None
     vals = np.hstack([acc, gyr] + ([mag] if mag is not None else []))
@@ -184,7 +184,7 @@ def read_sensorconnect(path: str | Path, topic: str | None = None) -> ImuLog:
     counts["invalid_samples"] = int((~valid).sum())
     counts["nan_rows"] -= counts["invalid_samples"]
     check_rate(t[keep], table.lines[keep], p)
-    t, acc, gyr = t[keep], acc[keep], gyr[keep]
+    t, acc, gyr = t[keep], acc[keep] * ch.accel_to_m_s2, gyr[keep]
     counts.update(
         saturated_accel=count_saturated(acc, ACCEL_RANGE_G * G0_M_S2),
         saturated_gyro=count_saturated(gyr, GYRO_RANGE_RAD_S),

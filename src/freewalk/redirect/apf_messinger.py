@@ -15,6 +15,9 @@ The paper's 1.5 deg/s baseline is replaced by the limits preset's baseline, so
 that every controller runs at the same limits; the proximity scaling is applied
 only while walking (>= 0.1 m/s, the APF family's threshold), since the code's
 form would otherwise turn a standing user at up to 15 deg/s -- our reading.
+The scaled rate is then cut to the frame's allowance (``Limits.clamp_rate``): at
+1 m/s the scaling asks up to 15 deg/s, a 3.8 m radius, beyond the 7.5 m of the
+``imperceptible`` preset, which every controller must keep to.
 """
 
 from __future__ import annotations
@@ -128,6 +131,7 @@ class MessingerApfController:
             rot_c = (1.0 - t) * rot_c + t * big_m  # proximity scaling
         rot_c = min(rot_c, big_m, math.radians(lim.walk_cap_deg_s))
         rot_r = max(lim.baseline_rad_s, lim.turning_rate_rad_s(motion.angular_speed_rad_s, d))
+        rate = lim.clamp_rate(d * max(rot_c, rot_r), v, motion.angular_speed_rad_s)
         return Steering(
-            d * max(rot_c, rot_r), gains={"curvature": rot_c, "rotation": rot_r}, target_rad=theta
+            rate, gains={"curvature": rot_c, "rotation": rot_r}, target_rad=theta
         )

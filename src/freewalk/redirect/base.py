@@ -148,6 +148,10 @@ class Observation:
     scan: LaserScan | None = None  # laser frame = body frame (FLU)
     T_map_base: FloatArray | None = None  # [x, y, theta] of the user in the room
     room: RoomBoundary | None = None  # overrides the room given at construction
+    T_virtual_base: FloatArray | None = None  # [x, y, theta] of the user in the virtual world
+    virtual_world: RoomBoundary | None = None  # its walls (None = an open virtual world)
+    others_xy: FloatArray | None = None  # (K, 2) other walkers in the room (frame map)
+    others_velocity_xy: FloatArray | None = None  # (K, 2) their velocities (m/s)
 
 
 @dataclass(frozen=True)

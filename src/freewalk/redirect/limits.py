@@ -16,6 +16,12 @@ and no cap (the potential-field mechanism omits the clamp; Ch. VI-B.4).
 rate at 30 deg/s, baseline 1.0 deg/s (the same standing threshold; toolkit
 controllers that have no baseline term ignore it).
 
+Both presets allow translation gains of 0.86-1.26 (Steinicke et al. 2010; the
+dissertation uses none, so this bound only matters to the controllers that do).
+A frame's allowance is ``allowed_rate_rad_s``: the largest of the three terms
+for that frame's motion; every controller clamps its output to it
+(``clamp_rate``) and the simulation counts any frame above it (``violation``).
+
 The rotation gain is applied to the measured real yaw rate (the dissertation's
 eq. 6.5 form); the toolkits apply it to the head's frame-to-frame rotation,
 which is the same at a frame's scale.
@@ -42,6 +48,8 @@ class Limits:
     baseline_deg_s: float  # standing rate (1.0 deg/s, Razzaque via [44])
     walk_cap_deg_s: float = math.inf  # cap on the walking-induced rate
     turn_cap_deg_s: float = math.inf  # cap on the turning-induced rate
+    translation_gain_min: float = 0.86  # virtual / real distance (Steinicke et al. 2010)
+    translation_gain_max: float = 1.26
 
     @property
     def curvature_radius_m(self) -> float:
@@ -60,6 +68,39 @@ class Limits:
         with_turn = steer_sign * yaw_rate_rad_s > 0.0
         g = self.rotation_gain_with if with_turn else self.rotation_gain_against
         return min(g * abs(yaw_rate_rad_s) / DEG, self.turn_cap_deg_s) * DEG
+
+    def allowed_rate_rad_s(self, speed_m_s: float, yaw_rate_rad_s: float, steer_sign: float) -> float:
+        """The largest |injection| these limits allow this frame for a rate of sign steer_sign.
+
+        The largest of the three terms (baseline, walking, turning), each with its cap:
+        the rule every controller is held to by the per-frame check (sim/rdw.py).
+        """
+        return max(
+            self.baseline_rad_s,
+            self.walking_rate_rad_s(speed_m_s),
+            self.turning_rate_rad_s(yaw_rate_rad_s, steer_sign),
+        )
+
+    def clamp_rate(self, rate_rad_s: float, speed_m_s: float, yaw_rate_rad_s: float) -> float:
+        """The rate cut to what the limits allow for this motion (sign kept)."""
+        if rate_rad_s == 0.0:
+            return 0.0
+        s = 1.0 if rate_rad_s > 0.0 else -1.0
+        return s * min(abs(rate_rad_s), self.allowed_rate_rad_s(speed_m_s, yaw_rate_rad_s, s))
+
+    def clamp_translation_gain(self, gain: float) -> float:
+        return min(self.translation_gain_max, max(self.translation_gain_min, gain))
+
+    def violation(
+        self, rate_rad_s: float, translation_gain: float, speed_m_s: float, yaw_rate_rad_s: float
+    ) -> bool:
+        """True when a frame's injection or translation gain exceeds the limits (1e-9 slack)."""
+        s = 1.0 if rate_rad_s >= 0.0 else -1.0
+        allowed = self.allowed_rate_rad_s(speed_m_s, yaw_rate_rad_s, s)
+        tg_ok = self.translation_gain_min - 1e-9 <= translation_gain <= (
+            self.translation_gain_max + 1e-9
+        )
+        return abs(rate_rad_s) > allowed * (1.0 + 1e-9) + 1e-12 or not tg_ok
 
     @property
     def baseline_rad_s(self) -> float:

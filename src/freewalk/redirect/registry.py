@@ -10,9 +10,12 @@ limits preset (limits.py) and the same reset strategy (resets.py).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from freewalk.errors import ConfigError
 from freewalk.redirect.apf_messinger import MessingerApfController
 from freewalk.redirect.apf_thomas import ThomasApfController
+from freewalk.redirect.arc import ArcController
 from freewalk.redirect.base import (
     Controller,
     Observation,
@@ -28,6 +31,7 @@ from freewalk.redirect.potential_field import PotentialFieldController
 from freewalk.redirect.resets import ResetConfig, Resetter
 from freewalk.redirect.s2c import S2CController
 from freewalk.redirect.s2o import S2OController
+from freewalk.redirect.srl import Policy, SrlController, srl_network_width
 from freewalk.world.floorplan import FloorPlan
 
 CONTROLLERS = (
@@ -39,6 +43,8 @@ CONTROLLERS = (
     "s2o",
     "apf-thomas",
     "apf-messinger",
+    "arc",
+    "srl",
 )
 ABSOLUTE = tuple(c for c in CONTROLLERS if c != "potential-field")
 
@@ -73,11 +79,14 @@ def make_controller(
     room: FloorPlan | RoomBoundary | None = None,
     reset: str = "2:1",
     reset_buffer_m: float = 0.5,
+    srl_policy: Callable[[int], Policy] | None = None,
 ) -> Controller:
     """A controller by name with the given limits preset, room and reset strategy.
 
     ``room`` (a FloorPlan, RoomBoundary or polygon) is required by the absolute
     controllers unless every Observation carries one; ``potential-field`` ignores it.
+    ``srl_policy`` loads the SRL network for a room width: ``width_m -> policy``
+    (e.g. ``functools.partial(sim.srl_net.load_srl_policy, models_dir)``).
     Unknown names or presets raise ConfigError.
     """
     lim = get_limits(limits)
@@ -98,4 +107,17 @@ def make_controller(
         return ThomasApfController(lim, boundary, resetter=resetter)
     if name == "apf-messinger":
         return MessingerApfController(lim, boundary, resetter=resetter)
+    if name == "srl":
+        if srl_policy is None:
+            raise ConfigError(
+                "controller 'srl' needs OpenRDW's SRL networks: give their folder "
+                "(--srl-models PATH; pip install 'freewalk[srl]')"
+            )
+        if boundary is None:
+            raise ConfigError("controller 'srl' needs the room (give room=...)")
+        policy = srl_policy(srl_network_width(boundary))
+        return SrlController(lim, policy, boundary, resetter=resetter)
+    if name == "arc":
+        return ArcController(lim, boundary, resetter=resetter)
     raise ConfigError(f"unknown controller '{name}'; choose one of {', '.join(CONTROLLERS)}")
+

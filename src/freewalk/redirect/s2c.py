@@ -16,7 +16,9 @@ toolkits' ``-sign(signedAngle)`` is the same rule in Unity's left-handed frame).
 The gains (curvature, g, caps) come from the limits preset; the thresholds,
 dampening and smoothing are the toolkit constants below.  The smoothing factor
 is per 60 Hz frame; at another frame rate we use 1 - 0.875^(60 dt), the same time
-constant.  S2C target (``S2CRedirector.cs``): the centre; when the bearing to it is
+constant; the smoothed rate is then cut to the frame's allowance
+(``Limits.clamp_rate``: the smoothing would otherwise carry a 30 deg/s turning rate
+into the first walking frames, beyond the limits).  S2C target (``S2CRedirector.cs``): the centre; when the bearing to it is
 >= 160 deg, a temporary target 4 m away at 90 deg from the heading on the
 centre's side, kept until the bearing drops below 160 deg.
 """
@@ -113,6 +115,9 @@ class SteerToController:
         # Exponential smoothing, with the 60 Hz time constant.
         alpha = 1.0 - (1.0 - cfg.smoothing) ** (motion.dt_s * cfg.smoothing_fps)
         rot = (1.0 - alpha) * self._prev + alpha * rot
+        # The smoothing can carry a turning-sized rate into a walking frame: cut it to the
+        # frame's allowance (the per-frame limit check; a deviation from the toolkits).
+        rot = lim.clamp_rate(rot, v, w)
         self._prev = rot
         return Steering(rot, gains={"curvature": rot_c, "rotation": rot_r}, target_rad=theta)
 

@@ -16,6 +16,11 @@ The walls are physical: if a step would take the real user out of the walkable
 area without the controller having asked for a reset, the step is undone and a
 reset is forced, turning the user away from the wall (counted in ``forced_resets``;
 a controller that sees the boundary has none).
+
+Per-frame limit check: outside resets, every frame's injected rate and
+translation gain are compared with what the controller's limits preset allows
+for that frame's motion (``Limits.violation``); frames above it are counted in
+``limit_violations`` (zero for every controller: tests/sim/test_limit_check.py).
 Metrics follow OpenRDW's StatisticsLogger: virtual distance between resets is
 virtual distance / (resets + 1), counting the stretch before the first and after
 the last reset.
@@ -33,9 +38,11 @@ import numpy as np
 from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError, RoomError
 from freewalk.redirect.base import Controller, Observation, RoomBoundary, UserMotion
+from freewalk.redirect.limits import Limits
 from freewalk.redirect.resets import ResetExecution, turn_away_request
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
 from freewalk.sim.paths import VirtualPath
+from freewalk.sim.virtual_worlds import place_world
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, place_path
 from freewalk.world.floorplan import FloorPlan
 
@@ -78,12 +85,15 @@ def simulate_run(
     start: FloatArray | None = None,
     config: SimConfig | None = None,
     seed: int = 0,
+    virtual_world: FloorPlan | None = None,
 ) -> RunResult:
     """Walk one virtual path in the room under the controller; return metrics and paths.
 
     ``start`` = [x, y, theta] in ``map`` (default: the room centre facing +x);
     the virtual frame coincides with ``map`` at the start.  RoomError when the
-    start lies outside the walkable area.
+    start lies outside the walkable area.  ``virtual_world`` (path frame, walls
+    the virtual user sees; sim/virtual_worlds.py) is placed at the start and given
+    to the controllers that read it (ARC); None = an open virtual world.
     """
     cfg = config or SimConfig()
     walker = walker or ToolkitWalker()
@@ -95,12 +105,18 @@ def simulate_run(
         )
     virt = real.copy()
     wps = place_path(path.waypoints_xy, real)
+    vworld = (
+        RoomBoundary.from_plan(place_world(virtual_world, real))
+        if virtual_world is not None
+        else None
+    )
     laser = (
         SimulatedLaser(plan, bench_laser_config(cfg.laser_beams), seed=seed)
         if controller.needs_scan
         else None
     )
     controller.reset_state()
+    limits: Limits | None = getattr(controller, "limits", None)
     dt = cfg.dt_s
     reset_step = math.radians(cfg.reset_turn_rate_deg_s) * dt
     speed = getattr(walker, "speed_m_s", 1.0)
@@ -158,7 +174,10 @@ def simulate_run(
                 angular_speed_rad_s=w,
                 heading_rad=float(real[2]),
             )
-            st = controller.step(motion, Observation(scan=scan, T_map_base=real.copy()))
+            obs = Observation(
+                scan=scan, T_map_base=real.copy(), T_virtual_base=virt.copy(), virtual_world=vworld
+            )
+            st = controller.step(motion, obs)
             if st.fault:
                 faults[st.fault] += 1
             if st.reset is not None:
@@ -169,6 +188,8 @@ def simulate_run(
                 gt = 1.0
             else:
                 inj = st.injected_yaw_rate_rad_s
+                if limits is not None and limits.violation(inj, st.translation_gain, v, w):
+                    acc["limit_violations"] += 1  # the per-frame limit check
                 virt[2] -= inj * dt
                 acc["injected_rotation_rad"] += abs(inj) * dt
                 peak = max(peak, abs(inj))
@@ -215,6 +236,7 @@ def _metrics(
         "real_distance_m": float(acc["real_distance_m"]),
         "resets": resets,
         "forced_resets": int(acc["forced_resets"]),
+        "limit_violations": int(acc["limit_violations"]),
         "reset_kinds": dict(kinds),
         "resets_per_100m": 100.0 * resets / vd if vd > 0 else 0.0,
         "mean_virtual_distance_between_resets_m": vd / (resets + 1),
@@ -245,6 +267,7 @@ SUMMARY_KEYS = (
     "peak_injected_rate_deg_s",
     "time_in_resets_s",
     "forced_resets",
+    "limit_violations",
 )
 
 

@@ -26,6 +26,7 @@ from freewalk.redirect.base import (
 )
 from freewalk.redirect.common import pose_room
 from freewalk.redirect.limits import Limits, get_limits
+from freewalk.redirect.lookahead import LookaheadController
 from freewalk.redirect.original import OriginalConfig, OriginalController
 from freewalk.redirect.potential_field import PotentialFieldController
 from freewalk.redirect.resets import ResetConfig, Resetter
@@ -45,6 +46,7 @@ CONTROLLERS = (
     "apf-messinger",
     "arc",
     "srl",
+    "lookahead",
 )
 ABSOLUTE = tuple(c for c in CONTROLLERS if c != "potential-field")
 
@@ -117,6 +119,8 @@ def make_controller(
             raise ConfigError("controller 'srl' needs the room (give room=...)")
         policy = srl_policy(srl_network_width(boundary))
         return SrlController(lim, policy, boundary, resetter=resetter)
+    if name == "lookahead":
+        return LookaheadController(lim, boundary, resetter=resetter)
     if name == "arc":
         return ArcController(lim, boundary, resetter=resetter)
     raise ConfigError(f"unknown controller '{name}'; choose one of {', '.join(CONTROLLERS)}")

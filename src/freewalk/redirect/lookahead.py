@@ -1,0 +1,380 @@
+"""``lookahead``: freewalk's own controller -- model-predictive steering on the room's map.
+
+What it uses that the toolkit controllers do not: the whole map of the room (from
+the laser's mapping and localisation; here the RoomBoundary) turned once into a
+table of how far the user can still walk from any pose, under every steering the
+limits allow, before a reset.  Each frame it predicts the next metres of walking
+under a few candidate injections and picks the one with the least expected reset
+cost.
+
+Tables (built once per room and limits, cached):
+
+- ``D(x, y)``: distance to the boundary on a fine grid (negative outside);
+- ``L_k(x, y, h)``: the arc length walked from (x, y) with heading h under the
+  constant curvature ``k_j`` in {-1, -1/2, 0, 1/2, 1} x 1/R (R = the limits
+  preset's curvature radius) before D drops below the reset buffer plus a margin,
+  capped at the horizon H;
+- ``V(x, y, h) = max_j L_j``: the free walk from a pose under the best steering;
+- ``P(x, y) = mean_h V``: the free walk from a place for a heading drawn at random
+  (a virtual path turns at random at its next waypoint).
+
+Per frame (the objective: fewer resets, i.e. longer predicted free walks):
+
+1. walking (v >= 0.1 m/s): for each candidate curvature ``k_j`` the predicted
+   path is the arc of length s ahead; its cost is
+   ``J_j = -min(L_j, H) - w_p P(arc end)``: the reset is as far away as possible
+   now, and the user ends where a new random course has the most room.  The
+   injection is ``k_j* |v|`` (curvature x speed: within the walking term);
+2. turning in place: the user's turn will end at a heading near ``h + omega tau``;
+   the injection (with or against the turn, at the most the limits allow) moves
+   that heading toward the higher ``V``, since it shifts the final heading by its
+   integral;
+3. reset (the user within the buffer, heading into a wall): turn to the heading
+   of largest ``V`` among those facing away from the wall (reset cost in the
+   objective: the next reset as far away as possible);
+4. translation: while walking, the preset's largest translation gain (1.26:
+   each real metre is 1.26 virtual metres, Steinicke et al. 2010's upper
+   threshold; ARC and SRL use the same range) -- the benchmark also shows the
+   controller without it (``translation_gain=False``);
+5. other walkers (multi-user rooms, sim/multi.py): a candidate arc that passes
+   within ``person_clearance_m`` of another walker's constant-velocity prediction
+   costs ``w_u`` per metre of overlap; a walker within that clearance ahead
+   triggers a reset turning away from them.
+
+Every output is cut to the frame's allowance (``Limits.clamp_rate``).  The
+parameters (LookaheadConfig) were chosen on training rooms and paths only
+(benchmarks/redirection.py --tune: square-7, rect-15x9, hive, l-shaped-furnished,
+seeds 100-107); the benchmark reports on other rooms and seeds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from freewalk.redirect.base import (
+    Observation,
+    ResetRequest,
+    RoomBoundary,
+    Steering,
+    UserMotion,
+)
+from freewalk.redirect.common import outside_room, pose_room
+from freewalk.redirect.limits import Limits
+from freewalk.redirect.resets import Resetter
+from freewalk.world.raycast import point_segment_distances
+
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class LookaheadConfig:
+    """Parameters (chosen on the training rooms; benchmarks/redirection.py --tune)."""
+
+    horizon_m: float = 12.0  # H: free walk counted up to this
+    look_m: float = 2.0  # s: predicted arc whose end P is read at
+    weight_place: float = 0.5  # w_p
+    margin_m: float = 0.1  # added to the reset buffer when building L
+    weight_value: float = 0.0  # w_q: Q at the arc's end
+    turn_uses_value: bool = True  # turning compares Q (else V)
+    turn_predict_s: float = 0.5  # tau
+    turn_probe_deg: float = 20.0  # V compared at the predicted heading +- this
+    translation_gain: bool = True  # walk at the preset's largest translation gain
+    n_headings: int = 36
+    curvature_steps: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.5, 1.0)
+    reset_look_m: float = 3.0  # the reset reads P this far along each candidate heading
+    reset_weight_straight: float = 1.0
+    reset_weight_curved: float = 0.0
+    reset_weight_place: float = 1.0
+    person_clearance_m: float = 1.2
+    weight_user: float = 4.0
+    predict_others_s: float = 3.0
+    walking_threshold_m_s: float = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class LookaheadTables:
+    """The precomputed map tables (module docstring)."""
+
+    x0: float
+    y0: float
+    cell_m: float
+    nx: int
+    ny: int
+    dist: np.ndarray  # (nx, ny) on the fine grid (cell_m / fine)
+    fine: int
+    free: np.ndarray  # (K, nx, ny, n_headings) L_k, float32
+    best: np.ndarray  # (nx, ny, n_headings) V
+    place: np.ndarray  # (nx, ny) P
+    value: np.ndarray  # (nx, ny, n_headings) Q: the value of facing h (turns, resets)
+    curvatures: np.ndarray  # (K,) 1/m
+
+    def index(self, x: float, y: float) -> tuple[int, int]:
+        i = int((x - self.x0) / self.cell_m)
+        j = int((y - self.y0) / self.cell_m)
+        return min(max(i, 0), self.nx - 1), min(max(j, 0), self.ny - 1)
+
+    def heading_index(self, h: float) -> int:
+        n = self.best.shape[2]
+        return int(round((h % _TWO_PI) / _TWO_PI * n)) % n
+
+
+_CACHE: dict[tuple[object, ...], LookaheadTables] = {}
+
+
+def build_tables(room: RoomBoundary, limits: Limits, buffer_m: float, cfg: LookaheadConfig) -> LookaheadTables:
+    """The tables for a room (cached on the room's segments, the limits and the config)."""
+    key = (room.segments.tobytes(), limits.curvature_radius_m, buffer_m, cfg)
+    if key in _CACHE:
+        return _CACHE[key]
+    lo, hi = room.polygon.min(axis=0), room.polygon.max(axis=0)
+    side = float(max(hi - lo))
+    cell = 0.25 if side <= 12.0 else 0.5
+    fine = 2
+    nx = int(math.ceil((hi[0] - lo[0]) / cell))
+    ny = int(math.ceil((hi[1] - lo[1]) / cell))
+    # D on the fine grid (cell centres), negative outside the walkable area.
+    fc = cell / fine
+    gx = lo[0] + fc * (np.arange(nx * fine) + 0.5)
+    gy = lo[1] + fc * (np.arange(ny * fine) + 0.5)
+    pts = np.column_stack([np.repeat(gx, len(gy)), np.tile(gy, len(gx))])
+    d = np.concatenate(
+        [point_segment_distances(pts[k : k + 20000], room.segments) for k in range(0, len(pts), 20000)]
+    )
+    inside = np.array([room.contains(p) for p in pts])
+    dist = np.where(inside, d, -d).reshape(nx * fine, ny * fine)
+    # L_k by marching arcs from every cell centre and heading.
+    cx = lo[0] + cell * (np.arange(nx) + 0.5)
+    cy = lo[1] + cell * (np.arange(ny) + 0.5)
+    hs = _TWO_PI * np.arange(cfg.n_headings) / cfg.n_headings
+    X, Y, Hh = np.meshgrid(cx, cy, hs, indexing="ij")
+    X, Y, Hh = X.ravel(), Y.ravel(), Hh.ravel()
+    ds = fc
+    n_steps = int(math.ceil(cfg.horizon_m / ds))
+    thresh = buffer_m + cfg.margin_m
+    curv = np.array(cfg.curvature_steps) / limits.curvature_radius_m
+    free = np.empty((len(curv), nx, ny, cfg.n_headings), dtype=np.float32)
+    i0 = np.clip(((X - lo[0]) / fc).astype(int), 0, nx * fine - 1)
+    j0 = np.clip(((Y - lo[1]) / fc).astype(int), 0, ny * fine - 1)
+    start_ok = dist[i0, j0] >= thresh
+    for kk, k in enumerate(curv):
+        length = np.where(start_ok, cfg.horizon_m, 0.0)
+        alive = start_ok.copy()
+        for n in range(1, n_steps + 1):
+            s = n * ds
+            if abs(k) < 1e-9:
+                px, py = X + s * np.cos(Hh), Y + s * np.sin(Hh)
+            else:
+                px = X + (np.sin(Hh + k * s) - np.sin(Hh)) / k
+                py = Y - (np.cos(Hh + k * s) - np.cos(Hh)) / k
+            ii = ((px - lo[0]) / fc).astype(int)
+            jj = ((py - lo[1]) / fc).astype(int)
+            ok = (ii >= 0) & (ii < nx * fine) & (jj >= 0) & (jj < ny * fine)
+            dd = np.full(len(px), -1.0)
+            dd[ok] = dist[ii[ok], jj[ok]]
+            hit = alive & (dd < thresh)
+            length[hit] = s - ds
+            alive &= ~hit
+            if not alive.any():
+                break
+        free[kk] = length.reshape(nx, ny, cfg.n_headings)
+    best = free.max(axis=0)
+    place = best.mean(axis=2)
+    # Q(x, y, h) = w_s L_0 + w_c V + w_p P(the point reset_look_m along h).
+    ax = X + cfg.reset_look_m * np.cos(Hh)
+    ay = Y + cfg.reset_look_m * np.sin(Hh)
+    ai = np.clip(((ax - lo[0]) / cell).astype(int), 0, nx - 1)
+    aj = np.clip(((ay - lo[1]) / cell).astype(int), 0, ny - 1)
+    ahead = place[ai, aj].reshape(nx, ny, cfg.n_headings)
+    value = (
+        cfg.reset_weight_straight * free[len(curv) // 2]
+        + cfg.reset_weight_curved * best
+        + cfg.reset_weight_place * ahead
+    )
+    tables = LookaheadTables(
+        x0=float(lo[0]),
+        y0=float(lo[1]),
+        cell_m=cell,
+        nx=nx,
+        ny=ny,
+        dist=dist,
+        fine=fine,
+        free=free,
+        best=best,
+        place=place,
+        value=value.astype(np.float32),
+        curvatures=curv,
+    )
+    if len(_CACHE) > 16:
+        _CACHE.clear()
+    _CACHE[key] = tables
+    return tables
+
+
+def arc_point(x: float, y: float, h: float, k: float, s: float) -> tuple[float, float, float]:
+    """The pose after walking s metres from (x, y, h) at curvature k."""
+    if abs(k) < 1e-9:
+        return x + s * math.cos(h), y + s * math.sin(h), h
+    return (
+        x + (math.sin(h + k * s) - math.sin(h)) / k,
+        y - (math.cos(h + k * s) - math.cos(h)) / k,
+        h + k * s,
+    )
+
+
+class LookaheadController:
+    """Pick the steering whose predicted walk puts the next reset furthest away."""
+
+    name = "lookahead"
+    needs_scan = False
+    needs_pose = True
+
+    def __init__(
+        self,
+        limits: Limits,
+        room: RoomBoundary | None = None,
+        config: LookaheadConfig | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
+        self.limits = limits
+        self.room = room
+        self.config = config or LookaheadConfig()
+        self.resetter = resetter or Resetter()
+        self._tables: LookaheadTables | None = None
+        self._room_id = -1
+
+    def reset_state(self) -> None:
+        """Stateless between frames (the tables are kept)."""
+
+    def tables(self, room: RoomBoundary) -> LookaheadTables:
+        if self._tables is None or self._room_id != id(room):
+            self._tables = build_tables(room, self.limits, self.resetter.config.buffer_m, self.config)
+            self._room_id = id(room)
+        return self._tables
+
+    def step(self, motion: UserMotion, obs: Observation) -> Steering:
+        xy, heading, room = pose_room(self.name, self.room, obs, motion)
+        if not room.contains(xy):
+            return outside_room(xy, heading, room, self.limits, motion)
+        tb = self.tables(room)
+        x, y = float(xy[0]), float(xy[1])
+        others = self._others(obs)
+        # 3. Reset: the wall (or another walker) ahead within the buffer.
+        nearest = room.nearest(xy)
+        wall = self.resetter.check_pose(xy, heading, room, nearest=nearest)
+        person = self._person_ahead(x, y, heading, others)
+        if wall is not None or person is not None:
+            return Steering(0.0, reset=self._reset(tb, x, y, heading, nearest[1], person))
+        v, w = motion.linear_speed_m_s, motion.angular_speed_rad_s
+        lim = self.limits
+        if abs(v) >= self.config.walking_threshold_m_s:
+            k = self._walking(tb, x, y, heading, others)
+            gt = lim.translation_gain_max if self.config.translation_gain else 1.0
+            return Steering(
+                lim.clamp_rate(k * abs(v), v, w),
+                gains={"curvature": k},
+                translation_gain=lim.clamp_translation_gain(gt),
+            )
+        if abs(w) > 1e-6:
+            s = self._turning(tb, x, y, heading, w)
+            rate = s * lim.allowed_rate_rad_s(v, w, s) if s != 0.0 else 0.0
+            return Steering(rate, gains={"turn_sign": s})
+        return Steering(0.0)
+
+    def _walking(
+        self, tb: LookaheadTables, x: float, y: float, h: float, others: list[tuple[np.ndarray, np.ndarray]]
+    ) -> float:
+        """1. The curvature of least cost J_j."""
+        cfg = self.config
+        i, j = tb.index(x, y)
+        hi = tb.heading_index(h)
+        best_k, best_cost = 0.0, math.inf
+        for kk, k in enumerate(tb.curvatures):
+            free = min(float(tb.free[kk, i, j, hi]), cfg.horizon_m)
+            ex, ey, _ = arc_point(x, y, h, float(k), cfg.look_m)
+            ei, ej = tb.index(ex, ey)
+            eh = tb.heading_index(h + float(k) * cfg.look_m)
+            cost = -free - cfg.weight_place * float(tb.place[ei, ej])
+            cost -= cfg.weight_value * float(tb.value[ei, ej, eh])
+            if others:
+                cost += cfg.weight_user * self._overlap(x, y, h, float(k), others)
+            if cost < best_cost - 1e-9:
+                best_k, best_cost = float(k), cost
+        return best_k
+
+    def _turning(self, tb: LookaheadTables, x: float, y: float, h: float, w: float) -> float:
+        """2. The injection sign that moves the predicted end of the turn to a higher V."""
+        cfg = self.config
+        i, j = tb.index(x, y)
+        hp = h + w * cfg.turn_predict_s
+        d = math.radians(cfg.turn_probe_deg)
+        table = tb.value if cfg.turn_uses_value else tb.best
+        left = float(table[i, j, tb.heading_index(hp + d)])
+        right = float(table[i, j, tb.heading_index(hp - d)])
+        if abs(left - right) < 1e-6:
+            return 0.0
+        return 1.0 if left > right else -1.0
+
+    def _reset(
+        self,
+        tb: LookaheadTables,
+        x: float,
+        y: float,
+        h: float,
+        q: np.ndarray,
+        person: np.ndarray | None,
+    ) -> ResetRequest:
+        """3. Turn to the away-facing heading of largest V."""
+        i, j = tb.index(x, y)
+        n = tb.best.shape[2]
+        hs = _TWO_PI * np.arange(n) / n
+        away = np.array([x - float(q[0]), y - float(q[1])])
+        if person is not None:
+            away = np.array([x - float(person[0]), y - float(person[1])])
+        norm = math.hypot(float(away[0]), float(away[1]))
+        facing = (np.cos(hs) * away[0] + np.sin(hs) * away[1]) > 0.0 if norm > 1e-9 else np.ones(n, bool)
+        value = tb.value[i, j].astype(float)
+        score = np.where(facing, value, -np.inf)
+        if not np.any(np.isfinite(score)):
+            score = value
+        target = float(hs[int(np.argmax(score))])
+        turn = math.atan2(math.sin(target - h), math.cos(target - h))
+        floor = math.radians(self.resetter.config.min_turn_deg)
+        if abs(turn) < floor:
+            turn = floor if turn >= 0.0 else -floor
+        return ResetRequest(kind="lookahead", turn_rad=turn, reason="person ahead" if person is not None else "wall ahead")
+
+    # Multi-user terms (4.).
+    @staticmethod
+    def _others(obs: Observation) -> list[tuple[np.ndarray, np.ndarray]]:
+        if obs.others_xy is None or len(obs.others_xy) == 0:
+            return []
+        vel = obs.others_velocity_xy if obs.others_velocity_xy is not None else np.zeros_like(obs.others_xy)
+        return [(np.asarray(p, float), np.asarray(u, float)) for p, u in zip(obs.others_xy, vel, strict=True)]
+
+    def _person_ahead(
+        self, x: float, y: float, h: float, others: list[tuple[np.ndarray, np.ndarray]]
+    ) -> np.ndarray | None:
+        buf = self.resetter.config.buffer_m + 0.5  # two bodies of 0.25 m radius
+        for p, _ in others:
+            dx, dy = float(p[0]) - x, float(p[1]) - y
+            if math.hypot(dx, dy) < buf + 0.5 and dx * math.cos(h) + dy * math.sin(h) > 0.0:
+                return p
+        return None
+
+    def _overlap(
+        self, x: float, y: float, h: float, k: float, others: list[tuple[np.ndarray, np.ndarray]]
+    ) -> float:
+        """Metres of the predicted arc (1 m/s) within the clearance of another walker's
+        constant-velocity prediction at the same time."""
+        cfg = self.config
+        total = 0.0
+        for t in np.arange(0.5, cfg.predict_others_s + 1e-9, 0.5):
+            px, py, _ = arc_point(x, y, h, k, float(t))
+            for p, u in others:
+                ox, oy = float(p[0] + u[0] * t), float(p[1] + u[1] * t)
+                if math.hypot(px - ox, py - oy) < cfg.person_clearance_m:
+                    total += 0.5
+        return total

@@ -54,6 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from freewalk.redirect.apf_bachmann import person_ahead
 from freewalk.redirect.base import (
     Observation,
     ResetRequest,
@@ -357,12 +358,11 @@ class LookaheadController:
     def _person_ahead(
         self, x: float, y: float, h: float, others: list[tuple[np.ndarray, np.ndarray]]
     ) -> np.ndarray | None:
-        buf = self.resetter.config.buffer_m + 0.5  # two bodies of 0.25 m radius
-        for p, _ in others:
-            dx, dy = float(p[0]) - x, float(p[1]) - y
-            if math.hypot(dx, dy) < buf + 0.5 and dx * math.cos(h) + dy * math.sin(h) > 0.0:
-                return p
-        return None
+        # The field's trigger (OpenRDW): the buffer plus two bodies of 0.25 m, < 89 deg.
+        trigger = self.resetter.config.buffer_m + 0.5
+        if not others:
+            return None
+        return person_ahead(np.array([x, y]), h, np.array([p for p, _ in others]), trigger)
 
     def _overlap(
         self, x: float, y: float, h: float, k: float, others: list[tuple[np.ndarray, np.ndarray]]

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from freewalk.errors import ConfigError
+from freewalk.redirect.apf_bachmann import BachmannApfController
 from freewalk.redirect.apf_messinger import MessingerApfController
 from freewalk.redirect.apf_thomas import ThomasApfController
 from freewalk.redirect.arc import ArcController
@@ -46,6 +47,7 @@ CONTROLLERS = (
     "apf-messinger",
     "arc",
     "srl",
+    "apf-bachmann",
     "lookahead",
 )
 ABSOLUTE = tuple(c for c in CONTROLLERS if c != "potential-field")
@@ -119,6 +121,8 @@ def make_controller(
             raise ConfigError("controller 'srl' needs the room (give room=...)")
         policy = srl_policy(srl_network_width(boundary))
         return SrlController(lim, policy, boundary, resetter=resetter)
+    if name == "apf-bachmann":
+        return BachmannApfController(lim, boundary, resetter=resetter)
     if name == "lookahead":
         return LookaheadController(lim, boundary, resetter=resetter)
     if name == "arc":

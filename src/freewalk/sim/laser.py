@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from freewalk.core.messages import LaserScan
 from freewalk.core.types import FloatArray
 from freewalk.world.floorplan import FloorPlan
-from freewalk.world.raycast import cast_rays
+from freewalk.world.raycast import cast_rays, cast_rays_circles
 
 
 @dataclass(frozen=True)
@@ -62,12 +62,16 @@ class SimulatedLaser:
         self._beam_dt = c.time_increment_s * np.arange(c.n_beams)
 
     def true_ranges(
-        self, T_map_laser: ArrayLike, twist_laser: ArrayLike | None = None
+        self,
+        T_map_laser: ArrayLike,
+        twist_laser: ArrayLike | None = None,
+        circles: FloatArray | None = None,
     ) -> FloatArray:
         """Noise-free ranges (m, +inf where nothing is hit) from a pose [x, y, theta].
 
         twist_laser = (vx, vy, omega) in the scanner frame moves the origin during
-        the sweep when ``skew`` is on.
+        the sweep when ``skew`` is on.  ``circles`` (K, 3) [x, y, radius] are other
+        people in the room (upright cylinders, frame ``map``), seen like the walls.
         """
         T = np.asarray(T_map_laser, dtype=float)
         n = self.config.n_beams
@@ -84,14 +88,21 @@ class SimulatedLaser:
             origins = np.broadcast_to(T[:2], (n, 2))
         heading = th + self._angles
         dirs = np.column_stack([np.cos(heading), np.sin(heading)])
-        return cast_rays(np.ascontiguousarray(origins), dirs, self.plan.segments)
+        r = cast_rays(np.ascontiguousarray(origins), dirs, self.plan.segments)
+        if circles is not None and len(circles):
+            r = np.minimum(r, cast_rays_circles(np.ascontiguousarray(origins), dirs, circles))
+        return r
 
     def scan(
-        self, t_s: float, T_map_laser: ArrayLike, twist_laser: ArrayLike | None = None
+        self,
+        t_s: float,
+        T_map_laser: ArrayLike,
+        twist_laser: ArrayLike | None = None,
+        circles: FloatArray | None = None,
     ) -> LaserScan:
-        """One noisy scan stamped t_s (the time of the first beam)."""
+        """One noisy scan stamped t_s (the time of the first beam); circles: other people."""
         c = self.config
-        r = self.true_ranges(T_map_laser, twist_laser)
+        r = self.true_ranges(T_map_laser, twist_laser, circles)
         sigma = np.where(r <= c.near_limit_m, c.sigma_near_m, c.sigma_far_m)
         noisy = r + self._rng.standard_normal(r.shape) * sigma
         if c.spurious_probability > 0.0:

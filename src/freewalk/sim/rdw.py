@@ -42,6 +42,7 @@ from freewalk.redirect.limits import Limits
 from freewalk.redirect.resets import ResetExecution, turn_away_request
 from freewalk.sim.laser import LaserConfig, SimulatedLaser
 from freewalk.sim.paths import VirtualPath
+from freewalk.sim.ultrasonic import UltrasonicRing
 from freewalk.sim.virtual_worlds import place_world
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, place_path
 from freewalk.world.floorplan import FloorPlan
@@ -57,6 +58,7 @@ class SimConfig:
     max_resets: int = 1000  # OpenRDW: a trial above 1000 resets is invalid
     max_time_factor: float = 4.0  # give up after factor x path length / speed + 600 s
     record_every: int = 1  # keep every k-th frame's poses in the result
+    range_sensor: str = "laser"  # "laser" (UTM-30LX) | "ultrasonic" (the ring, sim/ultrasonic.py)
 
 
 @dataclass
@@ -75,6 +77,22 @@ def bench_laser_config(n_beams: int) -> LaserConfig:
     if n_beams < 3:
         raise ConfigError(f"the simulated laser needs at least 3 beams, got {n_beams}")
     return LaserConfig(n_beams=n_beams, angle_increment_rad=math.radians(270.0) / (n_beams - 1))
+
+
+RANGE_SENSORS = ("laser", "ultrasonic")
+
+
+def make_range_sensor(
+    plan: FloorPlan, cfg: SimConfig, seed: int
+) -> SimulatedLaser | UltrasonicRing:
+    """The scan source of laser controllers: the UTM-30LX model or the ultrasonic ring."""
+    if cfg.range_sensor == "laser":
+        return SimulatedLaser(plan, bench_laser_config(cfg.laser_beams), seed=seed)
+    if cfg.range_sensor == "ultrasonic":
+        return UltrasonicRing(plan, seed=seed)
+    raise ConfigError(
+        f"unknown range sensor '{cfg.range_sensor}'; choose one of {', '.join(RANGE_SENSORS)}"
+    )
 
 
 def simulate_run(
@@ -110,11 +128,7 @@ def simulate_run(
         if virtual_world is not None
         else None
     )
-    laser = (
-        SimulatedLaser(plan, bench_laser_config(cfg.laser_beams), seed=seed)
-        if controller.needs_scan
-        else None
-    )
+    laser = make_range_sensor(plan, cfg, seed) if controller.needs_scan else None
     controller.reset_state()
     limits: Limits | None = getattr(controller, "limits", None)
     dt = cfg.dt_s

@@ -46,3 +46,30 @@ def point_segment_distances(points_xy: FloatArray, segments: FloatArray) -> Floa
     s = np.clip(np.sum(ap * e, axis=-1) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
     diff = ap - s[..., None] * e
     return np.asarray(np.sqrt(np.min(np.sum(diff * diff, axis=-1), axis=1)), dtype=float)
+
+
+def cast_rays_circles(
+    origins_xy: FloatArray, directions_xy: FloatArray, circles: FloatArray
+) -> FloatArray:
+    """Distance along each unit ray to the first circle it hits (+inf when none).
+
+    circles (K, 3) as (x, y, radius): upright cylinders such as the other people
+    in the room.  Solves |o + t d - c|^2 = r^2 for the smallest t > 0; a ray whose
+    origin lies inside a circle hits its far side.
+    """
+    d = np.asarray(directions_xy, dtype=float)
+    o = np.broadcast_to(np.asarray(origins_xy, dtype=float), d.shape)
+    c = np.asarray(circles, dtype=float).reshape(-1, 3)
+    if c.shape[0] == 0:
+        return np.full(d.shape[0], np.inf)
+    oc_x = o[:, 0:1] - c[None, :, 0]  # (N, K)
+    oc_y = o[:, 1:2] - c[None, :, 1]
+    b = oc_x * d[:, 0:1] + oc_y * d[:, 1:2]
+    cc = oc_x * oc_x + oc_y * oc_y - c[None, :, 2] ** 2
+    disc = b * b - cc
+    with np.errstate(invalid="ignore"):
+        sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    t1, t2 = -b - sq, -b + sq
+    t = np.where(t1 > 1e-9, t1, np.where(t2 > 1e-9, t2, np.inf))
+    t = np.where(np.isnan(t), np.inf, t)
+    return np.asarray(t.min(axis=1), dtype=float)

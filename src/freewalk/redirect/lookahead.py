@@ -75,13 +75,13 @@ class LookaheadConfig:
     """Parameters (chosen on the training rooms; benchmarks/redirection.py --tune)."""
 
     horizon_m: float = 12.0  # H: free walk counted up to this
-    look_m: float = 2.0  # s: predicted arc whose end P is read at
+    look_m: float = 1.0  # s: predicted arc whose end P is read at
     weight_place: float = 0.5  # w_p
     margin_m: float = 0.1  # added to the reset buffer when building L
     weight_value: float = 0.0  # w_q: Q at the arc's end
     turn_uses_value: bool = True  # turning compares Q (else V)
     turn_predict_s: float = 0.5  # tau
-    turn_probe_deg: float = 20.0  # V compared at the predicted heading +- this
+    turn_probe_deg: float = 10.0  # V compared at the predicted heading +- this
     translation_gain: bool = True  # walk at the preset's largest translation gain
     n_headings: int = 36
     curvature_steps: tuple[float, ...] = (-1.0, -0.5, 0.0, 0.5, 1.0)
@@ -127,7 +127,10 @@ _CACHE: dict[tuple[object, ...], LookaheadTables] = {}
 
 def build_tables(room: RoomBoundary, limits: Limits, buffer_m: float, cfg: LookaheadConfig) -> LookaheadTables:
     """The tables for a room (cached on the room's segments, the limits and the config)."""
-    key = (room.segments.tobytes(), limits.curvature_radius_m, buffer_m, cfg)
+    table_fields = (cfg.horizon_m, cfg.margin_m, cfg.n_headings, cfg.curvature_steps,
+                    cfg.reset_look_m, cfg.reset_weight_straight, cfg.reset_weight_curved,
+                    cfg.reset_weight_place)
+    key = (room.segments.tobytes(), limits.curvature_radius_m, buffer_m, table_fields)
     if key in _CACHE:
         return _CACHE[key]
     lo, hi = room.polygon.min(axis=0), room.polygon.max(axis=0)

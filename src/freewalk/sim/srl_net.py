@@ -10,6 +10,7 @@ callable redirect/srl.py runs: input ``input`` (1 x 30 float32), output ``24``
 
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 from typing import Any
@@ -35,8 +36,16 @@ def srl_models_dir(path: str | Path | None) -> Path:
 
 
 def load_srl_policy(models_dir: str | Path | None, width_m: int) -> Policy:
-    """The network for a room width (10-50 m) as a callable; clear errors when missing."""
+    """The network for a room width (10-50 m) as a callable; clear errors when missing.
+
+    Sessions are kept per (folder, width) for the life of the process."""
     folder = srl_models_dir(models_dir)
+    return _load(str(folder.resolve()), int(width_m))
+
+
+@functools.lru_cache(maxsize=8)
+def _load(folder_text: str, width_m: int) -> Policy:
+    folder = Path(folder_text)
     f = folder / f"SRLNet_{width_m}.onnx"
     if not f.is_file():
         raise ConfigError(

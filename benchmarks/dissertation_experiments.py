@@ -14,6 +14,17 @@ painted lines, so the court is run twice: ``court`` (leaving the court lines
 counts as a forced reset) and ``court-hall`` (the hall floor up to the
 bleachers and walls is walkable, as the laser sees it).
 
+The second part (``--conditions``, on by default) asks what the dissertation's
+walks with no reset (Fig. 73-78) need: a factorial over the walker (``human``:
+turns at up to 90 deg/s, gain 2 /s; ``human-gentle``: 30 deg/s, gain 0.5 /s;
+``toolkit``: turns in place), the order of the two overrides of Fig. 72 (near
+first, as the text lists them, or front first), and the limits (dissertation:
+13 deg/m uncapped; imperceptible: 7.64 deg/m capped), in the ballroom and the
+court hall, on the straight walk (100 m, and 70 m: the length Fig. 73 shows) and
+five random walks (271 beams, as the
+redirection grid), counting the runs with no reset.  A condition "gives the
+dissertation's figures" when every one of its runs needs no reset.
+
     .venv/bin/python benchmarks/dissertation_experiments.py [--quick]
 """
 
@@ -35,6 +46,11 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.logs.rooms import load_room  # noqa: E402
+from freewalk.redirect.limits import get_limits  # noqa: E402
+from freewalk.redirect.potential_field import (  # noqa: E402
+    PotentialFieldConfig,
+    PotentialFieldController,
+)
 from freewalk.redirect.registry import make_controller  # noqa: E402
 from freewalk.sim.paths import make_path  # noqa: E402
 from freewalk.sim.rdw import SimConfig, simulate_run  # noqa: E402
@@ -61,17 +77,80 @@ def rooms() -> dict[str, tuple[FloorPlan, np.ndarray]]:
     }
 
 
+CONDITION_WALKERS = ("human", "human-gentle", "toolkit")
+ORDERS = ("near-first", "front-first")
+
+
+def conditions(seeds: int, scale: float, beams: int) -> list[dict[str, Any]]:
+    """The factorial of walker x override order x limits x room x instruction."""
+    out = []
+    for room, (plan, start) in rooms().items():
+        if room == "court":
+            continue  # the laser sees the hall: court-hall is the fair reading
+        for kind in ("walk-straight", "walk-straight-70", "walk-randomly"):
+            for walker in CONDITION_WALKERS:
+                for order in ORDERS:
+                    for limits in ("dissertation", "imperceptible"):
+                        resets = []
+                        for seed in range(seeds if kind == "walk-randomly" else 1):
+                            base = "walk-straight" if kind == "walk-straight-70" else kind
+                            full = 70.0 if kind == "walk-straight-70" else make_path(base).length_m
+                            vp = make_path(base, full * scale, seed=seed)
+                            ctrl = PotentialFieldController(
+                                get_limits(limits),
+                                PotentialFieldConfig(front_first=order == "front-first"),
+                            )
+                            r = simulate_run(
+                                plan,
+                                ctrl,
+                                vp,
+                                walker=make_walker(walker),
+                                start=start,
+                                config=SimConfig(laser_beams=beams),
+                                seed=seed,
+                            )
+                            resets.append(int(r.metrics["resets"]))
+                        out.append(
+                            {
+                                "room": room,
+                                "path": kind,
+                                "walker": walker,
+                                "override_order": order,
+                                "limits": limits,
+                                "resets": resets,
+                                "runs_with_no_reset": sum(x == 0 for x in resets),
+                                "runs": len(resets),
+                                "gives_the_figures": all(x == 0 for x in resets),
+                            }
+                        )
+    return out
+
+
+def print_conditions(rows: list[dict[str, Any]]) -> None:
+    print("\n| room | instruction | walker | overrides | limits | resets per run | runs with no reset |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        mark = " **(as the figures)**" if r["gives_the_figures"] else ""
+        print(
+            f"| {r['room']} | {r['path']} | {r['walker']} | {r['override_order']} | "
+            f"{r['limits']} | {', '.join(map(str, r['resets']))} | "
+            f"{r['runs_with_no_reset']} / {r['runs']}{mark} |"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter paths, 181 beams, one seed")
     ap.add_argument("--seeds", type=int, default=5, help="random walks per room")
+    ap.add_argument("--no-conditions", action="store_true", help="skip the factorial")
+    ap.add_argument("--conditions-only", action="store_true", help="only the factorial")
     args = ap.parse_args()
     beams = 181 if args.quick else 1081
     seeds = 1 if args.quick else args.seeds
     scale = 0.3 if args.quick else 1.0
     t0 = time.time()
     rows: list[dict[str, Any]] = []
-    for room, (plan, start) in rooms().items():
+    for room, (plan, start) in ({} if args.conditions_only else rooms()).items():
         for kind in ("walk-straight", "walk-randomly"):
             for limits in ("dissertation", "imperceptible"):
                 for seed in range(seeds if kind == "walk-randomly" else 1):
@@ -141,8 +220,10 @@ def main() -> None:
                                 },
                             }
                         )
+    cond = [] if args.no_conditions else conditions(seeds, scale, 91 if args.quick else 271)
     result = {
         "benchmark": "dissertation_experiments",
+        "conditions": cond,
         "controller": "potential-field",
         "walker": "human (turns while walking, 1 m/s)",
         "elapsed_s": time.time() - t0,
@@ -150,6 +231,8 @@ def main() -> None:
         "runs": rows,
     }
     name = "dissertation_experiments_quick.json" if args.quick else "dissertation_experiments.json"
+    if args.conditions_only:  # keep the saved main table: the factorial goes to its own file
+        name = name.replace("experiments", "conditions")
     write_text_atomic(OUT / name, json.dumps(result, indent=1))
     print(
         f"{'room':10s} {'path':14s} {'limits':13s} seed buf  virt_m  extent_m beyond_m "
@@ -162,7 +245,9 @@ def main() -> None:
             f"{r['virtual_extent_m']:9.1f} {r['virtual_max_beyond_walls_m']:8.1f} "
             f"{r['resets']:6d} {r['forced_resets']:6d} {r['min_wall_distance_m']:10.2f}"
         )
-    print(f"elapsed {result['elapsed_s']:.0f} s; wrote {OUT / name}")
+    if cond:
+        print_conditions(cond)
+    print(f"elapsed {time.time() - t0:.0f} s; wrote {OUT / name}")
 
 
 if __name__ == "__main__":

@@ -263,7 +263,12 @@ def main() -> None:
     load0 = os.getloadavg()
     with Pool(args.procs) as pool:
         mruns = list(pool.imap_unordered(run_multi, mtasks, chunksize=1))
-        runs = list(pool.imap_unordered(run_task, tasks, chunksize=2))
+        print(f"multi-walker trials done ({len(mruns)}) after {time.time() - t0:.0f} s", flush=True)
+        runs = []
+        for i, r in enumerate(pool.imap_unordered(run_task, tasks, chunksize=2)):
+            runs.append(r)
+            if (i + 1) % 100 == 0:
+                print(f"{i + 1} / {len(tasks)} runs after {time.time() - t0:.0f} s", flush=True)
     elapsed = time.time() - t0
     timing = step_times(100 if args.quick else 1500)
     result = build_result(runs, mruns, rooms, unseen, train, worlds, multi_ns)

@@ -34,6 +34,16 @@ def simulate_cmd(
     ),
     json_out: str | None = typer.Option(None, "--json", help="Write the report as JSON."),
     plot: str | None = typer.Option(None, "--plot", help="PNG of the first run's paths."),
+    walkers: int = typer.Option(1, "--walkers", help="People sharing the room (1-8)."),
+    range_sensor: str = typer.Option(
+        "laser", "--range-sensor", help="laser | ultrasonic (what laser controllers see)."
+    ),
+    srl_models: str | None = typer.Option(
+        None, "--srl-models", help="Folder of OpenRDW's SRLNet_*.onnx (controller srl)."
+    ),
+    virtual_world: str = typer.Option(
+        "open", "--virtual-world", help="open | apartment | office | corridors."
+    ),
 ) -> None:
     """Walk virtual paths under a redirection controller; print the metrics."""
     from freewalk.apps.simulate import parse_start, simulate
@@ -52,11 +62,16 @@ def simulate_cmd(
             beams,
             parse_start(start),
             on_progress=update,
+            walkers=walkers,
+            range_sensor=range_sensor,
+            srl_models=srl_models,
+            virtual_world=virtual_world,
         )
     rep = out.report
     s = rep["summary"]
     print_summary(
-        f"{rep['controller']} in {rep['room']} ({rep['limits']} limits, {s['runs']} x {path})",
+        f"{rep['controller']} in {rep['room']} ({rep['limits']} limits, {len(rep['runs'])} x {path}"
+        + (f", {walkers} walkers; per walker)" if walkers > 1 else ")"),
         {
             "virtual distance (m)": s["virtual_distance_m"],
             "real distance (m)": s["real_distance_m"],
@@ -69,6 +84,16 @@ def simulate_cmd(
             "peak injected rate (deg/s)": s["peak_injected_rate_deg_s"],
             "time in resets (s)": s["time_in_resets_s"],
             "forced resets (wall contact)": s["forced_resets"],
+            "frames over the limits": s["limit_violations"],
+            **(
+                {
+                    "contacts between walkers": s["contacts"],
+                    "min separation (m)": s["min_separation_m"],
+                    "person resets per walker": s["person_resets"],
+                }
+                if walkers > 1
+                else {}
+            ),
         },
     )
     if json_out is not None:
@@ -84,7 +109,8 @@ def simulate_cmd(
             r.virtual_xy,
             load_room(room),
             Path(plot),
-            title=f"{controller} in {rep['room']} ({limits}): real blue, virtual red",
+            title=f"{controller} in {rep['room']} ({limits}): real blue, virtual red"
+            + (" (walker 1)" if walkers > 1 else ""),
             resets_xy=r.resets_xy,
         )
         typer.echo(f"wrote {plot}")

@@ -12,7 +12,8 @@ Each is a FloorPlan in the path's own frame (the walk starts at the origin facin
 
 ``random_walk_inside`` draws OpenRDW RandomTurn segments (U(2, 8) m, turns
 U(-180, 180) deg) and shortens each to the free distance ahead minus 0.7 m; a
-turn that leaves less than 1 m is drawn again (our rule).
+turn that leaves less than 1 m, or ends closer than 0.3 m to a wall, is drawn
+again (our rule).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.sim.paths import VirtualPath
 from freewalk.world.floorplan import FloorPlan
-from freewalk.world.raycast import cast_rays
+from freewalk.world.raycast import cast_rays, point_segment_distances
 
 VIRTUAL_WORLDS = ("open", "apartment", "office", "corridors")
 
@@ -76,6 +77,7 @@ def random_walk_inside(
     segment_m: tuple[float, float] = (2.0, 8.0),
     turn_deg: tuple[float, float] = (-180.0, 180.0),
     clearance_m: float = 0.7,
+    side_clearance_m: float = 0.3,
 ) -> VirtualPath:
     """A RandomTurn walk from the origin (facing +x) that never crosses the world's walls."""
     if length_m <= 0:
@@ -94,7 +96,8 @@ def random_walk_inside(
             h = heading + turn
             d = np.array([[math.cos(h), math.sin(h)]])
             free = float(cast_rays(p, d, segs)[0]) - clearance_m
-            if free >= 1.0:
+            end = p + min(want, free, length_m - total) * d[0]
+            if free >= 1.0 and float(point_segment_distances(end, segs)[0]) >= side_clearance_m:
                 break
             first = False
         else:

@@ -13,6 +13,9 @@ runtime may reuse it to drive a simulated user.
   the bearing error (gain 2 /s, at most 90 deg/s) and speed 1.0 m/s scaled by
   cos(bearing) (stopping to turn for bearings over 90 deg); reached within 0.3 m.
   A model of our own, in the spirit of steering-law walkers.
+- ``human-gentle``: the same with gain 0.5 /s and at most 30 deg/s -- a person
+  who drifts round their turns (benchmarks/dissertation_experiments.py asks what
+  the dissertation's no-reset walks need of the walker).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import numpy as np
 from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 
-WALKERS = ("toolkit", "human")
+WALKERS = ("toolkit", "human", "human-gentle")
 
 
 def _bearing(pose: FloatArray, target_xy: FloatArray) -> tuple[float, float]:
@@ -87,6 +90,8 @@ def make_walker(name: str) -> ToolkitWalker | HumanWalker:
         return ToolkitWalker()
     if name == "human":
         return HumanWalker()
+    if name == "human-gentle":
+        return HumanWalker(turn_gain_per_s=0.5, turn_rate_deg_s=30.0, name="human-gentle")
     raise ConfigError(f"unknown walker '{name}'; choose one of {', '.join(WALKERS)}")
 
 

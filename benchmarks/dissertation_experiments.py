@@ -127,7 +127,10 @@ def conditions(seeds: int, scale: float, beams: int) -> list[dict[str, Any]]:
 
 
 def print_conditions(rows: list[dict[str, Any]]) -> None:
-    print("\n| room | instruction | walker | overrides | limits | resets per run | runs with no reset |")
+    print(
+        "\n| room | instruction | walker | overrides | limits | resets per run "
+        "| runs with no reset |"
+    )
     print("|---|---|---|---|---|---|---|")
     for r in rows:
         mark = " **(as the figures)**" if r["gives_the_figures"] else ""

@@ -27,7 +27,8 @@ Sections (all in one JSON, benchmarks/results/redirection.json):
     previous 20 did not fit the shared machine's time with 13 controllers; seeds 0-9 and 0-4
     are the first of the same paths)
     .venv/bin/python benchmarks/redirection.py --quick    # smoke run -> redirection_quick.json
-    .venv/bin/python benchmarks/redirection.py --from-json benchmarks/results/redirection.json --markdown
+    .venv/bin/python benchmarks/redirection.py \
+        --from-json benchmarks/results/redirection.json --markdown
 """
 
 from __future__ import annotations
@@ -77,7 +78,9 @@ WORLDS = ("apartment", "office", "corridors")
 WORLD_ROOMS = ("square-10", "ballroom")
 WORLD_CONTROLLERS = ("none", "s2c", "apf-messinger", "arc", "srl", "lookahead")
 MULTI_CONTROLLERS = ("none", "potential-field", "apf-messinger", "apf-bachmann", "lookahead")
-SRL_MODELS = os.environ.get("FREEWALK_SRL_MODELS", str(ROOT.parent / "shared/data/rdw/openrdw-srlnet"))
+SRL_MODELS = os.environ.get(
+    "FREEWALK_SRL_MODELS", str(ROOT.parent / "shared/data/rdw/openrdw-srlnet")
+)
 KEYS = (
     "resets",
     "resets_per_100m",
@@ -123,7 +126,11 @@ def run_task(task: tuple[str, ...]) -> dict[str, Any]:
     cpu0 = time.process_time()
     plan = load_room(room)
     vw = make_virtual_world(world)
-    path = make_path("random", length, seed=seed) if vw is None else random_walk_inside(vw, length, seed)
+    path = (
+        make_path("random", length, seed=seed)
+        if vw is None
+        else random_walk_inside(vw, length, seed)
+    )
     r = simulate_run(
         plan,
         controller(ctrl, lim, plan),
@@ -133,8 +140,17 @@ def run_task(task: tuple[str, ...]) -> dict[str, Any]:
         virtual_world=vw,
     )
     m = {k: r.metrics[k] for k in KEYS}
-    m.update(section=section, room=room, controller=ctrl, limits=lim, seed=seed, beams=beams,
-             world=world, sensor=sensor, cpu_s=time.process_time() - cpu0)
+    m.update(
+        section=section,
+        room=room,
+        controller=ctrl,
+        limits=lim,
+        seed=seed,
+        beams=beams,
+        world=world,
+        sensor=sensor,
+        cpu_s=time.process_time() - cpu0,
+    )
     return m
 
 
@@ -148,8 +164,12 @@ def run_multi(task: tuple[str, ...]) -> dict[str, Any]:
     paths = [make_path("random", length, seed=1000 * trial + k) for k in range(n)]
     r = simulate_multi(plan, ctrls, paths, config=SimConfig(laser_beams=271), seed=trial)
     return {
-        "room": room, "controller": ctrl, "walkers": n, "trial": trial,
-        "contacts": r.contacts, "min_separation_m": r.min_separation_m,
+        "room": room,
+        "controller": ctrl,
+        "walkers": n,
+        "trial": trial,
+        "contacts": r.contacts,
+        "min_separation_m": r.min_separation_m,
         "per_walker": [{k: m[k] for k in (*KEYS, "person_resets")} for m in r.walkers],
         "cpu_s": time.process_time() - cpu0,
     }
@@ -169,7 +189,9 @@ def aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def reduction(ours: list[dict[str, Any]], peer: list[dict[str, Any]], n_boot: int = 2000) -> dict[str, float]:
+def reduction(
+    ours: list[dict[str, Any]], peer: list[dict[str, Any]], n_boot: int = 2000
+) -> dict[str, float]:
     """1 - ours / peer in mean resets per 100 m, with a paired bootstrap 95% interval."""
     by_seed = {r["seed"]: r["resets_per_100m"] for r in peer}
     pairs = [(r["resets_per_100m"], by_seed[r["seed"]]) for r in ours if r["seed"] in by_seed]
@@ -180,7 +202,11 @@ def reduction(ours: list[dict[str, Any]], peer: list[dict[str, Any]], n_boot: in
     idx = rng.integers(0, len(a), size=(n_boot, len(a)))
     boot = 1.0 - a[idx].mean(axis=1) / np.maximum(b[idx].mean(axis=1), 1e-12)
     lo, hi = np.percentile(boot, [2.5, 97.5])
-    return {"reduction": float(1.0 - a.mean() / max(b.mean(), 1e-12)), "ci95_lo": float(lo), "ci95_hi": float(hi)}
+    return {
+        "reduction": float(1.0 - a.mean() / max(b.mean(), 1e-12)),
+        "ci95_lo": float(lo),
+        "ci95_hi": float(hi),
+    }
 
 
 def step_times(n: int = 1500) -> dict[str, Any]:
@@ -198,8 +224,13 @@ def step_times(n: int = 1500) -> dict[str, Any]:
             c = controller(name, "imperceptible", plan)
             times = []
             for i, p in enumerate(poses):
-                m = UserMotion(t_s=i * 0.05, dt_s=0.05, linear_speed_m_s=1.0,
-                               angular_speed_rad_s=0.1, heading_rad=float(p[2]))
+                m = UserMotion(
+                    t_s=i * 0.05,
+                    dt_s=0.05,
+                    linear_speed_m_s=1.0,
+                    angular_speed_rad_s=0.1,
+                    heading_rad=float(p[2]),
+                )
                 o = Observation(scan=scans[i % len(scans)], T_map_base=p)
                 if i == 0:
                     c.step(m, o)  # builds lookahead's tables once, not timed
@@ -216,9 +247,13 @@ def select(runs: list[dict[str, Any]], **kw: Any) -> list[dict[str, Any]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="smoke run: 1 path of 100 m per cell, square-10")
+    ap.add_argument(
+        "--quick", action="store_true", help="smoke run: 1 path of 100 m per cell, square-10"
+    )
     ap.add_argument("--paths", type=int, default=10, help="paths per cell, imperceptible limits")
-    ap.add_argument("--paths-dissertation", type=int, default=5, help="paths per cell, dissertation limits")
+    ap.add_argument(
+        "--paths-dissertation", type=int, default=5, help="paths per cell, dissertation limits"
+    )
     ap.add_argument("--length-m", type=float, default=400.0)
     ap.add_argument("--beams", type=int, default=271, help="laser beams in the grid")
     ap.add_argument("--procs", type=int, default=2)
@@ -229,7 +264,7 @@ def main() -> None:
     if args.from_json:
         report(json.loads(Path(args.from_json).read_text()), markdown=args.markdown)
         return
-    rooms, paths, length = ROOMS, args.paths, args.length_m
+    rooms, length = ROOMS, args.length_m
     n_paths = {"imperceptible": args.paths, "dissertation": args.paths_dissertation}
     unseen, unseen_paths, train, train_seeds = UNSEEN_ROOMS, 6, TRAIN_ROOMS, TRAIN_SEEDS
     worlds, world_paths, world_rooms, multi_trials, multi_ns = WORLDS, 4, WORLD_ROOMS[:1], 6, (2, 4)
@@ -237,7 +272,12 @@ def main() -> None:
     if args.quick:
         rooms, length = ("square-10",), 100.0
         n_paths = {"imperceptible": 1, "dissertation": 1}
-        unseen, unseen_paths, train, train_seeds = UNSEEN_ROOMS[:1], 1, TRAIN_ROOMS[:1], TRAIN_SEEDS[:1]
+        unseen, unseen_paths, train, train_seeds = (
+            UNSEEN_ROOMS[:1],
+            1,
+            TRAIN_ROOMS[:1],
+            TRAIN_SEEDS[:1],
+        )
         worlds, world_paths, multi_trials, multi_ns = WORLDS[:1], 1, 1, (2,)
         world_length = 100.0
         if args.out == str(ROOT / "benchmarks/results/redirection.json"):
@@ -245,20 +285,43 @@ def main() -> None:
     L, B = str(length), str(args.beams)
     tasks: list[tuple[str, ...]] = [
         ("grid", room, c, lim, str(s), B, L, "open", "laser")
-        for room in rooms for lim in LIMITS for c in GRID for s in range(n_paths[lim])
+        for room in rooms
+        for lim in LIMITS
+        for c in GRID
+        for s in range(n_paths[lim])
     ]
-    tasks += [("unseen", room, c, "imperceptible", str(s), B, L, "open", "laser")
-              for room in unseen for c in SPOTLIGHT for s in range(unseen_paths)]
-    tasks += [("train", room, c, "imperceptible", str(s), B, L, "open", "laser")
-              for room in train for c in TRAIN_CONTROLLERS for s in train_seeds]
+    tasks += [
+        ("unseen", room, c, "imperceptible", str(s), B, L, "open", "laser")
+        for room in unseen
+        for c in SPOTLIGHT
+        for s in range(unseen_paths)
+    ]
+    tasks += [
+        ("train", room, c, "imperceptible", str(s), B, L, "open", "laser")
+        for room in train
+        for c in TRAIN_CONTROLLERS
+        for s in train_seeds
+    ]
     WL = str(world_length)
-    tasks += [("worlds", room, c, "imperceptible", str(s), B, WL, w, "laser")
-              for room in world_rooms for w in worlds
-              for c in WORLD_CONTROLLERS for s in range(world_paths)]
-    tasks += [("ring", room, "potential-field", lim, str(s), B, L, "open", "ultrasonic")
-              for room in rooms for lim in LIMITS for s in range(n_paths[lim])]
-    mtasks = [("square-10", c, str(n), str(t), L) for n in multi_ns for c in MULTI_CONTROLLERS
-              for t in range(multi_trials)]
+    tasks += [
+        ("worlds", room, c, "imperceptible", str(s), B, WL, w, "laser")
+        for room in world_rooms
+        for w in worlds
+        for c in WORLD_CONTROLLERS
+        for s in range(world_paths)
+    ]
+    tasks += [
+        ("ring", room, "potential-field", lim, str(s), B, L, "open", "ultrasonic")
+        for room in rooms
+        for lim in LIMITS
+        for s in range(n_paths[lim])
+    ]
+    mtasks = [
+        ("square-10", c, str(n), str(t), L)
+        for n in multi_ns
+        for c in MULTI_CONTROLLERS
+        for t in range(multi_trials)
+    ]
     t0 = time.time()
     load0 = os.getloadavg()
     with Pool(args.procs) as pool:
@@ -277,22 +340,31 @@ def main() -> None:
         protocol={
             "walker": "toolkit (90 deg/s in place, 1 m/s within 1 deg)",
             "path": f"random turns, {length:g} m, segments U(2,8) m, turns U(-180,180)",
-            "paths_per_cell": n_paths, "seeds": {k: list(range(v)) for k, v in n_paths.items()},
+            "paths_per_cell": n_paths,
+            "seeds": {k: list(range(v)) for k, v in n_paths.items()},
             "virtual_worlds": f"{list(worlds)} in {list(world_rooms)}, {world_paths} paths of "
-                              f"{world_length:g} m inside each world",
-            "unseen_rooms": list(unseen), "unseen_seeds": list(range(unseen_paths)),
-            "train_rooms": list(train), "train_seeds": list(train_seeds),
+            f"{world_length:g} m inside each world",
+            "unseen_rooms": list(unseen),
+            "unseen_seeds": list(range(unseen_paths)),
+            "train_rooms": list(train),
+            "train_seeds": list(train_seeds),
             "split": "lookahead's parameters were chosen on train_rooms x train_seeds only "
-                     "(benchmarks/tune_lookahead.py); grid and unseen are out-of-sample",
+            "(benchmarks/tune_lookahead.py); grid and unseen are out-of-sample",
             "reset": "2:1 at 0.5 m (ARC: R2FD, apf-bachmann: APF-R, lookahead: its own)",
-            "dt_s": SimConfig().dt_s, "grid_laser_beams": args.beams,
+            "dt_s": SimConfig().dt_s,
+            "grid_laser_beams": args.beams,
             "multi": f"square-10, walkers {list(multi_ns)}, {multi_trials} trials, imperceptible",
             "srl_models": SRL_MODELS,
             "ci": "95% Student t interval of the mean; reductions: paired bootstrap over paths",
         },
-        machine={"platform": platform.platform(), "cpus": os.cpu_count(), "procs": args.procs,
-                 "loadavg_before": load0, "loadavg_after": os.getloadavg(),
-                 "note": "shared with other helpers' jobs during the run"},
+        machine={
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "procs": args.procs,
+            "loadavg_before": load0,
+            "loadavg_after": os.getloadavg(),
+            "note": "shared with other helpers' jobs during the run",
+        },
         elapsed_s=elapsed,
         cpu_s_all_runs=float(sum(r["cpu_s"] for r in runs) + sum(r["cpu_s"] for r in mruns)),
         step_time_median_us=timing,
@@ -304,15 +376,23 @@ def main() -> None:
     print(f"elapsed {elapsed:.0f} s; wrote {args.out}")
 
 
-def build_result(runs: list[dict[str, Any]], mruns: list[dict[str, Any]], rooms: tuple[str, ...],
-                 unseen: tuple[str, ...], train: tuple[str, ...], worlds: tuple[str, ...],
-                 multi_ns: tuple[int, ...]) -> dict[str, Any]:
+def build_result(
+    runs: list[dict[str, Any]],
+    mruns: list[dict[str, Any]],
+    rooms: tuple[str, ...],
+    unseen: tuple[str, ...],
+    train: tuple[str, ...],
+    worlds: tuple[str, ...],
+    multi_ns: tuple[int, ...],
+) -> dict[str, Any]:
     table: dict[str, Any] = {}
     targets: dict[str, Any] = {}
     for room in rooms:
         for lim in LIMITS:
-            cell = {c: aggregate(select(runs, section="grid", room=room, limits=lim, controller=c))
-                    for c in GRID}
+            cell = {
+                c: aggregate(select(runs, section="grid", room=room, limits=lim, controller=c))
+                for c in GRID
+            }
             ring = select(runs, section="ring", room=room, limits=lim)
             if ring:
                 cell["potential-field@ultrasonic"] = aggregate(ring)
@@ -320,8 +400,10 @@ def build_result(runs: list[dict[str, Any]], mruns: list[dict[str, Any]], rooms:
             best = min(PEERS, key=lambda c: cell[c]["resets_per_100m"])
             targets.setdefault(room, {})[lim] = {
                 "best_peer": best,
-                **reduction(select(runs, section="grid", room=room, limits=lim, controller="lookahead"),
-                            select(runs, section="grid", room=room, limits=lim, controller=best)),
+                **reduction(
+                    select(runs, section="grid", room=room, limits=lim, controller="lookahead"),
+                    select(runs, section="grid", room=room, limits=lim, controller=best),
+                ),
             }
     extra: dict[str, Any] = {}
     for section, rs in (("unseen", unseen), ("train", train)):
@@ -334,9 +416,12 @@ def build_result(runs: list[dict[str, Any]], mruns: list[dict[str, Any]], rooms:
                 continue
             best = min(peers, key=lambda c: cell[c]["resets_per_100m"])
             extra.setdefault(section, {})[room] = {
-                "cells": cell, "best_peer": best,
-                **reduction(select(runs, section=section, room=room, controller="lookahead"),
-                            select(runs, section=section, room=room, controller=best)),
+                "cells": cell,
+                "best_peer": best,
+                **reduction(
+                    select(runs, section=section, room=room, controller="lookahead"),
+                    select(runs, section=section, room=room, controller=best),
+                ),
             }
     wtable: dict[str, Any] = {}
     for room in WORLD_ROOMS:
@@ -352,43 +437,69 @@ def build_result(runs: list[dict[str, Any]], mruns: list[dict[str, Any]], rooms:
             walkers = [w for r in sel for w in r["per_walker"]]
             agg = aggregate(walkers)
             contacts = np.array([r["contacts"] for r in sel], dtype=float)
-            agg.update(contacts_total=int(contacts.sum()), contacts_per_trial=float(contacts.mean()),
-                       contacts_ci95=ci95(contacts),
-                       min_separation_m=float(min(r["min_separation_m"] for r in sel)),
-                       person_resets=float(np.mean([w["person_resets"] for w in walkers])))
+            agg.update(
+                contacts_total=int(contacts.sum()),
+                contacts_per_trial=float(contacts.mean()),
+                contacts_ci95=ci95(contacts),
+                min_separation_m=float(min(r["min_separation_m"] for r in sel)),
+                person_resets=float(np.mean([w["person_resets"] for w in walkers])),
+            )
             mtable.setdefault(str(n), {})[c] = agg
         ordered = sorted(mruns, key=lambda r: r["trial"])  # pair the same trials and walkers
-        sel_b = [dict(w) for r in ordered if r["walkers"] == n and r["controller"] == "apf-bachmann"
-                 for w in r["per_walker"]]
-        sel_o = [dict(w) for r in ordered if r["walkers"] == n and r["controller"] == "lookahead"
-                 for w in r["per_walker"]]
+        sel_b = [
+            dict(w)
+            for r in ordered
+            if r["walkers"] == n and r["controller"] == "apf-bachmann"
+            for w in r["per_walker"]
+        ]
+        sel_o = [
+            dict(w)
+            for r in ordered
+            if r["walkers"] == n and r["controller"] == "lookahead"
+            for w in r["per_walker"]
+        ]
         for i, w in enumerate(sel_b):
             w["seed"] = i
         for i, w in enumerate(sel_o):
             w["seed"] = i
         mtable[str(n)]["target_vs_apf-bachmann"] = reduction(sel_o, sel_b)
-    violations = {c: int(sum(int(r["limit_violations"]) for r in runs if r["controller"] == c))
-                  for c in sorted({r["controller"] for r in runs})}
+    violations = {
+        c: int(sum(int(r["limit_violations"]) for r in runs if r["controller"] == c))
+        for c in sorted({r["controller"] for r in runs})
+    }
     for r in mruns:
-        violations[r["controller"] + "@multi"] = violations.get(r["controller"] + "@multi", 0) + int(
-            sum(w["limit_violations"] for w in r["per_walker"]))
-    return {"table": table, "targets": targets, "extra": extra, "worlds": wtable,
-            "multi": mtable, "limit_violations_by_controller": violations}
+        violations[r["controller"] + "@multi"] = violations.get(
+            r["controller"] + "@multi", 0
+        ) + int(sum(w["limit_violations"] for w in r["per_walker"]))
+    return {
+        "table": table,
+        "targets": targets,
+        "extra": extra,
+        "worlds": wtable,
+        "multi": mtable,
+        "limit_violations_by_controller": violations,
+    }
 
 
 def _cell(a: dict[str, Any] | None) -> str:
     if not a or a.get("n", 0) == 0:
         return ""
     forced = f" f{a['forced_resets']:.1f}" if a["forced_resets"] >= 0.05 else ""
-    return (f"{a['resets_per_100m']:.2f} ± {a['resets_per_100m_ci95']:.2f} / "
-            f"{a['mean_virtual_distance_between_resets_m']:.1f} ± "
-            f"{a['mean_virtual_distance_between_resets_m_ci95']:.1f}{forced}")
+    return (
+        f"{a['resets_per_100m']:.2f} ± {a['resets_per_100m_ci95']:.2f} / "
+        f"{a['mean_virtual_distance_between_resets_m']:.1f} ± "
+        f"{a['mean_virtual_distance_between_resets_m_ci95']:.1f}{forced}"
+    )
 
 
 def _red(t: dict[str, Any]) -> str:
     if "reduction" not in t:
         return ""
-    return f"{100 * t['reduction']:.0f} % [{100 * t['ci95_lo']:.0f}, {100 * t['ci95_hi']:.0f}] vs {t['best_peer']}"
+    return f"{_pct(t)} vs {t['best_peer']}"
+
+
+def _pct(t: dict[str, Any]) -> str:
+    return f"{100 * t['reduction']:.0f} % [{100 * t['ci95_lo']:.0f}, {100 * t['ci95_hi']:.0f}]"
 
 
 def _md(header: list[str], rows: list[list[str]]) -> str:
@@ -403,20 +514,31 @@ def report(res: dict[str, Any], markdown: bool) -> None:
     rooms = tuple(table)
     out: list[str] = []
     for lim in LIMITS:
-        out.append(f"\n**{lim} limits** - resets per 100 m / mean virtual m between resets "
-                   "(mean ± 95% CI over the paths; fN = forced resets per run)\n")
+        out.append(
+            f"\n**{lim} limits** - resets per 100 m / mean virtual m between resets "
+            "(mean ± 95% CI over the paths; fN = forced resets per run)\n"
+        )
         names = [c for c in table[rooms[0]][lim]]
         rows = [[c, *[_cell(table[r][lim].get(c)) for r in rooms]] for c in names]
-        rows.append(["**lookahead vs the best peer**", *[_red(res["targets"][r][lim]) for r in rooms]])
+        rows.append(
+            ["**lookahead vs the best peer**", *[_red(res["targets"][r][lim]) for r in rooms]]
+        )
         out.append(_md(["controller", *rooms], rows))
-    for section, title in (("train", "TRAINING rooms and seeds 100-105 (in-sample: lookahead's parameters were chosen here)"),
-                           ("unseen", "rooms the grid does not contain, seeds 0-5 (out-of-sample)")):
+    for section, title in (
+        (
+            "train",
+            "TRAINING rooms and seeds 100-105 (in-sample: lookahead's parameters were chosen here)",
+        ),
+        ("unseen", "rooms the grid does not contain, seeds 0-5 (out-of-sample)"),
+    ):
         ex = res["extra"].get(section, {})
         if not ex:
             continue
         out.append(f"\n**{title}**, imperceptible limits\n")
         erooms = list(ex)
-        names = sorted({c for r in erooms for c in ex[r]["cells"]}, key=lambda c: (c not in SPOTLIGHT, c))
+        names = sorted(
+            {c for r in erooms for c in ex[r]["cells"]}, key=lambda c: (c not in SPOTLIGHT, c)
+        )
         rows = [[c, *[_cell(ex[r]["cells"].get(c)) for r in erooms]] for c in names]
         rows.append(["**lookahead vs the best peer**", *[_red(ex[r]) for r in erooms]])
         out.append(_md(["controller", *erooms], rows))
@@ -427,47 +549,105 @@ def report(res: dict[str, Any], markdown: bool) -> None:
         rows = [[c, *[_cell(res["worlds"][room][w].get(c)) for room, w in cols]] for c in names]
         out.append(_md(["controller", *[f"{room} / {w}" for room, w in cols]], rows))
     if res.get("multi"):
-        out.append("\n**several walkers in square-10**, imperceptible limits: per walker, and "
-                   "contacts between walkers\n")
+        out.append(
+            "\n**several walkers in square-10**, imperceptible limits: per walker, and "
+            "contacts between walkers\n"
+        )
         rows = []
         for n, cells in res["multi"].items():
             for c in MULTI_CONTROLLERS:
                 a = cells.get(c)
                 if not a:
                     continue
-                rows.append([n, c, _cell(a), f"{a['person_resets']:.1f}",
-                             f"{a['contacts_total']} ({a['contacts_per_trial']:.2f} ± {a['contacts_ci95']:.2f})",
-                             f"{a['min_separation_m']:.2f}", str(a["limit_violations_total"])])
+                rows.append(
+                    [
+                        n,
+                        c,
+                        _cell(a),
+                        f"{a['person_resets']:.1f}",
+                        f"{a['contacts_total']} "
+                        f"({a['contacts_per_trial']:.2f} ± {a['contacts_ci95']:.2f})",
+                        f"{a['min_separation_m']:.2f}",
+                        str(a["limit_violations_total"]),
+                    ]
+                )
             t = cells.get("target_vs_apf-bachmann", {})
             if t:
-                rows.append([n, "**lookahead vs apf-bachmann**",
-                             f"{100 * t['reduction']:.0f} % [{100 * t['ci95_lo']:.0f}, {100 * t['ci95_hi']:.0f}]",
-                             "", "", "", ""])
-        out.append(_md(["walkers", "controller", "resets per 100 m / m between resets (per walker)",
-                        "person resets per walker", "contacts total (per trial)",
-                        "min separation m", "limit violations"], rows))
+                rows.append(
+                    [
+                        n,
+                        "**lookahead vs apf-bachmann**",
+                        _pct(t),
+                        "",
+                        "",
+                        "",
+                        "",
+                    ]
+                )
+        out.append(
+            _md(
+                [
+                    "walkers",
+                    "controller",
+                    "resets per 100 m / m between resets (per walker)",
+                    "person resets per walker",
+                    "contacts total (per trial)",
+                    "min separation m",
+                    "limit violations",
+                ],
+                rows,
+            )
+        )
     ring_rows = []
     for room in rooms:
         for lim in LIMITS:
-            a, b = table[room][lim].get("potential-field"), table[room][lim].get("potential-field@ultrasonic")
+            a, b = (
+                table[room][lim].get("potential-field"),
+                table[room][lim].get("potential-field@ultrasonic"),
+            )
             if a and b and b.get("n"):
-                ring_rows.append([room, lim, _cell(a), _cell(b),
-                                  f"{a['mean_wall_distance_m']:.2f} / {b['mean_wall_distance_m']:.2f}",
-                                  f"{a['min_wall_distance_m']:.2f} / {b['min_wall_distance_m']:.2f}"])
+                ring_rows.append(
+                    [
+                        room,
+                        lim,
+                        _cell(a),
+                        _cell(b),
+                        f"{a['mean_wall_distance_m']:.2f} / {b['mean_wall_distance_m']:.2f}",
+                        f"{a['min_wall_distance_m']:.2f} / {b['min_wall_distance_m']:.2f}",
+                    ]
+                )
     if ring_rows:
         out.append("\n**the ultrasonic ring against the laser** (potential-field, same paths)\n")
-        out.append(_md(["room", "limits", "laser (271 beams)", "ultrasonic ring (8 sonars)",
-                        "mean wall distance m (laser / ring)", "min wall distance m (laser / ring)"],
-                       ring_rows))
+        out.append(
+            _md(
+                [
+                    "room",
+                    "limits",
+                    "laser (271 beams)",
+                    "ultrasonic ring (8 sonars)",
+                    "mean wall distance m (laser / ring)",
+                    "min wall distance m (laser / ring)",
+                ],
+                ring_rows,
+            )
+        )
     timing = res.get("step_time_median_us", {})
     if timing:
-        out.append("\n**controller step, median us** (imperceptible limits; potential-field "
-                   "with a 1081-beam scan)\n")
-        out.append(_md(["controller", "square-10", "court"],
-                       [[c, f"{v['square-10']:.1f}", f"{v['court']:.1f}"] for c, v in timing.items()]))
+        out.append(
+            "\n**controller step, median us** (imperceptible limits; potential-field "
+            "with a 1081-beam scan)\n"
+        )
+        out.append(
+            _md(
+                ["controller", "square-10", "court"],
+                [[c, f"{v['square-10']:.1f}", f"{v['court']:.1f}"] for c, v in timing.items()],
+            )
+        )
     viol = res.get("limit_violations_by_controller", {})
-    out.append("\nper-frame limit check, frames over the limits in all runs: "
-               + ", ".join(f"{c} {v}" for c, v in viol.items()))
+    out.append(
+        "\nper-frame limit check, frames over the limits in all runs: "
+        + ", ".join(f"{c} {v}" for c, v in viol.items())
+    )
     text = "\n".join(out)
     if not markdown:
         text = text.replace("**", "")

@@ -59,13 +59,23 @@ def run(task: tuple[str, int, str]) -> float:
     else:
         cfg = LookaheadConfig(**json.loads(cfg_json))
         c = LookaheadController(get_limits("imperceptible"), RoomBoundary.from_plan(plan), cfg)
-    return float(simulate_run(plan, c, make_path("random", 400.0, seed=seed)).metrics["resets_per_100m"])
+    return float(
+        simulate_run(plan, c, make_path("random", 400.0, seed=seed)).metrics["resets_per_100m"]
+    )
 
 
-def evaluate(pool: Any, params: dict[str, Any], rooms: tuple[str, ...], seeds: tuple[int, ...], base: dict[str, float]) -> float:
+def evaluate(
+    pool: Any,
+    params: dict[str, Any],
+    rooms: tuple[str, ...],
+    seeds: tuple[int, ...],
+    base: dict[str, float],
+) -> float:
     tasks = [(r, s, json.dumps(params)) for r in rooms for s in seeds]
     vals = pool.map(run, tasks)
-    per_room = [np.mean(vals[i * len(seeds) : (i + 1) * len(seeds)]) / base[r] for i, r in enumerate(rooms)]
+    per_room = [
+        np.mean(vals[i * len(seeds) : (i + 1) * len(seeds)]) / base[r] for i, r in enumerate(rooms)
+    ]
     return float(np.mean(per_room))
 
 
@@ -82,7 +92,10 @@ def main() -> None:
     load0 = os.getloadavg()
     with Pool(args.procs) as pool:
         none = pool.map(run, [(r, s, "none") for r in rooms for s in seeds])
-        base = {r: float(np.mean(none[i * len(seeds) : (i + 1) * len(seeds)])) for i, r in enumerate(rooms)}
+        base = {
+            r: float(np.mean(none[i * len(seeds) : (i + 1) * len(seeds)]))
+            for i, r in enumerate(rooms)
+        }
         defaults = dataclasses.asdict(LookaheadConfig())
         best = {k: defaults[k] for k in GRID}
         best_score = evaluate(pool, best, rooms, seeds, base)
@@ -100,7 +113,11 @@ def main() -> None:
                     if score < best_score - 1e-4:
                         best, best_score = trial, score
                         print(f"  -> best {best_score:.4f}", flush=True)
-    out = ROOT / "benchmarks/results" / ("lookahead_tuning_quick.json" if args.quick else "lookahead_tuning.json")
+    out = (
+        ROOT
+        / "benchmarks/results"
+        / ("lookahead_tuning_quick.json" if args.quick else "lookahead_tuning.json")
+    )
     result = {
         "benchmark": "lookahead parameter choice (training rooms only)",
         "train_rooms": list(rooms),
@@ -112,8 +129,12 @@ def main() -> None:
         "chosen_score": best_score,
         "evaluations": history,
         "elapsed_s": time.time() - t0,
-        "machine": {"loadavg_before": load0, "loadavg_after": os.getloadavg(), "cpus": os.cpu_count(),
-                    "note": "shared with other helpers' jobs"},
+        "machine": {
+            "loadavg_before": load0,
+            "loadavg_after": os.getloadavg(),
+            "cpus": os.cpu_count(),
+            "note": "shared with other helpers' jobs",
+        },
     }
     write_text_atomic(out, json.dumps(result, indent=1))
     print(f"chosen {best} score {best_score:.4f}; wrote {out}")

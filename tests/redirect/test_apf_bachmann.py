@@ -37,8 +37,11 @@ def test_person_ahead_and_apf_r_reset() -> None:
     assert person_ahead(np.array([0.0, 0.0]), 0.0, np.array([[0.8, 0.1]]), 1.0) is not None
     assert person_ahead(np.array([0.0, 0.0]), 0.0, np.array([[-0.8, 0.0]]), 1.0) is None
     c = BachmannApfController(get_limits("imperceptible"), ROOM)
-    obs = Observation(T_map_base=np.array([5.0, 5.0, 0.0]), others_xy=np.array([[5.7, 5.0]]),
-                      others_velocity_xy=np.zeros((1, 2)))
+    obs = Observation(
+        T_map_base=np.array([5.0, 5.0, 0.0]),
+        others_xy=np.array([[5.7, 5.0]]),
+        others_velocity_xy=np.zeros((1, 2)),
+    )
     st = c.step(motion(1.0, 0.0, heading=0.0), obs)
     assert st.reset is not None and st.reset.kind == "apf-r"
     assert math.cos(st.reset.turn_rad) < 0.0
@@ -47,6 +50,9 @@ def test_person_ahead_and_apf_r_reset() -> None:
 def test_rates_stay_within_the_allowance() -> None:
     lim = get_limits("imperceptible")
     c = BachmannApfController(lim, ROOM)
-    st = c.step(motion(1.0, 0.0, heading=math.pi / 2), Observation(T_map_base=np.array([0.8, 5.0, math.pi / 2])))
+    st = c.step(
+        motion(1.0, 0.0, heading=math.pi / 2),
+        Observation(T_map_base=np.array([0.8, 5.0, math.pi / 2])),
+    )
     assert abs(st.injected_yaw_rate_rad_s) == pytest.approx(lim.allowed_rate_rad_s(1.0, 0.0, -1.0))
     assert st.injected_yaw_rate_rad_s < 0.0  # wall on the left: steer right (toward F)

@@ -38,17 +38,19 @@ def test_force_points_away_from_the_near_wall() -> None:
     assert dist == pytest.approx(1.0)
 
 
-def test_proximity_scaling_raises_the_rate_near_walls() -> None:
+def test_proximity_scaling_is_computed_then_cut_to_the_limits() -> None:
     room = load_room("square-20")
     c = make_controller("apf-messinger", "imperceptible", room)
     near = c.step(motion(1.0), Observation(T_map_base=np.array([1.0, 10.0, math.pi / 2])))
     far = c.step(motion(1.0), Observation(T_map_base=np.array([7.0, 10.0, math.pi / 2])))
     r = 180 / math.pi / 7.5
     t_near, t_far = 1 - 1.0 / 7.5, 1 - 7.0 / 7.5
-    assert abs(deg(near.injected_yaw_rate_rad_s)) == pytest.approx((1 - t_near) * r + t_near * 15)
-    assert abs(deg(far.injected_yaw_rate_rad_s)) == pytest.approx(
-        (1 - t_far) * r + t_far * 15, rel=1e-3
-    )
+    # The published rule asks (1 - t) r + t M ...
+    assert deg(near.gains["curvature"]) == pytest.approx((1 - t_near) * r + t_near * 15)
+    assert deg(far.gains["curvature"]) == pytest.approx((1 - t_far) * r + t_far * 15, rel=1e-3)
+    # ... beyond the 7.5 m radius at 1 m/s: the frame's allowance is what is injected.
+    assert abs(deg(near.injected_yaw_rate_rad_s)) == pytest.approx(r)
+    assert abs(deg(far.injected_yaw_rate_rad_s)) == pytest.approx(r)
     assert near.injected_yaw_rate_rad_s < 0  # wall on the left: steer right
 
 

@@ -9,7 +9,12 @@ import pytest
 
 from freewalk.redirect.base import Observation, RoomBoundary
 from freewalk.redirect.limits import get_limits
-from freewalk.redirect.lookahead import LookaheadConfig, LookaheadController, arc_point, build_tables
+from freewalk.redirect.lookahead import (
+    LookaheadConfig,
+    LookaheadController,
+    arc_point,
+    build_tables,
+)
 from tests.redirect.helpers import motion
 
 ROOM = RoomBoundary.from_polygon(np.array([[0, 0], [10, 0], [10, 10], [0, 10]], dtype=float))
@@ -35,12 +40,20 @@ def test_free_walk_table_straight_ahead_is_the_distance_to_the_buffer() -> None:
 
 def test_walking_along_a_wall_steers_away_from_it() -> None:
     c = LookaheadController(LIM, ROOM)
-    st = c.step(motion(1.0, 0.0, heading=math.pi / 2), Observation(T_map_base=np.array([1.0, 3.0, math.pi / 2])))
+    st = c.step(
+        motion(1.0, 0.0, heading=math.pi / 2),
+        Observation(T_map_base=np.array([1.0, 3.0, math.pi / 2])),
+    )
     assert st.injected_yaw_rate_rad_s < 0.0  # the west wall is on the left: steer right
     assert abs(st.injected_yaw_rate_rad_s) <= LIM.allowed_rate_rad_s(1.0, 0.0, -1.0) + 1e-12
     assert st.translation_gain == pytest.approx(1.26)
     nogain = LookaheadController(LIM, ROOM, LookaheadConfig(translation_gain=False))
-    assert nogain.step(motion(1.0, 0.0, heading=0.0), Observation(T_map_base=np.array([5.0, 5.0, 0.0]))).translation_gain == 1.0
+    assert (
+        nogain.step(
+            motion(1.0, 0.0, heading=0.0), Observation(T_map_base=np.array([5.0, 5.0, 0.0]))
+        ).translation_gain
+        == 1.0
+    )
 
 
 def test_reset_faces_away_from_the_wall_into_open_space() -> None:
@@ -54,14 +67,19 @@ def test_turning_in_place_injects_at_most_the_allowance() -> None:
     c = LookaheadController(LIM, ROOM)
     st = c.step(motion(0.0, 90.0, heading=0.0), Observation(T_map_base=np.array([2.0, 2.0, 0.0])))
     assert abs(st.injected_yaw_rate_rad_s) in (
-        pytest.approx(math.radians(30.0)), pytest.approx(math.radians(18.0)), 0.0
+        pytest.approx(math.radians(30.0)),
+        pytest.approx(math.radians(18.0)),
+        0.0,
     )
 
 
 def test_another_walker_ahead_triggers_a_reset_turning_away() -> None:
     c = LookaheadController(LIM, ROOM)
-    obs = Observation(T_map_base=np.array([5.0, 5.0, 0.0]), others_xy=np.array([[5.8, 5.0]]),
-                      others_velocity_xy=np.array([[-1.0, 0.0]]))
+    obs = Observation(
+        T_map_base=np.array([5.0, 5.0, 0.0]),
+        others_xy=np.array([[5.8, 5.0]]),
+        others_velocity_xy=np.array([[-1.0, 0.0]]),
+    )
     st = c.step(motion(1.0, 0.0, heading=0.0), obs)
     assert st.reset is not None and st.reset.reason == "person ahead"
     assert math.cos(st.reset.turn_rad) < 0.0

@@ -21,7 +21,9 @@ def _room(w: float, h: float) -> RoomBoundary:
 
 
 def test_state_is_scaled_to_the_unit_box() -> None:
-    assert srl_state(np.array([2.5, 10.0]), math.pi / 2, _room(10, 20)) == pytest.approx((0.25, 0.5, 0.75))
+    assert srl_state(np.array([2.5, 10.0]), math.pi / 2, _room(10, 20)) == pytest.approx(
+        (0.25, 0.5, 0.75)
+    )
     assert srl_state(np.array([0.0, 0.0]), -math.pi, _room(10, 20))[2] == pytest.approx(0.0)
 
 
@@ -68,5 +70,5 @@ def test_network_runs_every_third_of_a_second_on_ten_states() -> None:
 def test_missing_networks_name_the_option_and_the_extra(tmp_path: object) -> None:
     with pytest.raises(ConfigError, match="srl-models"):
         make_controller("srl", "imperceptible", _room(10, 10))
-    with pytest.raises(ConfigError, match="SRLNet_10.onnx"):
+    with pytest.raises(ConfigError, match=r"SRLNet_10\.onnx"):
         load_srl_policy(str(tmp_path), 10)

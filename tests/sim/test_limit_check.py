@@ -1,4 +1,4 @@
-"""The per-frame limit check: zero frames over the limits for every controller; it does catch one."""
+"""The per-frame limit check: no frame over the limits for any controller; it does catch one."""
 
 from __future__ import annotations
 
@@ -35,8 +35,13 @@ def test_every_controller_keeps_to_the_limits_every_frame(name: str, limits: str
     plan = load_room("l-shaped")
     ctrl = make_controller(name, limits, plan, srl_policy=_fake_srl)
     for seed in (0, 1):
-        r = simulate_run(plan, ctrl, make_path("random", 60.0, seed=seed),
-                         config=SimConfig(laser_beams=61), seed=seed)
+        r = simulate_run(
+            plan,
+            ctrl,
+            make_path("random", 60.0, seed=seed),
+            config=SimConfig(laser_beams=61),
+            seed=seed,
+        )
         assert r.metrics["limit_violations"] == 0, (name, limits, seed)
         assert r.metrics["virtual_distance_m"] > 50.0
 
@@ -45,8 +50,12 @@ def test_multi_walker_runs_keep_to_the_limits_too() -> None:
     plan = load_room("square-10")
     for name in ("apf-bachmann", "lookahead", "potential-field", "s2c"):
         ctrls = [make_controller(name, "imperceptible", plan) for _ in range(3)]
-        r = simulate_multi(plan, ctrls, [make_path("random", 40.0, seed=k) for k in range(3)],
-                           config=SimConfig(laser_beams=61))
+        r = simulate_multi(
+            plan,
+            ctrls,
+            [make_path("random", 40.0, seed=k) for k in range(3)],
+            config=SimConfig(laser_beams=61),
+        )
         assert sum(m["limit_violations"] for m in r.walkers) == 0, name
 
 
@@ -88,8 +97,9 @@ def test_srl_with_the_real_networks_keeps_to_the_limits() -> None:
     from freewalk.sim.srl_net import load_srl_policy
 
     plan = load_room("square-10")
-    ctrl = make_controller("srl", "imperceptible", plan,
-                           srl_policy=functools.partial(load_srl_policy, SRL_DIR))
+    ctrl = make_controller(
+        "srl", "imperceptible", plan, srl_policy=functools.partial(load_srl_policy, SRL_DIR)
+    )
     r = simulate_run(plan, ctrl, make_path("random", 60.0, seed=3))
     assert r.metrics["limit_violations"] == 0
     assert r.metrics["injected_rotation_deg"] > 10.0  # the network does steer

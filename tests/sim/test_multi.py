@@ -29,8 +29,13 @@ def test_two_walkers_head_on_reset_before_they_meet() -> None:
 def test_without_the_person_trigger_they_touch_and_it_is_counted() -> None:
     plan = load_room("square-10")
     ctrls = [make_controller("none", "imperceptible", plan) for _ in range(2)]
-    r = simulate_multi(plan, ctrls, [straight(3.0, 3.0), straight(3.0, 3.0)], starts=HEAD_ON,
-                       multi=MultiConfig(person_trigger_m=0.0))
+    r = simulate_multi(
+        plan,
+        ctrls,
+        [straight(3.0, 3.0), straight(3.0, 3.0)],
+        starts=HEAD_ON,
+        multi=MultiConfig(person_trigger_m=0.0),
+    )
     assert r.contacts == 1 and r.min_separation_m < 0.5
 
 
@@ -40,7 +45,9 @@ def test_the_laser_sees_the_other_people_as_cylinders() -> None:
     r = laser.true_ranges([5.0, 5.0, 0.0], circles=np.array([[7.0, 5.0, 0.25]]))
     assert r[540] == pytest.approx(1.75)  # straight ahead: the person's near side
     assert r[0] == pytest.approx(laser.true_ranges([5.0, 5.0, 0.0])[0])
-    d = cast_rays_circles(np.zeros(2), np.array([[0.0, 1.0], [1.0, 0.0]]), np.array([[0.0, 3.0, 0.5]]))
+    d = cast_rays_circles(
+        np.zeros(2), np.array([[0.0, 1.0], [1.0, 0.0]]), np.array([[0.0, 3.0, 0.5]])
+    )
     assert d[0] == pytest.approx(2.5) and np.isinf(d[1])
 
 

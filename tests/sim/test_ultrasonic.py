@@ -18,9 +18,13 @@ def test_each_transducer_returns_the_nearest_echo_in_its_cone() -> None:
     ring = UltrasonicRing(load_room("square-10"), UltrasonicConfig(noise_frac=0.0))
     # Transducer 4 points at +22.5 deg; from (5, 8) facing +x its cone (7.5-37.5 deg) meets
     # the north wall 2 m up at 2 / sin(37.5 deg) = 3.29 m and the east wall 5 m on.
-    assert ring.nearest_echo(np.array([5.0, 8.0, 0.0]), 4) == pytest.approx(2.0 / math.sin(math.radians(37.5)), rel=1e-6)
+    assert ring.nearest_echo(np.array([5.0, 8.0, 0.0]), 4) == pytest.approx(
+        2.0 / math.sin(math.radians(37.5)), rel=1e-6
+    )
     # From the centre the nearest point in the cone is on its 7.5-deg edge: 5 / cos(7.5 deg).
-    assert ring.nearest_echo(np.array([5.0, 5.0, 0.0]), 4) == pytest.approx(5.0 / math.cos(math.radians(7.5)), rel=1e-6)
+    assert ring.nearest_echo(np.array([5.0, 5.0, 0.0]), 4) == pytest.approx(
+        5.0 / math.cos(math.radians(7.5)), rel=1e-6
+    )
     # Beyond the 7 m range: no echo (+inf); the laser would see 15 m.
     big = UltrasonicRing(load_room("square-20"), UltrasonicConfig(noise_frac=0.0))
     assert big.nearest_echo(np.array([10.0, 10.0, 0.0]), 4) == math.inf
@@ -51,6 +55,8 @@ def test_readings_are_held_between_firings() -> None:
 def test_potential_field_runs_on_the_ring() -> None:
     plan = load_room("square-10")
     ctrl = make_controller("potential-field", "imperceptible", plan)
-    r = simulate_run(plan, ctrl, make_path("random", 80.0, seed=2), config=SimConfig(range_sensor="ultrasonic"))
+    r = simulate_run(
+        plan, ctrl, make_path("random", 80.0, seed=2), config=SimConfig(range_sensor="ultrasonic")
+    )
     assert r.metrics["virtual_distance_m"] > 75.0
     assert r.metrics["resets"] >= 1 and r.metrics["limit_violations"] == 0

@@ -1,4 +1,4 @@
-"""Multi-user APF redirection and resetting (Bachmann, Hodgson, Hoffbauer, Messinger, IEEE TVCG 2019).
+"""Multi-user APF redirection and resetting (Bachmann, Hodgson, Hoffbauer, Messinger, TVCG 2019).
 
 As ``imec-idlab/pm4vr`` ``algorithm.py`` codes it, with its equation numbers
 (shared/reference/redirected-walking.md 1.4):
@@ -90,7 +90,9 @@ class BachmannApfController:
     def reset_state(self) -> None:
         """Stateless."""
 
-    def force(self, xy: np.ndarray, heading: float, room: RoomBoundary, obs: Observation) -> np.ndarray:
+    def force(
+        self, xy: np.ndarray, heading: float, room: RoomBoundary, obs: Observation
+    ) -> np.ndarray:
         """F (eq. 1) in the map frame."""
         a, b = room.segments[:, 0:2], room.segments[:, 2:4]
         e = b - a
@@ -140,7 +142,9 @@ class BachmannApfController:
         rate = lim.clamp_rate(d * max(lim.baseline_rad_s, moving, rot), v, w)  # (eq. 12)
         return Steering(rate, gains={"moving": moving, "rotation": rot}, target_rad=theta)
 
-    def _face(self, heading: float, f_rad: float, xy: np.ndarray, other: np.ndarray) -> ResetRequest:
+    def _face(
+        self, heading: float, f_rad: float, xy: np.ndarray, other: np.ndarray
+    ) -> ResetRequest:
         """Face F, or straight away from the other user when F points at them."""
         away = math.atan2(float(xy[1] - other[1]), float(xy[0] - other[0]))
         target = f_rad if math.cos(f_rad - away) > 0.0 else away

@@ -132,6 +132,4 @@ class MessingerApfController:
         rot_c = min(rot_c, big_m, math.radians(lim.walk_cap_deg_s))
         rot_r = max(lim.baseline_rad_s, lim.turning_rate_rad_s(motion.angular_speed_rad_s, d))
         rate = lim.clamp_rate(d * max(rot_c, rot_r), v, motion.angular_speed_rad_s)
-        return Steering(
-            rate, gains={"curvature": rot_c, "rotation": rot_r}, target_rad=theta
-        )
+        return Steering(rate, gains={"curvature": rot_c, "rotation": rot_r}, target_rad=theta)

@@ -69,7 +69,9 @@ class Limits:
         g = self.rotation_gain_with if with_turn else self.rotation_gain_against
         return min(g * abs(yaw_rate_rad_s) / DEG, self.turn_cap_deg_s) * DEG
 
-    def allowed_rate_rad_s(self, speed_m_s: float, yaw_rate_rad_s: float, steer_sign: float) -> float:
+    def allowed_rate_rad_s(
+        self, speed_m_s: float, yaw_rate_rad_s: float, steer_sign: float
+    ) -> float:
         """The largest |injection| these limits allow this frame for a rate of sign steer_sign.
 
         The largest of the three terms (baseline, walking, turning), each with its cap:
@@ -97,8 +99,10 @@ class Limits:
         """True when a frame's injection or translation gain exceeds the limits (1e-9 slack)."""
         s = 1.0 if rate_rad_s >= 0.0 else -1.0
         allowed = self.allowed_rate_rad_s(speed_m_s, yaw_rate_rad_s, s)
-        tg_ok = self.translation_gain_min - 1e-9 <= translation_gain <= (
-            self.translation_gain_max + 1e-9
+        tg_ok = (
+            self.translation_gain_min - 1e-9
+            <= translation_gain
+            <= (self.translation_gain_max + 1e-9)
         )
         return abs(rate_rad_s) > allowed * (1.0 + 1e-9) + 1e-12 or not tg_ok
 

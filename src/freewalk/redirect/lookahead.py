@@ -119,17 +119,26 @@ class LookaheadTables:
 
     def heading_index(self, h: float) -> int:
         n = self.best.shape[2]
-        return int(round((h % _TWO_PI) / _TWO_PI * n)) % n
+        return round((h % _TWO_PI) / _TWO_PI * n) % n
 
 
 _CACHE: dict[tuple[object, ...], LookaheadTables] = {}
 
 
-def build_tables(room: RoomBoundary, limits: Limits, buffer_m: float, cfg: LookaheadConfig) -> LookaheadTables:
+def build_tables(
+    room: RoomBoundary, limits: Limits, buffer_m: float, cfg: LookaheadConfig
+) -> LookaheadTables:
     """The tables for a room (cached on the room's segments, the limits and the config)."""
-    table_fields = (cfg.horizon_m, cfg.margin_m, cfg.n_headings, cfg.curvature_steps,
-                    cfg.reset_look_m, cfg.reset_weight_straight, cfg.reset_weight_curved,
-                    cfg.reset_weight_place)
+    table_fields = (
+        cfg.horizon_m,
+        cfg.margin_m,
+        cfg.n_headings,
+        cfg.curvature_steps,
+        cfg.reset_look_m,
+        cfg.reset_weight_straight,
+        cfg.reset_weight_curved,
+        cfg.reset_weight_place,
+    )
     key = (room.segments.tobytes(), limits.curvature_radius_m, buffer_m, table_fields)
     if key in _CACHE:
         return _CACHE[key]
@@ -137,15 +146,18 @@ def build_tables(room: RoomBoundary, limits: Limits, buffer_m: float, cfg: Looka
     side = float(max(hi - lo))
     cell = 0.25 if side <= 12.0 else 0.5
     fine = 2
-    nx = int(math.ceil((hi[0] - lo[0]) / cell))
-    ny = int(math.ceil((hi[1] - lo[1]) / cell))
+    nx = math.ceil((hi[0] - lo[0]) / cell)
+    ny = math.ceil((hi[1] - lo[1]) / cell)
     # D on the fine grid (cell centres), negative outside the walkable area.
     fc = cell / fine
     gx = lo[0] + fc * (np.arange(nx * fine) + 0.5)
     gy = lo[1] + fc * (np.arange(ny * fine) + 0.5)
     pts = np.column_stack([np.repeat(gx, len(gy)), np.tile(gy, len(gx))])
     d = np.concatenate(
-        [point_segment_distances(pts[k : k + 20000], room.segments) for k in range(0, len(pts), 20000)]
+        [
+            point_segment_distances(pts[k : k + 20000], room.segments)
+            for k in range(0, len(pts), 20000)
+        ]
     )
     inside = np.array([room.contains(p) for p in pts])
     dist = np.where(inside, d, -d).reshape(nx * fine, ny * fine)
@@ -156,7 +168,7 @@ def build_tables(room: RoomBoundary, limits: Limits, buffer_m: float, cfg: Looka
     X, Y, Hh = np.meshgrid(cx, cy, hs, indexing="ij")
     X, Y, Hh = X.ravel(), Y.ravel(), Hh.ravel()
     ds = fc
-    n_steps = int(math.ceil(cfg.horizon_m / ds))
+    n_steps = math.ceil(cfg.horizon_m / ds)
     thresh = buffer_m + cfg.margin_m
     curv = np.array(cfg.curvature_steps) / limits.curvature_radius_m
     free = np.empty((len(curv), nx, ny, cfg.n_headings), dtype=np.float32)
@@ -254,7 +266,9 @@ class LookaheadController:
 
     def tables(self, room: RoomBoundary) -> LookaheadTables:
         if self._tables is None or self._room_id != id(room):
-            self._tables = build_tables(room, self.limits, self.resetter.config.buffer_m, self.config)
+            self._tables = build_tables(
+                room, self.limits, self.resetter.config.buffer_m, self.config
+            )
             self._room_id = id(room)
         return self._tables
 
@@ -288,7 +302,12 @@ class LookaheadController:
         return Steering(0.0)
 
     def _walking(
-        self, tb: LookaheadTables, x: float, y: float, h: float, others: list[tuple[np.ndarray, np.ndarray]]
+        self,
+        tb: LookaheadTables,
+        x: float,
+        y: float,
+        h: float,
+        others: list[tuple[np.ndarray, np.ndarray]],
     ) -> float:
         """1. The curvature of least cost J_j."""
         cfg = self.config
@@ -338,7 +357,9 @@ class LookaheadController:
         if person is not None:
             away = np.array([x - float(person[0]), y - float(person[1])])
         norm = math.hypot(float(away[0]), float(away[1]))
-        facing = (np.cos(hs) * away[0] + np.sin(hs) * away[1]) > 0.0 if norm > 1e-9 else np.ones(n, bool)
+        facing = (
+            (np.cos(hs) * away[0] + np.sin(hs) * away[1]) > 0.0 if norm > 1e-9 else np.ones(n, bool)
+        )
         value = tb.value[i, j].astype(float)
         score = np.where(facing, value, -np.inf)
         if not np.any(np.isfinite(score)):
@@ -348,15 +369,26 @@ class LookaheadController:
         floor = math.radians(self.resetter.config.min_turn_deg)
         if abs(turn) < floor:
             turn = floor if turn >= 0.0 else -floor
-        return ResetRequest(kind="lookahead", turn_rad=turn, reason="person ahead" if person is not None else "wall ahead")
+        return ResetRequest(
+            kind="lookahead",
+            turn_rad=turn,
+            reason="person ahead" if person is not None else "wall ahead",
+        )
 
     # Multi-user terms (4.).
     @staticmethod
     def _others(obs: Observation) -> list[tuple[np.ndarray, np.ndarray]]:
         if obs.others_xy is None or len(obs.others_xy) == 0:
             return []
-        vel = obs.others_velocity_xy if obs.others_velocity_xy is not None else np.zeros_like(obs.others_xy)
-        return [(np.asarray(p, float), np.asarray(u, float)) for p, u in zip(obs.others_xy, vel, strict=True)]
+        vel = (
+            obs.others_velocity_xy
+            if obs.others_velocity_xy is not None
+            else np.zeros_like(obs.others_xy)
+        )
+        return [
+            (np.asarray(p, float), np.asarray(u, float))
+            for p, u in zip(obs.others_xy, vel, strict=True)
+        ]
 
     def _person_ahead(
         self, x: float, y: float, h: float, others: list[tuple[np.ndarray, np.ndarray]]

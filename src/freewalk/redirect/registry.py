@@ -128,4 +128,3 @@ def make_controller(
     if name == "arc":
         return ArcController(lim, boundary, resetter=resetter)
     raise ConfigError(f"unknown controller '{name}'; choose one of {', '.join(CONTROLLERS)}")
-

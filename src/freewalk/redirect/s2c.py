@@ -18,7 +18,8 @@ dampening and smoothing are the toolkit constants below.  The smoothing factor
 is per 60 Hz frame; at another frame rate we use 1 - 0.875^(60 dt), the same time
 constant; the smoothed rate is then cut to the frame's allowance
 (``Limits.clamp_rate``: the smoothing would otherwise carry a 30 deg/s turning rate
-into the first walking frames, beyond the limits).  S2C target (``S2CRedirector.cs``): the centre; when the bearing to it is
+into the first walking frames, beyond the limits).  S2C target
+(``S2CRedirector.cs``): the centre; when the bearing to it is
 >= 160 deg, a temporary target 4 m away at 90 deg from the heading on the
 centre's side, kept until the bearing drops below 160 deg.
 """

@@ -35,9 +35,9 @@ from freewalk.redirect.base import Controller, Observation, ResetRequest, RoomBo
 from freewalk.redirect.limits import Limits
 from freewalk.redirect.resets import ResetExecution, turn_away_request
 from freewalk.sim.laser import SimulatedLaser
-from freewalk.sim.ultrasonic import UltrasonicRing
 from freewalk.sim.paths import VirtualPath
 from freewalk.sim.rdw import SimConfig, _metrics, make_range_sensor
+from freewalk.sim.ultrasonic import UltrasonicRing
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, place_path
 from freewalk.world.floorplan import FloorPlan
 
@@ -130,8 +130,15 @@ def simulate_multi(
             raise RoomError(f"walker {k + 1} starts outside the walkable area", path=plan.name)
         laser = make_range_sensor(plan, cfg, seed + 97 * k) if c.needs_scan else None
         c.reset_state()
-        w = _Walker(c, p, real, real.copy(), place_path(p.waypoints_xy, real), laser,
-                    getattr(c, "limits", None))
+        w = _Walker(
+            c,
+            p,
+            real,
+            real.copy(),
+            place_path(p.waypoints_xy, real),
+            laser,
+            getattr(c, "limits", None),
+        )
         w.rec_real.append(real[:2].copy())
         w.rec_virt.append(real[:2].copy())
         ws.append(w)
@@ -144,7 +151,7 @@ def simulate_multi(
     min_sep = math.inf
     while not all(w.done for w in ws) and t < t_max:
         t += dt
-        for k, w in enumerate(ws):
+        for w in ws:
             if w.done or w.acc["resets"] >= cfg.max_resets:
                 w.velocity = np.zeros(2)
                 continue
@@ -244,10 +251,16 @@ def _step(
     if w.laser is not None:
         circles = np.column_stack([others_xy, np.full(len(others_xy), mc.body_radius_m)])
         scan = w.laser.scan(t, real, circles=circles)
-    motion = UserMotion(t_s=t, dt_s=dt, linear_speed_m_s=v, angular_speed_rad_s=om,
-                        heading_rad=float(real[2]))
-    obs = Observation(scan=scan, T_map_base=real.copy(), T_virtual_base=virt.copy(),
-                      others_xy=others_xy, others_velocity_xy=others_v)
+    motion = UserMotion(
+        t_s=t, dt_s=dt, linear_speed_m_s=v, angular_speed_rad_s=om, heading_rad=float(real[2])
+    )
+    obs = Observation(
+        scan=scan,
+        T_map_base=real.copy(),
+        T_virtual_base=virt.copy(),
+        others_xy=others_xy,
+        others_velocity_xy=others_v,
+    )
     st = w.controller.step(motion, obs)
     if st.fault:
         w.faults[st.fault] += 1

@@ -289,6 +289,8 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Means over runs (min for min_wall_distance_m), with 95% intervals of the means."""
     out: dict[str, Any] = {"runs": len(runs)}
     for key in SUMMARY_KEYS:
+        if not all(key in r for r in runs):
+            continue  # e.g. runs recorded before the key existed
         vals = np.array([float(r[key]) for r in runs])
         if key == "min_wall_distance_m":
             out[key] = float(vals.min())

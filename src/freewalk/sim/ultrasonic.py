@@ -72,12 +72,16 @@ class UltrasonicConfig:
 class UltrasonicRing:
     """The ring's scans of a floor plan from the user's poses over time."""
 
-    def __init__(self, plan: FloorPlan, config: UltrasonicConfig | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, plan: FloorPlan, config: UltrasonicConfig | None = None, seed: int = 0
+    ) -> None:
         self.plan = plan
         self.config = config or UltrasonicConfig()
         c = self.config
         self._rng = np.random.default_rng(seed)
-        self._angles = math.radians(c.first_angle_deg) + c.increment_rad * np.arange(c.n_transducers)
+        self._angles = math.radians(c.first_angle_deg) + c.increment_rad * np.arange(
+            c.n_transducers
+        )
         h = math.radians(c.cone_half_angle_deg)
         self._spread = np.linspace(-h, h, c.rays_per_cone) if c.rays_per_cone > 1 else np.zeros(1)
         self.reset()

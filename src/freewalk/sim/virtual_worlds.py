@@ -112,7 +112,7 @@ def random_walk_inside(
 
 
 def place_world(world: FloorPlan, T_start: FloatArray) -> FloorPlan:
-    """The world (path frame) placed at the start pose [x, y, theta] (frame of the virtual poses)."""
+    """The world (path frame) placed at the start pose [x, y, theta] (the virtual poses' frame)."""
     c, s = math.cos(float(T_start[2])), math.sin(float(T_start[2]))
 
     def tf(poly: FloatArray) -> FloatArray:

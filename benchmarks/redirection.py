@@ -257,17 +257,52 @@ def main() -> None:
     ap.add_argument("--length-m", type=float, default=400.0)
     ap.add_argument("--beams", type=int, default=271, help="laser beams in the grid")
     ap.add_argument("--procs", type=int, default=2)
+    ap.add_argument("--unseen-paths", type=int, default=6)
+    ap.add_argument("--train-seeds", type=int, default=6, help="seeds 100, 101, ...")
+    ap.add_argument("--world-paths", type=int, default=4)
+    ap.add_argument("--multi-trials", type=int, default=6)
+    ap.add_argument(
+        "--dissertation-controllers",
+        default=",".join(GRID),
+        help="controllers run at the dissertation limits (comma-separated)",
+    )
+    ap.add_argument("--multi-controllers", default=",".join(MULTI_CONTROLLERS))
+    ap.add_argument("--unseen-controllers", default=",".join(SPOTLIGHT))
+    ap.add_argument("--train-controllers", default=",".join(TRAIN_CONTROLLERS))
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/redirection.json"))
     ap.add_argument("--from-json", default=None, help="only print the tables of a saved run")
     ap.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    ap.add_argument("--from-partial", default=None, help="tables of an unfinished run's .partial")
     args = ap.parse_args()
+    if args.from_partial:  # the tables of an unfinished run (what has completed so far)
+        p = json.loads(Path(args.from_partial).read_text())
+        res = build_result(
+            p["runs"],
+            p["multi_runs"],
+            tuple(p["rooms"]),
+            tuple(p["unseen"]),
+            tuple(p["train"]),
+            tuple(p["worlds"]),
+            tuple(p["multi_ns"]),
+        )
+        report(res, markdown=args.markdown)
+        return
     if args.from_json:
         report(json.loads(Path(args.from_json).read_text()), markdown=args.markdown)
         return
     rooms, length = ROOMS, args.length_m
     n_paths = {"imperceptible": args.paths, "dissertation": args.paths_dissertation}
-    unseen, unseen_paths, train, train_seeds = UNSEEN_ROOMS, 6, TRAIN_ROOMS, TRAIN_SEEDS
-    worlds, world_paths, world_rooms, multi_trials, multi_ns = WORLDS, 4, WORLD_ROOMS[:1], 6, (2, 4)
+    unseen, unseen_paths = UNSEEN_ROOMS, args.unseen_paths
+    train, train_seeds = TRAIN_ROOMS, TRAIN_SEEDS[: args.train_seeds]
+    worlds, world_paths, world_rooms = WORLDS, args.world_paths, WORLD_ROOMS[:1]
+    multi_trials, multi_ns = args.multi_trials, (2, 4)
+    per_limits = {
+        "imperceptible": GRID,
+        "dissertation": tuple(args.dissertation_controllers.split(",")),
+    }
+    multi_ctrls = tuple(args.multi_controllers.split(","))
+    unseen_ctrls = tuple(args.unseen_controllers.split(","))
+    train_ctrls = tuple(args.train_controllers.split(","))
     world_length = 200.0
     if args.quick:
         rooms, length = ("square-10",), 100.0
@@ -287,19 +322,19 @@ def main() -> None:
         ("grid", room, c, lim, str(s), B, L, "open", "laser")
         for room in rooms
         for lim in LIMITS
-        for c in GRID
+        for c in per_limits[lim]
         for s in range(n_paths[lim])
     ]
     tasks += [
         ("unseen", room, c, "imperceptible", str(s), B, L, "open", "laser")
         for room in unseen
-        for c in SPOTLIGHT
+        for c in unseen_ctrls
         for s in range(unseen_paths)
     ]
     tasks += [
         ("train", room, c, "imperceptible", str(s), B, L, "open", "laser")
         for room in train
-        for c in TRAIN_CONTROLLERS
+        for c in train_ctrls
         for s in train_seeds
     ]
     WL = str(world_length)
@@ -319,7 +354,7 @@ def main() -> None:
     mtasks = [
         ("square-10", c, str(n), str(t), L)
         for n in multi_ns
-        for c in MULTI_CONTROLLERS
+        for c in multi_ctrls
         for t in range(multi_trials)
     ]
     t0 = time.time()
@@ -330,8 +365,18 @@ def main() -> None:
         runs = []
         for i, r in enumerate(pool.imap_unordered(run_task, tasks, chunksize=2)):
             runs.append(r)
-            if (i + 1) % 100 == 0:
+            if (i + 1) % 50 == 0:
                 print(f"{i + 1} / {len(tasks)} runs after {time.time() - t0:.0f} s", flush=True)
+                partial = {
+                    "runs": runs,
+                    "multi_runs": mruns,
+                    "rooms": rooms,
+                    "unseen": unseen,
+                    "train": train,
+                    "worlds": worlds,
+                    "multi_ns": multi_ns,
+                }
+                write_text_atomic(args.out + ".partial", json.dumps(partial))
     elapsed = time.time() - t0
     timing = step_times(100 if args.quick else 1500)
     result = build_result(runs, mruns, rooms, unseen, train, worlds, multi_ns)
@@ -397,7 +442,11 @@ def build_result(
             if ring:
                 cell["potential-field@ultrasonic"] = aggregate(ring)
             table.setdefault(room, {})[lim] = cell
-            best = min(PEERS, key=lambda c: cell[c]["resets_per_100m"])
+            ran = [c for c in PEERS if cell[c].get("n", 0) > 0]
+            if not ran:
+                targets.setdefault(room, {})[lim] = {}
+                continue
+            best = min(ran, key=lambda c: cell[c]["resets_per_100m"])
             targets.setdefault(room, {})[lim] = {
                 "best_peer": best,
                 **reduction(
@@ -434,6 +483,8 @@ def build_result(
     for n in multi_ns:
         for c in MULTI_CONTROLLERS:
             sel = [r for r in mruns if r["walkers"] == n and r["controller"] == c]
+            if not sel:
+                continue
             walkers = [w for r in sel for w in r["per_walker"]]
             agg = aggregate(walkers)
             contacts = np.array([r["contacts"] for r in sel], dtype=float)
@@ -493,7 +544,7 @@ def _cell(a: dict[str, Any] | None) -> str:
 
 
 def _red(t: dict[str, Any]) -> str:
-    if "reduction" not in t:
+    if "reduction" not in t or "best_peer" not in t:
         return ""
     return f"{_pct(t)} vs {t['best_peer']}"
 
@@ -605,7 +656,7 @@ def report(res: dict[str, Any], markdown: bool) -> None:
                 table[room][lim].get("potential-field"),
                 table[room][lim].get("potential-field@ultrasonic"),
             )
-            if a and b and b.get("n"):
+            if a and b and a.get("n") and b.get("n"):
                 ring_rows.append(
                     [
                         room,

@@ -26,7 +26,7 @@ def simulate_cmd(
         None, "--length-m", help="Path length (default 400 m random, 1000 m straight)."
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the first path (then seed+1, ...)."),
-    walker: str = typer.Option("toolkit", "--walker", help="toolkit | human."),
+    walker: str = typer.Option("toolkit", "--walker", help="toolkit | human | human-gentle."),
     reset: str = typer.Option("2:1", "--reset", help="2:1 | reset-to-center | reset-to-gradient."),
     beams: int = typer.Option(1081, "--beams", help="Simulated laser beams (laser controllers)."),
     start: str | None = typer.Option(

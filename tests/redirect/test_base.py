@@ -19,7 +19,7 @@ from .helpers import motion, scan_from
 @pytest.mark.parametrize("name", CONTROLLERS)
 @pytest.mark.parametrize("limits", ["dissertation", "imperceptible"])
 def test_every_controller_builds_and_steps(name: str, limits: str) -> None:
-    srl = (lambda width_m: (lambda x: np.zeros(3))) if name == "srl" else None
+    srl = (lambda width_m: lambda x: np.zeros(3)) if name == "srl" else None
     c = make_controller(name, limits, load_room("square-10"), srl_policy=srl)
     assert isinstance(c, Controller)
     s = c.step(

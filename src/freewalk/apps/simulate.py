@@ -18,10 +18,9 @@ import numpy as np
 from freewalk.errors import ConfigError
 from freewalk.logs.rooms import load_room
 from freewalk.redirect.registry import make_controller
-from freewalk.sim.paths import make_path
-from freewalk.sim.rdw import RANGE_SENSORS, RunResult, SimConfig, simulate_run, summarize
 from freewalk.sim.multi import simulate_multi
-from freewalk.sim.paths import VirtualPath
+from freewalk.sim.paths import VirtualPath, make_path
+from freewalk.sim.rdw import RANGE_SENSORS, RunResult, SimConfig, simulate_run, summarize
 from freewalk.sim.srl_net import load_srl_policy
 from freewalk.sim.virtual_worlds import make_virtual_world, random_walk_inside
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, make_walker

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -71,3 +74,38 @@ def test_simulate_job_with_walkers_reports_contacts_per_walker() -> None:
     assert out.report["walkers"] == 3 and s["runs"] == 3
     assert s["contacts"] == 0 and s["limit_violations"] == 0
     assert len(out.results) == 3
+
+
+def test_cli_walkers_and_ring(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from typer.testing import CliRunner
+
+    from freewalk.cli import app, main
+
+    out = tmp_path / "m.json"
+    res = CliRunner().invoke(
+        app,
+        [
+            "simulate",
+            "--room",
+            "square-10",
+            "--controller",
+            "potential-field",
+            "--walkers",
+            "2",
+            "--range-sensor",
+            "ultrasonic",
+            "--length-m",
+            "30",
+            "--json",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "contacts between walkers" in res.output
+    rep = json.loads(out.read_text())
+    assert rep["walkers"] == 2 and rep["range_sensor"] == "ultrasonic"
+    assert len(rep["runs"][0]["walkers"]) == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--room", "square-10", "--controller", "none", "--range-sensor", "sonar"])
+    assert exc.value.code == 2
+    assert "unknown range sensor" in capsys.readouterr().err

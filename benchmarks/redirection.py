@@ -198,6 +198,8 @@ def reduction(
     if not pairs:
         return {}
     a, b = np.array(pairs).T
+    if len(a) < 3:  # no interval from fewer than three paths
+        return {"reduction": float(1.0 - a.mean() / max(b.mean(), 1e-12)), "n_pairs": len(a)}
     rng = np.random.default_rng(0)
     idx = rng.integers(0, len(a), size=(n_boot, len(a)))
     boot = 1.0 - a[idx].mean(axis=1) / np.maximum(b[idx].mean(axis=1), 1e-12)
@@ -206,6 +208,7 @@ def reduction(
         "reduction": float(1.0 - a.mean() / max(b.mean(), 1e-12)),
         "ci95_lo": float(lo),
         "ci95_hi": float(hi),
+        "n_pairs": len(a),
     }
 
 
@@ -287,8 +290,21 @@ def main() -> None:
         )
         report(res, markdown=args.markdown)
         return
-    if args.from_json:
-        report(json.loads(Path(args.from_json).read_text()), markdown=args.markdown)
+    if args.from_json:  # the tables again, rebuilt from the saved runs
+        saved = json.loads(Path(args.from_json).read_text())
+        pr = saved["protocol"]
+        saved.update(
+            build_result(
+                saved["runs"],
+                saved["multi_runs"],
+                tuple(saved["table"]),
+                tuple(pr["unseen_rooms"]),
+                tuple(pr["train_rooms"]),
+                tuple(w for room in saved["worlds"].values() for w in room) or WORLDS,
+                tuple(int(n) for n in saved["multi"]),
+            )
+        )
+        report(saved, markdown=args.markdown)
         return
     rooms, length = ROOMS, args.length_m
     n_paths = {"imperceptible": args.paths, "dissertation": args.paths_dissertation}
@@ -550,6 +566,8 @@ def _red(t: dict[str, Any]) -> str:
 
 
 def _pct(t: dict[str, Any]) -> str:
+    if "ci95_lo" not in t:
+        return f"{100 * t['reduction']:.0f} % (n={t.get('n_pairs', 0)}, no interval)"
     return f"{100 * t['reduction']:.0f} % [{100 * t['ci95_lo']:.0f}, {100 * t['ci95_hi']:.0f}]"
 
 

@@ -93,9 +93,9 @@ def test_map_line_mode_on_a_real_log_slice(shared_data: Path, tmp_path: Path) ->
     ("args", "text"),
     [
         (["map", "sim:nowhere", "--out", "X"], "nowhere"),
-        (["map", "sim:square-10", "--out", "X", "--mode", "nope"], "--mode must be one of"),
-        (["map", "sim:square-10", "--out", "X", "--walk", "jog"], "--walk must be one of"),
-        (["map", "sim:square-10", "--out", "X", "--merge", "glue"], "--merge must be one of"),
+        (["map", "sim:square-10", "--out", "X", "--mode", "nope"], "'--mode': 'nope'"),
+        (["map", "sim:square-10", "--out", "X", "--walk", "jog"], "'--walk': 'jog'"),
+        (["map", "sim:square-10", "--out", "X", "--merge", "glue"], "'--merge': 'glue'"),
         (["map", "sim:square-10", "--out", "X", "--mode", "point", "--separated"], "--separated"),
         (["map", "MISSING.log", "--out", "X"], "no such file"),
         (["localize", "sim:square-10", "--map", "BAD"], "bad.json"),

@@ -43,9 +43,9 @@ def test_track_sensorconnect_reports_footprint_error(shared_data: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "text"),
     [
-        (["--format", "nope"], "unknown IMU format"),
-        (["--detector", "nope"], "--detector must be one of"),
-        (["--estimator", "nope"], "--estimator must be one of"),
+        (["--format", "nope"], "'--format': 'nope'"),
+        (["--detector", "nope"], "'--detector': 'nope'"),
+        (["--estimator", "nope"], "'--estimator': 'nope'"),
         ([], "unknown IMU file format"),
     ],
 )

@@ -265,9 +265,19 @@ def write_outputs(
                 report.line_map,
                 report.trajectory,
                 report.ground_truth,
-                title
-                or f"{report.log.source}: {len(report.line_map)} lines, "
-                f"{len(report.trajectory)} scans",
+                title or _plot_title(report),
             )
         )
     return written
+
+
+def _plot_title(report: MappingReport) -> str:
+    """The map figure's title: the source, its size and (with truth) its error."""
+    s = report.summary
+    title = (
+        f"{Path(report.log.source).name}: {len(report.line_map)} lines, "
+        f"{len(report.trajectory)} scans, {report.trajectory.path_length_m():.0f} m"
+    )
+    if "ATE rmse (aligned) m" in s:
+        title += f", ATE {float(s['ATE rmse (aligned) m']):.2f} m"  # type: ignore[arg-type]
+    return title

@@ -169,7 +169,7 @@ def replay(
             plan,
             line_map,
             meta,
-            title=f"replay of {run.name}: real (blue) and virtual (red) paths",
+            title=f"replay of {run.name}",
         )
     identical = {}
     for name in COMPARED:

@@ -1,4 +1,4 @@
-"""``freewalk track``: the foot pipeline on a recording (a thin wrapper over inertial_jobs)."""
+"""``freewalk track``: the foot pipeline on a recording (a thin wrapper over apps.tracking)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,11 @@ import typer
 
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary
-from freewalk.errors import ConfigError
+from freewalk.cli.options import choice, existing_path, figure_file, metavar_of, output_file
 from freewalk.inertial.pipeline import DETECTORS, ESTIMATORS, FootTrackConfig
+from freewalk.logs.sources import IMU_FORMATS
+
+FORMATS = (*IMU_FORMATS, "rosbag")
 
 
 @app.command("track")
@@ -20,29 +23,45 @@ def track(
         Path,
         typer.Argument(
             help="Foot-IMU recording (SensorConnect CSV, xio CSV, PyShoe .mat, ROS bag); "
-            ".gz is fine."
+            ".gz is fine.",
+            callback=existing_path,
         ),
     ],
     fmt: Annotated[
         str | None,
         typer.Option(
             "--format",
-            help="sensorconnect | xio | pyshoe | rosbag (default: detected from the header).",
+            help="The file's format (default: detected from the header).",
+            metavar=metavar_of(FORMATS),
+            callback=choice(*FORMATS),
         ),
     ] = None,
     imu_topic: Annotated[
-        str | None, typer.Option("--imu-topic", help="IMU topic in a bag.")
+        str | None, typer.Option("--imu-topic", help="IMU topic in a bag.", metavar="TOPIC")
     ] = None,
     trajectory: Annotated[
-        Path | None, typer.Option("--trajectory", help="Write one pose per stance (TUM).")
+        Path | None,
+        typer.Option(
+            "--trajectory", help="Write one pose per stance (TUM).", callback=output_file()
+        ),
     ] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG of the track.")] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            help="Write the figure: the track seen from above, against the footprints "
+            "(.png/.pdf/.svg).",
+            callback=figure_file(),
+        ),
+    ] = None,
     detector: Annotated[
         str,
         typer.Option(
             "--detector",
             help="Stance detector: adaptive (gait-adaptive SHOE), zupt (gait rule + accel "
             "gate), gait (|w_xy| > 1 rad/s), shoe.",
+            metavar=metavar_of(DETECTORS),
+            callback=choice(*DETECTORS),
         ),
     ] = FootTrackConfig.detector,
     estimator: Annotated[
@@ -51,6 +70,8 @@ def track(
             "--estimator",
             help="eskf (OpenShoe/PyShoe error-state Kalman filter) or strapdown "
             "(complementary filter + ZUPT with per-swing de-drift).",
+            metavar=metavar_of(ESTIMATORS),
+            callback=choice(*ESTIMATORS),
         ),
     ] = FootTrackConfig.estimator,
     use_mag: Annotated[
@@ -65,10 +86,6 @@ def track(
     """Dead-reckon a foot-mounted IMU: distance walked, strides, error against ground truth."""
     from freewalk.apps.tracking import track_file, write_outputs
 
-    if detector not in DETECTORS:
-        raise ConfigError(f"--detector must be one of {', '.join(DETECTORS)}, got {detector!r}")
-    if estimator not in ESTIMATORS:
-        raise ConfigError(f"--estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
     base = FootTrackConfig(detector=detector, estimator=estimator)
     config = replace(base, filter=replace(base.filter, use_mag=use_mag))
     report = track_file(imufile, fmt, imu_topic, config, loop)

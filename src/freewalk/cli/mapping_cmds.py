@@ -10,7 +10,18 @@ import typer
 
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
-from freewalk.errors import ConfigError
+from freewalk.cli.options import (
+    choice,
+    existing,
+    figure_file,
+    metavar_of,
+    number,
+    output_file,
+    parse_floats,
+    pose_text,
+    source_text,
+)
+from freewalk.mapping.line_merge import MERGE_RULES
 
 SOURCE_HELP = (
     "A CARMEN log (.log/.log.gz/.clf), a ROS bag, or sim:ROOM for a simulated walk "
@@ -18,33 +29,52 @@ SOURCE_HELP = (
 )
 
 
+MODES = ("line", "point")
+WALKS = ("loop", "random")
+LENGTH = number(gt=0, le=100_000, unit="m")
+SEED = number(ge=0, le=2**32 - 1)
+PLOT = figure_file()
+PLOT_HELP = "Write the figure: map, trajectory against the truth, error per scan (.png/.pdf/.svg)."
+
+
 def _initial(text: str | None) -> list[float] | None:
     if text is None:
         return None
-    try:
-        x, y, deg = (float(v) for v in text.split(","))
-    except ValueError as exc:
-        raise ConfigError(f"--initial must be X,Y,YAW_DEG (metres, degrees), got {text!r}") from exc
+    x, y, deg = parse_floats("--initial", text, ("X", "Y", "YAW_DEG"))
     return [x, y, math.radians(deg)]
 
 
 @app.command("map")
 def map_cmd(
-    source: Annotated[str, typer.Argument(help=SOURCE_HELP)],
-    out: Annotated[Path, typer.Option("--out", help="Write the map here (JSON).")],
+    source: Annotated[str, typer.Argument(help=SOURCE_HELP, callback=source_text)],
+    out: Annotated[
+        Path, typer.Option("--out", help="Write the map here (JSON).", callback=output_file())
+    ],
     trajectory: Annotated[
         Path | None,
         typer.Option(
-            "--trajectory", help="Write one pose per scan (TUM), frame: the first scan's."
+            "--trajectory",
+            help="Write one pose per scan (TUM), frame: the first scan's.",
+            callback=output_file(),
         ),
     ] = None,
     ground_truth: Annotated[
         Path | None,
-        typer.Option("--ground-truth", help="Write the true poses (TUM) in the same frame."),
+        typer.Option(
+            "--ground-truth",
+            help="Write the true poses (TUM) in the same frame.",
+            callback=output_file(),
+        ),
     ] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG of the map.")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help=PLOT_HELP, callback=PLOT)] = None,
     mode: Annotated[
-        str, typer.Option("--mode", help="line (line SLAM) | point (point SLAM).")
+        str,
+        typer.Option(
+            "--mode",
+            help="line (line SLAM) | point (point SLAM).",
+            metavar=metavar_of(MODES),
+            callback=choice(*MODES),
+        ),
     ] = "line",
     separated: Annotated[
         bool,
@@ -59,13 +89,28 @@ def map_cmd(
             "--merge",
             help="Line merge rule: view (Ch. III-D, the SLAM default) | replace "
             "(Ch. IV-B, the --separated default) | anchor (keep the old map, add the new).",
+            metavar=metavar_of(MERGE_RULES),
+            callback=choice(*MERGE_RULES),
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of a simulated walk.")] = 0,
-    walk: Annotated[str, typer.Option("--walk", help="sim: loop | random.")] = "loop",
-    length_m: Annotated[float, typer.Option("--length", help="sim: walk length (m).")] = 60.0,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Seed of a simulated walk.", callback=SEED)
+    ] = 0,
+    walk: Annotated[
+        str,
+        typer.Option(
+            "--walk",
+            help="sim: the walk's shape.",
+            metavar=metavar_of(WALKS),
+            callback=choice(*WALKS),
+        ),
+    ] = "loop",
+    length_m: Annotated[
+        float, typer.Option("--length", help="sim: walk length (m).", callback=LENGTH)
+    ] = 60.0,
     laser_topic: Annotated[
-        str | None, typer.Option("--laser-topic", help="LaserScan topic in a bag.")
+        str | None,
+        typer.Option("--laser-topic", help="LaserScan topic in a bag.", metavar="TOPIC"),
     ] = None,
 ) -> None:
     """Map a room from laser scans: line map, trajectory, errors against ground truth."""
@@ -82,33 +127,58 @@ def map_cmd(
 
 @app.command("localize")
 def localize_cmd(
-    source: Annotated[str, typer.Argument(help=SOURCE_HELP)],
-    map_file: Annotated[Path, typer.Option("--map", help="A map from `freewalk map`.")],
+    source: Annotated[str, typer.Argument(help=SOURCE_HELP, callback=source_text)],
+    map_file: Annotated[
+        Path, typer.Option("--map", help="A map from `freewalk map`.", callback=existing())
+    ],
     trajectory: Annotated[
         Path | None,
-        typer.Option("--trajectory", help="Write one pose per scan (TUM), frame: the map's."),
+        typer.Option(
+            "--trajectory",
+            help="Write one pose per scan (TUM), frame: the map's.",
+            callback=output_file(),
+        ),
     ] = None,
     ground_truth: Annotated[
         Path | None,
-        typer.Option("--ground-truth", help="Write the true poses (TUM) in the map's frame."),
+        typer.Option(
+            "--ground-truth",
+            help="Write the true poses (TUM) in the map's frame.",
+            callback=output_file(),
+        ),
     ] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG.")] = None,
+    plot: Annotated[Path | None, typer.Option("--plot", help=PLOT_HELP, callback=PLOT)] = None,
     initial: Annotated[
         str | None,
         typer.Option(
             "--initial",
             help="First pose X,Y,YAW_DEG in the map (default: the truth's first pose "
             "for a simulated walk, else the map's origin).",
+            metavar="X,Y,YAW_DEG",
+            callback=pose_text(),
         ),
     ] = None,
     search: Annotated[
         bool, typer.Option("--search", help="Find the first pose by a global grid search.")
     ] = False,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of a simulated walk.")] = 1,
-    walk: Annotated[str, typer.Option("--walk", help="sim: loop | random.")] = "random",
-    length_m: Annotated[float, typer.Option("--length", help="sim: walk length (m).")] = 60.0,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Seed of a simulated walk.", callback=SEED)
+    ] = 1,
+    walk: Annotated[
+        str,
+        typer.Option(
+            "--walk",
+            help="sim: the walk's shape.",
+            metavar=metavar_of(WALKS),
+            callback=choice(*WALKS),
+        ),
+    ] = "random",
+    length_m: Annotated[
+        float, typer.Option("--length", help="sim: walk length (m).", callback=LENGTH)
+    ] = 60.0,
     laser_topic: Annotated[
-        str | None, typer.Option("--laser-topic", help="LaserScan topic in a bag.")
+        str | None,
+        typer.Option("--laser-topic", help="LaserScan topic in a bag.", metavar="TOPIC"),
     ] = None,
 ) -> None:
     """Localise every scan of a source against a fixed map (Ch. IV-C)."""

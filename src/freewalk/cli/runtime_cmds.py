@@ -9,7 +9,28 @@ import typer
 
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
+from freewalk.cli.options import (
+    check_faults_in_session,
+    choice,
+    endpoint_text,
+    existing,
+    fault_texts,
+    figure_file,
+    metavar_of,
+    number,
+    output_folder,
+    parse_floats,
+    pose_text,
+    room_text,
+    size_text,
+)
 from freewalk.errors import ConfigError
+from freewalk.redirect.limits import PRESETS
+from freewalk.redirect.registry import CONTROLLERS
+
+LIMITS = tuple(PRESETS)
+MINUTES = number(gt=0, le=24 * 60, unit="minutes")
+SEED = number(ge=0, le=2**32 - 1)
 
 TABLE_KEYS = (
     "room",
@@ -83,26 +104,45 @@ def _free_folder(folder: Path) -> Path:
 FORCE_HELP = "Write into a non-empty --out folder, replacing what is there."
 OSC_HELP = "Stream poses over OSC/UDP to HOST:PORT (e.g. 127.0.0.1:9000)."
 WS_HELP = "Serve poses over WebSocket on HOST:PORT (e.g. 127.0.0.1:8765)."
+OSC_OPTION = typer.Option("--osc", help=OSC_HELP, metavar="HOST:PORT", callback=endpoint_text)
+WS_OPTION = typer.Option("--websocket", help=WS_HELP, metavar="HOST:PORT", callback=endpoint_text)
+LIMITS_OPTION = typer.Option(
+    "--limits", help="Gain limits preset.", metavar=metavar_of(LIMITS), callback=choice(*LIMITS)
+)
+MINUTES_OPTION = typer.Option("--minutes", help="Session length (minutes).", callback=MINUTES)
+RUN_ARGUMENT = typer.Argument(
+    help="A run folder written by freewalk demo or live.", callback=existing("folder")
+)
 
 
 @app.command("demo")
 def demo_cmd(
     room: Annotated[
-        str, typer.Option("--room", help="Built-in room, square-N, rect-WxH or a floor-plan .json.")
+        str,
+        typer.Option(
+            "--room",
+            help="Built-in room, square-N, rect-WxH or a floor-plan .json.",
+            metavar="ROOM",
+            callback=room_text,
+        ),
     ] = "court",
     controller: Annotated[
         str,
         typer.Option(
-            "--controller", help="Redirection controller (freewalk simulate --help lists them)."
+            "--controller",
+            help=f"Redirection controller: {', '.join(CONTROLLERS)}.",
+            metavar="NAME",
+            callback=choice(*CONTROLLERS),
         ),
     ] = "potential-field",
-    limits: Annotated[
-        str, typer.Option("--limits", help="dissertation | imperceptible.")
-    ] = "dissertation",
-    minutes: Annotated[float, typer.Option("--minutes", help="Session length.")] = 10.0,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the person, path, sensors.")] = 0,
+    limits: Annotated[str, LIMITS_OPTION] = "dissertation",
+    minutes: Annotated[float, MINUTES_OPTION] = 10.0,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Seed of the person, path, sensors.", callback=SEED)
+    ] = 0,
     out: Annotated[
-        Path | None, typer.Option("--out", help="Run folder (default runs/demo-SEED).")
+        Path | None,
+        typer.Option("--out", help="Run folder (default runs/demo-SEED).", callback=output_folder),
     ] = None,
     fault: Annotated[
         list[str] | None,
@@ -111,17 +151,28 @@ def demo_cmd(
             help="Inject a fault: KIND@START+DURATION[:RATE], e.g. laser-unplug@60+5 "
             "(kinds: laser-unplug, foot-dropout, head-dropout, corrupt-laser, corrupt-foot, "
             "corrupt-head). Repeatable.",
+            metavar="KIND@START+DURATION",
+            callback=fault_texts,
         ),
     ] = None,
     reset_buffer_m: Annotated[
-        float, typer.Option("--reset-buffer", help="Start a reset this close (m) to a wall ahead.")
+        float,
+        typer.Option(
+            "--reset-buffer",
+            help="Start a reset this close (m) to a wall ahead.",
+            callback=number(ge=0, le=10, unit="m"),
+        ),
     ] = 1.0,
     mapping_m: Annotated[
         float,
-        typer.Option("--mapping-m", help="Length (m) of the loop walked to map the room first."),
+        typer.Option(
+            "--mapping-m",
+            help="Length (m) of the loop walked to map the room first.",
+            callback=number(gt=0, le=10_000, unit="m"),
+        ),
     ] = 60.0,
-    osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
-    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
+    osc: Annotated[str | None, OSC_OPTION] = None,
+    websocket: Annotated[str | None, WS_OPTION] = None,
     realtime: Annotated[
         bool, typer.Option("--realtime", help="Run at wall-clock pace (for a live VR client).")
     ] = False,
@@ -139,6 +190,7 @@ def demo_cmd(
     from freewalk.apps.demo import DemoConfig, run_demo
     from freewalk.runtime.faults import parse_fault
 
+    check_faults_in_session("--fault", fault or [], minutes)
     cfg = DemoConfig(
         room=room,
         controller=controller,
@@ -180,13 +232,14 @@ def demo_cmd(
 
 @app.command("replay")
 def replay_cmd(
-    run: Annotated[Path, typer.Argument(help="A run folder written by freewalk demo.")],
+    run: Annotated[Path, RUN_ARGUMENT],
     out: Annotated[
-        Path | None, typer.Option("--out", help="Where to write (default RUN/replay).")
+        Path | None,
+        typer.Option("--out", help="Where to write (default RUN/replay).", callback=output_folder),
     ] = None,
-    osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
-    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
-    realtime: Annotated[bool, typer.Option("--realtime", help="Wall-clock pace.")] = False,
+    osc: Annotated[str | None, OSC_OPTION] = None,
+    websocket: Annotated[str | None, WS_OPTION] = None,
+    realtime: Annotated[bool, typer.Option("--realtime", help="Run at wall-clock pace.")] = False,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
 ) -> None:
     """Rerun a recorded session from its bag through the same loop; compare the outputs."""
@@ -207,15 +260,25 @@ def replay_cmd(
 
 @app.command("stream")
 def stream_cmd(
-    run: Annotated[Path | None, typer.Argument(help="A run folder to replay and stream.")] = None,
+    run: Annotated[
+        Path | None,
+        typer.Argument(help="A run folder to replay and stream.", callback=existing("folder")),
+    ] = None,
     demo: Annotated[
         bool, typer.Option("--demo", help="Stream a live simulated session instead.")
     ] = False,
-    osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
-    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = "127.0.0.1:8765",
-    minutes: Annotated[float, typer.Option("--minutes", help="--demo: session length.")] = 10.0,
-    room: Annotated[str, typer.Option("--room", help="--demo: the room.")] = "court",
-    out: Annotated[Path | None, typer.Option("--out", help="Where to write the outputs.")] = None,
+    osc: Annotated[str | None, OSC_OPTION] = None,
+    websocket: Annotated[str | None, WS_OPTION] = "127.0.0.1:8765",
+    minutes: Annotated[
+        float, typer.Option("--minutes", help="--demo: session length.", callback=MINUTES)
+    ] = 10.0,
+    room: Annotated[
+        str, typer.Option("--room", help="--demo: the room.", metavar="ROOM", callback=room_text)
+    ] = "court",
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="Where to write the outputs.", callback=output_folder),
+    ] = None,
     fast: Annotated[bool, typer.Option("--fast", help="Do not hold to the wall clock.")] = False,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
     max_clients: Annotated[
@@ -243,24 +306,32 @@ def stream_cmd(
 
 @app.command("view")
 def view_cmd(
-    run: Annotated[Path, typer.Argument(help="A run folder written by freewalk demo.")],
+    run: Annotated[Path, RUN_ARGUMENT],
     screenshot: Annotated[
         Path | None,
-        typer.Option("--screenshot", help="Render one frame offscreen and save it as PNG."),
+        typer.Option(
+            "--screenshot",
+            help="Render one frame offscreen and save it (.png or .jpg).",
+            callback=figure_file(raster_only=True),
+        ),
     ] = None,
     t_s: Annotated[
         float | None,
-        typer.Option("--time", help="Session time (s) of the screenshot (default: the middle)."),
+        typer.Option(
+            "--time",
+            help="Session time (s) of the screenshot (default: the middle).",
+            callback=number(ge=0, unit="s; at most the run's end"),
+        ),
     ] = None,
-    size: Annotated[str, typer.Option("--size", help="Window size WxH.")] = "800x600",
+    size: Annotated[
+        str,
+        typer.Option("--size", help="Window size WxH (pixels).", metavar="WxH", callback=size_text),
+    ] = "800x600",
 ) -> None:
     """The first-person farm view of a recorded session (window, or --screenshot)."""
     from freewalk.viz.viewer import view_run
 
-    try:
-        w, h = (int(v) for v in size.lower().split("x"))
-    except ValueError as exc:
-        raise ConfigError(f"--size must be WxH, got {size!r}") from exc
+    w, h = (int(v) for v in size.lower().split("x"))  # checked by its callback
     path = view_run(run, screenshot, t_s, (w, h))
     if path is not None:
         console.print(f"wrote {path}")
@@ -269,42 +340,64 @@ def view_cmd(
 @app.command("live")
 def live_cmd(
     map_path: Annotated[
-        Path, typer.Option("--map", help="The room's line map (freewalk map --out MAP.json).")
+        Path,
+        typer.Option(
+            "--map",
+            help="The room's line map (freewalk map --out MAP.json).",
+            callback=existing(),
+        ),
     ],
-    out: Annotated[Path, typer.Option("--out", help="Run folder to write.")],
-    laser: Annotated[str | None, typer.Option("--laser", help="Hokuyo serial port.")] = None,
-    foot_imu: Annotated[str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port.")] = None,
+    out: Annotated[
+        Path, typer.Option("--out", help="Run folder to write.", callback=output_folder)
+    ],
+    laser: Annotated[
+        str | None, typer.Option("--laser", help="Hokuyo serial port.", metavar="PORT")
+    ] = None,
+    foot_imu: Annotated[
+        str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port.", metavar="PORT")
+    ] = None,
     head_imu: Annotated[
-        str | None, typer.Option("--head-imu", help="3DM-GX3 port or 'isense'.")
+        str | None,
+        typer.Option("--head-imu", help="3DM-GX3 port or 'isense'.", metavar="PORT|isense"),
     ] = None,
     start: Annotated[
-        str, typer.Option("--start", help="Where the user starts in the map: X,Y,YAW_DEG.")
+        str,
+        typer.Option(
+            "--start",
+            help="Where the user starts in the map: X,Y,YAW_DEG.",
+            metavar="X,Y,YAW_DEG",
+            callback=pose_text(),
+        ),
     ] = "0,0,0",
     controller: Annotated[
-        str, typer.Option("--controller", help="Redirection controller.")
+        str,
+        typer.Option(
+            "--controller",
+            help=f"Redirection controller: {', '.join(CONTROLLERS)}.",
+            metavar="NAME",
+            callback=choice(*CONTROLLERS),
+        ),
     ] = "potential-field",
-    limits: Annotated[
-        str, typer.Option("--limits", help="dissertation | imperceptible.")
-    ] = "dissertation",
-    minutes: Annotated[float, typer.Option("--minutes", help="Session length.")] = 10.0,
+    limits: Annotated[str, LIMITS_OPTION] = "dissertation",
+    minutes: Annotated[float, MINUTES_OPTION] = 10.0,
     room: Annotated[
         str | None,
         typer.Option(
-            "--room", help="Floor plan for absolute controllers (built-in name or .json)."
+            "--room",
+            help="Floor plan for absolute controllers (built-in name or .json).",
+            metavar="ROOM",
+            callback=room_text,
         ),
     ] = None,
-    osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
-    websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
+    osc: Annotated[str | None, OSC_OPTION] = None,
+    websocket: Annotated[str | None, WS_OPTION] = None,
 ) -> None:
     """A session on the live devices: locomotion, redirection, pose stream, recording."""
     import math
 
     from freewalk.apps.live import run_live
 
-    try:
-        x, y, yaw_deg = (float(v) for v in start.split(","))
-    except ValueError as exc:
-        raise ConfigError(f"--start must be X,Y,YAW_DEG, got {start!r}") from exc
+    x, y, yaw_deg = parse_floats("--start", start, ("X", "Y", "YAW_DEG"))
     summary = run_live(
         laser,
         foot_imu,

@@ -12,26 +12,44 @@ import typer
 
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
+from freewalk.cli.options import choice, number, output_folder, room_text
 from freewalk.errors import ConfigError, InputError
+
+RATE = number(ge=0, le=1, unit="a fraction of the packets")
 
 
 @app.command("record")
 def record_cmd(
-    out: Annotated[Path, typer.Option("--out", help="New rosbag2 folder to write (MCAP).")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="New rosbag2 folder to write (MCAP).", callback=output_folder),
+    ],
     laser: Annotated[
-        str | None, typer.Option("--laser", help="Hokuyo port, e.g. /dev/ttyACM0.")
+        str | None,
+        typer.Option("--laser", help="Hokuyo port, e.g. /dev/ttyACM0.", metavar="PORT"),
     ] = None,
     foot_imu: Annotated[
-        str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port (foot).")
+        str | None, typer.Option("--foot-imu", help="3DM-GX3-25 port (foot).", metavar="PORT")
     ] = None,
     head_imu: Annotated[
-        str | None, typer.Option("--head-imu", help="3DM-GX3 port (head), or 'isense'.")
+        str | None,
+        typer.Option("--head-imu", help="3DM-GX3 port (head), or 'isense'.", metavar="PORT|isense"),
     ] = None,
     duration: Annotated[
-        float | None, typer.Option("--duration", help="Seconds (default: until Ctrl-C).")
+        float | None,
+        typer.Option(
+            "--duration",
+            help="Seconds (default: until Ctrl-C).",
+            callback=number(gt=0, le=7 * 24 * 3600, unit="s"),
+        ),
     ] = None,
     foot_rate: Annotated[
-        float, typer.Option("--foot-rate", help="Foot IMU rate, 1000/n Hz.")
+        float,
+        typer.Option(
+            "--foot-rate",
+            help="Foot IMU rate, 1000/n Hz.",
+            callback=number(gt=0, le=1000, unit="Hz"),
+        ),
     ] = 1000.0,
 ) -> None:
     """Record the live sensors into a ROS 2 bag: /scan, /imu/foot, /imu/head."""
@@ -88,10 +106,17 @@ def _main_thread() -> bool:
 def devices_cmd(
     port: Annotated[
         list[str] | None,
-        typer.Option("--port", help="Also probe this path (e.g. an emulator's pty)."),
+        typer.Option(
+            "--port", help="Also probe this path (e.g. an emulator's pty).", metavar="PATH"
+        ),
     ] = None,
     timeout: Annotated[
-        float, typer.Option("--timeout", help="Seconds to wait for the first byte of a reply.")
+        float,
+        typer.Option(
+            "--timeout",
+            help="Seconds to wait for the first byte of a reply.",
+            callback=number(gt=0, le=60, unit="s"),
+        ),
     ] = 0.5,
 ) -> None:
     """List the serial ports and what answers on each (Hokuyo SCIP 2.0, MicroStrain)."""
@@ -113,33 +138,60 @@ def devices_cmd(
 
 @app.command("emulate")
 def emulate_cmd(
-    device: Annotated[str, typer.Argument(help="hokuyo | microstrain")],
-    room: Annotated[str, typer.Option("--room", help="Room the emulated Hokuyo scans.")] = "hive",
+    device: Annotated[
+        str,
+        typer.Argument(
+            help="The device to emulate: hokuyo | microstrain.",
+            metavar="DEVICE",
+            callback=choice("hokuyo", "microstrain"),
+        ),
+    ],
+    room: Annotated[
+        str,
+        typer.Option(
+            "--room", help="Room the emulated Hokuyo scans.", metavar="ROOM", callback=room_text
+        ),
+    ] = "hive",
     rate: Annotated[
         float | None,
         typer.Option(
             "--rate",
             help="Hokuyo scans/s (40) or MicroStrain packets/s until the driver sets "
             "its own (1000).",
+            callback=number(gt=0, le=1000, unit="Hz"),
         ),
     ] = None,
-    baud: Annotated[int, typer.Option("--baud", help="The device's baud rate.")] = 115200,
+    baud: Annotated[
+        int,
+        typer.Option(
+            "--baud", help="The device's baud rate.", callback=number(ge=300, le=4_000_000)
+        ),
+    ] = 115200,
     link: Annotated[
         Path | None,
         typer.Option("--link", help="Also make this symlink to the pty (a stable path)."),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed")] = 0,
+    seed: Annotated[
+        int,
+        typer.Option("--seed", help="Seed of the faults and motion.", callback=number(ge=0)),
+    ] = 0,
     checksum_errors: Annotated[
-        float, typer.Option("--checksum-errors", help="Per-packet rate.")
+        float, typer.Option("--checksum-errors", help="Per-packet rate.", callback=RATE)
     ] = 0.0,
-    truncations: Annotated[float, typer.Option("--truncations", help="Per-packet rate.")] = 0.0,
-    garbage: Annotated[float, typer.Option("--garbage", help="Per-packet rate.")] = 0.0,
+    truncations: Annotated[
+        float, typer.Option("--truncations", help="Per-packet rate.", callback=RATE)
+    ] = 0.0,
+    garbage: Annotated[
+        float, typer.Option("--garbage", help="Per-packet rate.", callback=RATE)
+    ] = 0.0,
     walker: Annotated[
         str,
         typer.Option(
             "--walker",
             help="MicroStrain motion: simple (our stance/swing walk) or sim "
             "(freewalk.sim.gait's walking person).",
+            metavar="simple|sim",
+            callback=choice("simple", "sim"),
         ),
     ] = "simple",
     force: Annotated[

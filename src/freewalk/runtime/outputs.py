@@ -181,11 +181,25 @@ def write_outputs(
         virtual.positions_xy,
         line_map.segments,
         out_dir / "paths.png",
-        title=title
-        or (
-            f"{meta.get('controller')} in {meta.get('room')}: real (blue) "
-            f"and virtual (red) paths over the line map"
-        ),
+        title=f"{title}: {paths_title(summary)}" if title else paths_title(summary),
+        truth_xy=None if truth is None else truth.positions_xy,
+        walls_label="line map",
     )
     write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
     return summary
+
+
+def paths_title(summary: dict[str, Any]) -> str:
+    """The paths figure's title: who steered where, and the run's figures (never "None")."""
+    who = str(summary.get("controller") or "session")
+    room = summary.get("room")
+    where = f" in {room}" if room else " (live, no floor plan)"
+    figures = [
+        f"{summary.get('duration_s', 0.0) / 60.0:.1f} min",
+        f"virtual {summary.get('virtual_distance_m', 0.0):.0f} m",
+        f"real {summary.get('real_distance_m', 0.0):.0f} m",
+        f"{summary.get('resets', 0)} resets",
+    ]
+    if summary.get("real_estimate_rmse_m") is not None:
+        figures.append(f"position error rms {summary['real_estimate_rmse_m']:.2f} m")
+    return f"{who}{where}: " + ", ".join(figures)

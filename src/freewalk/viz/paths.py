@@ -1,14 +1,24 @@
-"""Real (blue) and virtual (red) paths over the room, like the dissertation's Figures 73-78."""
+"""Real (blue) and virtual (red) paths over the room, like the dissertation's Figures 73-78.
+
+When the virtual path reaches far beyond the room (``SPLIT_RATIO`` times its size),
+one panel would shrink the room to a scribble beside the virtual path; the figure
+then has two panels: the real room drawn to scale with the real path (and the
+truth, dashed, when known), and the virtual world with the virtual path and the
+room's outline at the start for scale.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from freewalk.viz.figures import finish_plan_axes, save_figure
+from freewalk.viz.figures import STYLE, finish_plan_axes, fit_to, new_figure, save_figure, scale_bar
 from freewalk.world.floorplan import FloorPlan, polygon_edges
+
+SPLIT_RATIO = 2.0  # virtual extent / room size beyond which the room gets its own panel
 
 
 def _segments(plan_or_segments: FloorPlan | ArrayLike) -> tuple[np.ndarray, np.ndarray | None]:
@@ -19,6 +29,31 @@ def _segments(plan_or_segments: FloorPlan | ArrayLike) -> tuple[np.ndarray, np.n
     return np.asarray(plan_or_segments, dtype=float).reshape(-1, 4), None
 
 
+def _box(*arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.concatenate([a.reshape(-1, 2) for a in arrays if a.size] or [np.zeros((1, 2))])
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if not len(pts):
+        pts = np.zeros((1, 2))
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def _draw_segments(ax: Any, seg: np.ndarray, style: str, label: str | None) -> None:
+    from matplotlib.collections import LineCollection
+
+    if not len(seg):
+        return
+    s = STYLE[style]
+    ax.add_collection(
+        LineCollection(
+            list(seg.reshape(-1, 2, 2)),
+            colors=s["color"],
+            linewidths=s["lw"],
+            linestyles="dotted" if s["ls"] == ":" else "solid",
+            label=label,
+        )
+    )
+
+
 def plot_paths(
     real_xy: ArrayLike,
     virtual_xy: ArrayLike,
@@ -26,30 +61,58 @@ def plot_paths(
     out_path: str | Path,
     title: str = "Real (blue) and virtual (red) paths",
     resets_xy: ArrayLike | None = None,
+    truth_xy: ArrayLike | None = None,
+    walls_label: str = "walls",
 ) -> Path:
-    """Write a PNG: the room's walls (black), walkable area (dashed), real path in blue,
-    virtual path in red, both in the room frame ``map`` (metres); optional reset marks."""
-    import matplotlib
+    """Write the paths figure (PNG, PDF or SVG by extension), in the room frame ``map`` (m).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    The room's walls black (``walls_label`` names them: "walls" or "line map"), the
+    walkable area dotted, the real path blue, the truth dashed green, the virtual
+    path red, resets as orange crosses.
+    """
     real = np.asarray(real_xy, dtype=float).reshape(-1, 2)
     virt = np.asarray(virtual_xy, dtype=float).reshape(-1, 2)
+    truth = None if truth_xy is None else np.asarray(truth_xy, dtype=float).reshape(-1, 2)
+    resets = np.zeros((0, 2)) if resets_xy is None else np.asarray(resets_xy, float).reshape(-1, 2)
     walls, area = _segments(plan_or_segments)
-    fig, ax = plt.subplots(figsize=(7.0, 7.0))
-    for x1, y1, x2, y2 in walls:
-        ax.plot([x1, x2], [y1, y2], color="black", linewidth=1.5)
+    room_lo, room_hi = _box(walls if len(walls) else real)
+    room_size = float(max(room_hi - room_lo))
+    v_lo, v_hi = _box(virt, walls)
+    split = float(max(v_hi - v_lo)) > SPLIT_RATIO * max(room_size, 1e-6)
+    fig, axes = new_figure(2 if split else 1)
+    ax = axes[0]
+    _draw_segments(ax, walls, "walls", walls_label)
     if area is not None:
-        for x1, y1, x2, y2 in area:
-            ax.plot([x1, x2], [y1, y2], color="gray", linewidth=1.0, linestyle="--")
-    ax.plot(virt[:, 0], virt[:, 1], color="red", linewidth=0.8, label="virtual path")
-    ax.plot(real[:, 0], real[:, 1], color="blue", linewidth=0.8, label="real path")
+        _draw_segments(ax, area, "area", "walkable area")
+    if not split:
+        ax.plot(virt[:, 0], virt[:, 1], **STYLE["virtual"], label="virtual path")
+    if truth is not None and len(truth):
+        ax.plot(truth[:, 0], truth[:, 1], **STYLE["truth"], label="real path (truth)")
+    ax.plot(real[:, 0], real[:, 1], **STYLE["real"], label="real path")
     if len(real):
-        ax.plot(real[0, 0], real[0, 1], "ko", markersize=4, label="start")
-    if resets_xy is not None:
-        r = np.asarray(resets_xy, dtype=float).reshape(-1, 2)
-        if len(r):
-            ax.plot(r[:, 0], r[:, 1], "x", color="orange", markersize=5, label="resets")
-    finish_plan_axes(ax, title, "x (m, map)", "y (m, map)", title_size=10, adjustable=None)
-    return save_figure(fig, out_path, dpi=110, tight=False)
+        ax.plot(real[:1, 0], real[:1, 1], **STYLE["start"], label="start")
+    if len(resets):
+        ax.plot(resets[:, 0], resets[:, 1], **STYLE["resets"], label=f"resets ({len(resets)})")
+    if split:
+        fit_to(ax, *_box(walls if len(walls) else real, real))
+        finish_plan_axes(
+            ax, "The real room (to scale)", "x (m, map)", "y (m, map)", adjustable="box"
+        )
+        _virtual_panel(axes[1], virt, walls)
+        fig.suptitle(title, fontsize=10)
+    else:
+        fit_to(ax, v_lo, v_hi)
+        finish_plan_axes(ax, title, "x (m, map)", "y (m, map)", title_size=10, adjustable="box")
+    scale_bar(ax)
+    return save_figure(fig, out_path)
+
+
+def _virtual_panel(ax: Any, virt: np.ndarray, walls: np.ndarray) -> None:
+    """The virtual path in the virtual world, with the room's outline at the start."""
+    _draw_segments(ax, walls, "map", "the room, at the start")
+    ax.plot(virt[:, 0], virt[:, 1], **STYLE["virtual"], label="virtual path")
+    if len(virt):
+        ax.plot(virt[:1, 0], virt[:1, 1], **STYLE["start"], label="start")
+    fit_to(ax, *_box(virt, walls))
+    finish_plan_axes(ax, "The virtual world", "x (m, virtual)", "y (m, virtual)", adjustable="box")
+    scale_bar(ax)

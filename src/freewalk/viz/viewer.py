@@ -32,7 +32,14 @@ from freewalk.errors import require
 from freewalk.geometry.quaternion import q_to_euler
 
 SKY = (0.55, 0.75, 0.95, 1.0)
+INSET_BOX = 0.5  # side of the inset's room drawing, aspect2d units
 Color = tuple[float, float, float, float]
+
+
+def _debug_logging() -> bool:
+    import logging
+
+    return logging.getLogger("freewalk").isEnabledFor(logging.DEBUG)
 
 
 def has_display() -> bool:
@@ -206,6 +213,12 @@ class FarmViewer:
             "notify-level-device fatal",
             "notify-level-x11display fatal",
         ]
+        if not _debug_logging():  # Panda3D's own chatter only at -vv
+            prc += [
+                "print-pipe-types false",
+                "notify-level error",
+                "default-directnotify-level error",
+            ]
         if offscreen:
             prc += ["window-type offscreen", "load-display p3tinydisplay"]
         core.loadPrcFileData("freewalk", "\n".join(prc))  # type: ignore[attr-defined]
@@ -226,6 +239,7 @@ class FarmViewer:
         self._real: list[tuple[float, float]] = []
         self._inset: tuple[float, float, float] | None = None
         self._inset_path: Any = None
+        self._clock: Any = None
         self._build_inset()
 
     def _lights(self) -> None:
@@ -249,18 +263,26 @@ class FarmViewer:
         pts = seg.reshape(-1, 2)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         size = float(max(hi[0] - lo[0], hi[1] - lo[1], 1e-6))
-        box = 0.55  # inset side in aspect2d units
-        scale = box / size
+        scale = INSET_BOX / size
         ar = self.base.getAspectRatio()
-        x0 = ar - 0.05 - box + (box - scale * (hi[0] - lo[0])) / 2 - scale * lo[0]
-        y0 = -0.95 + (box - scale * (hi[1] - lo[1])) / 2 - scale * lo[1]
+        x0 = ar - 0.075 - INSET_BOX + (INSET_BOX - scale * (hi[0] - lo[0])) / 2 - scale * lo[0]
+        y0 = -0.88 + (INSET_BOX - scale * (hi[1] - lo[1])) / 2 - scale * lo[1]
         return scale, x0, y0
+
+    def _text(self, name: str, x: float, y: float, size: float = 0.045) -> Any:
+        """A dark text label on the inset (aspect2d coordinates)."""
+        node = self.core.TextNode(name)  # type: ignore[attr-defined]
+        node.setTextColor(0.1, 0.1, 0.1, 1)
+        path = self.base.aspect2d.attachNewNode(node)
+        path.setScale(size)
+        path.setPos(x, 0, y)
+        return node
 
     def _build_inset(self) -> None:
         core = self.core
         cm = core.CardMaker("inset-bg")  # type: ignore[attr-defined]
         ar = self.base.getAspectRatio()
-        cm.setFrame(ar - 0.65, ar - 0.0, -1.0, -0.35)
+        cm.setFrame(ar - 0.65, ar - 0.0, -1.0, -0.27)
         bg = self.base.aspect2d.attachNewNode(cm.generate())
         bg.setColor(0.92, 0.92, 0.88, 1)  # opaque: the software renderer seams alpha cards
         s, ox, oy = self._inset_transform()
@@ -270,7 +292,22 @@ class FarmViewer:
         for x1, y1, x2, y2 in self._segments:
             walls.moveTo(ox + s * x1, 0, oy + s * y1)
             walls.drawTo(ox + s * x2, 0, oy + s * y2)
+        # The scale bar: a round length of about a third of the room, labelled in metres.
+        from freewalk.viz.figures import nice_length
+
+        bar_m = nice_length(INSET_BOX / s / 3.0) if len(self._segments) else 1.0
+        x_bar, y_bar = ar - 0.62, -0.955
+        walls.moveTo(x_bar, 0, y_bar)
+        walls.drawTo(x_bar + s * bar_m, 0, y_bar)
+        for xe in (x_bar, x_bar + s * bar_m):
+            walls.moveTo(xe, 0, y_bar - 0.012)
+            walls.drawTo(xe, 0, y_bar + 0.012)
         self.base.aspect2d.attachNewNode(walls.create())
+        self._text("inset-bar", x_bar + s * bar_m + 0.02, y_bar - 0.015, 0.04).setText(
+            f"{bar_m:g} m"
+        )
+        self._text("inset-title", ar - 0.62, -0.33).setText("real room (map), path so far")
+        self._clock = self._text("inset-time", ar - 0.24, -0.955 - 0.015, 0.04)
         self._inset = (s, ox, oy)
 
     def _update_inset(self) -> None:
@@ -306,6 +343,8 @@ class FarmViewer:
             self._real = [(float(a), float(b)) for a, b in np.asarray(real_path_xy).reshape(-1, 2)]
         elif pose.T_map_base is not None:
             self._real.append((float(pose.T_map_base[0]), float(pose.T_map_base[1])))
+        if self._clock is not None:
+            self._clock.setText(f"t = {pose.t_s:.1f} s")
         self._update_inset()
 
     def render(self) -> None:
@@ -322,19 +361,10 @@ class FarmViewer:
         return np.ascontiguousarray(img[::-1])
 
     def screenshot(self, path: str | Path) -> Path:
-        """Render and save the current view as PNG (atomically)."""
-        import matplotlib
+        """Render and save the current view as PNG or JPEG by its extension (atomically)."""
+        from freewalk.viz.figures import save_rgb
 
-        matplotlib.use("Agg")
-        import matplotlib.image
-
-        from freewalk.logs.atomic import atomic_path
-
-        out = Path(path)
-        rgb = self.frame_rgb()
-        with atomic_path(out) as tmp:
-            matplotlib.image.imsave(tmp, rgb, format="png")
-        return out
+        return save_rgb(self.frame_rgb(), path)
 
     def close(self) -> None:
         self.base.destroy()
@@ -392,7 +422,16 @@ def view_run(
     line_map = read_map(run / "map.json")
     first = poses[0].position_m
     real = np.array([p.T_map_base[:2] for p in poses if p.T_map_base is not None]).reshape(-1, 2)
+    t_first, t_last = poses[0].t_s, poses[-1].t_s
+    if t_s is not None and not (t_first <= t_s <= t_last):
+        raise ConfigError(
+            f"--time {t_s:g} s is outside the run; allowed: {t_first:g} to {t_last:g} s "
+            f"(the run's first and last pose)"
+        )
     if screenshot is not None:
+        from freewalk.viz.figures import RASTER_FORMATS, figure_format
+
+        figure_format(screenshot, RASTER_FORMATS)
         t = poses[len(poses) // 2].t_s if t_s is None else t_s
         k = int(np.argmin([abs(p.t_s - t) for p in poses]))
         viewer = FarmViewer(

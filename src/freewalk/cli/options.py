@@ -170,7 +170,8 @@ def source_text(ctx: typer.Context, param: typer.CallbackParam, value: str) -> s
         check_room("SOURCE", value[4:], value)
         return value
     if not Path(value).exists():
-        raise bad("SOURCE", value, "no such file or folder; give a recording (CARMEN log, ROS bag) or sim:ROOM")
+        allowed = "no such file or folder; give a recording (CARMEN log, ROS bag) or sim:ROOM"
+        raise bad("SOURCE", value, allowed)
     return value
 
 

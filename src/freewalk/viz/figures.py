@@ -34,7 +34,7 @@ STYLE: dict[str, dict[str, Any]] = {
     "area": {"color": "0.6", "lw": 0.8, "ls": ":"},  # the walkable area
     "points": {"color": "0.72", "ms": 0.6, "ls": "none", "marker": "."},  # scan points
     "resets": {"color": "#ff7f0e", "ms": 5, "ls": "none", "marker": "x"},  # orange
-    "start": {"color": "black", "ms": 6, "ls": "none", "marker": "^"},
+    "start": {"color": "#8c2d9c", "ms": 7, "ls": "none", "marker": "^"},  # purple
 }
 
 

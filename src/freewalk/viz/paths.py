@@ -1,9 +1,10 @@
 """Real (blue) and virtual (red) paths over the room, like the dissertation's Figures 73-78.
 
-When the virtual path reaches far beyond the room (``SPLIT_RATIO`` times its size),
-one panel would shrink the room to a scribble beside the virtual path; the figure
-then has two panels: the real room drawn to scale with the real path (and the
-truth, dashed, when known), and the virtual world with the virtual path and the
+When the virtual path reaches far beyond the room (the room's box would cover less
+than ``MIN_ROOM_SHARE`` of the box of both), one panel would shrink the room to a
+scribble beside the virtual path; the figure then has two panels: the real room
+drawn to scale with the real path (and the truth, dashed, when known), and the
+virtual world with the virtual path and the
 room's outline at the start for scale.
 """
 
@@ -18,7 +19,9 @@ from numpy.typing import ArrayLike
 from freewalk.viz.figures import STYLE, finish_plan_axes, fit_to, new_figure, save_figure, scale_bar
 from freewalk.world.floorplan import FloorPlan, polygon_edges
 
-SPLIT_RATIO = 2.0  # virtual extent / room size beyond which the room gets its own panel
+# The room's share of the plotted box below which it gets its own panel: with the 6 %
+# margins the room then always covers at least a third of the panel it is drawn in.
+MIN_ROOM_SHARE = 0.45
 
 
 def _segments(plan_or_segments: FloorPlan | ArrayLike) -> tuple[np.ndarray, np.ndarray | None]:
@@ -35,6 +38,10 @@ def _box(*arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if not len(pts):
         pts = np.zeros((1, 2))
     return pts.min(axis=0), pts.max(axis=0)
+
+
+def _area(lo: np.ndarray, hi: np.ndarray) -> float:
+    return float(max(hi[0] - lo[0], 1e-6) * max(hi[1] - lo[1], 1e-6))
 
 
 def _draw_segments(ax: Any, seg: np.ndarray, style: str, label: str | None) -> None:
@@ -76,9 +83,8 @@ def plot_paths(
     resets = np.zeros((0, 2)) if resets_xy is None else np.asarray(resets_xy, float).reshape(-1, 2)
     walls, area = _segments(plan_or_segments)
     room_lo, room_hi = _box(walls if len(walls) else real)
-    room_size = float(max(room_hi - room_lo))
-    v_lo, v_hi = _box(virt, walls)
-    split = float(max(v_hi - v_lo)) > SPLIT_RATIO * max(room_size, 1e-6)
+    v_lo, v_hi = _box(virt, walls if len(walls) else real)
+    split = _area(room_lo, room_hi) < MIN_ROOM_SHARE * _area(v_lo, v_hi)
     fig, axes = new_figure(2 if split else 1)
     ax = axes[0]
     _draw_segments(ax, walls, "walls", walls_label)

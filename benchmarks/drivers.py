@@ -223,7 +223,8 @@ def main() -> None:
             "processes and are not counted",
         },
     }
-    path = REPO / "benchmarks" / "results" / "drivers.json"
+    name = "drivers_quick.json" if args.quick else "drivers.json"  # quick runs: ignored by git
+    path = REPO / "benchmarks" / "results" / name
     write_text_atomic(path, json.dumps(out, indent=2) + "\n")
     print(f"\nwrote {path.relative_to(REPO)}")
 

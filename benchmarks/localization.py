@@ -212,8 +212,9 @@ def main() -> None:
         "x = along the room's x axis (along the corridor)",
         "rows": rows,
     }
-    write_text_atomic(OUT, json.dumps(doc, indent=1) + "\n")
-    print(f"wrote {OUT}")
+    out = OUT.with_name("localization_quick.json") if args.quick else OUT  # ignored by git
+    write_text_atomic(out, json.dumps(doc, indent=1) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -488,9 +488,10 @@ def main() -> None:
     args = ap.parse_args()
     res = run(quick=args.quick)
     print_table(res)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(OUT, json.dumps(res, indent=1) + "\n")
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    out = OUT.with_name("locomotion_fidelity_quick.json") if args.quick else OUT  # git-ignored
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out, json.dumps(res, indent=1) + "\n")
+    print(f"wrote {out.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

@@ -54,6 +54,7 @@ from freewalk.sim.laser import SimulatedLaser  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data" / "carmen"
 OUT = ROOT / "benchmarks" / "results" / "mapping.json"
+PEERS_INSTALL = "pip install -e '.[peers]' (or make bench)"
 REAL_LOGS = ["intel", "aces", "csail", "freiburg-079", "infinite-corridor"]
 SIM_ROOMS = ["ballroom", "court", "corridor"]
 LONGEST_FIRST = {"infinite-corridor": 9, "intel": 8, "freiburg-079": 7, "aces": 6, "csail": 5}
@@ -345,6 +346,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.markdown is not None:
         print(markdown_table(json.loads(args.markdown.read_text())))
         return 0
+    if args.quick and args.out == OUT:
+        args.out = OUT.with_name("mapping_quick.json")  # a quick run never overwrites; git-ignored
     limit = 60 if args.quick else None
     sim_len = 12.0 if args.quick else 100.0
     mem_scans = 30 if args.quick else 100
@@ -419,8 +422,9 @@ def _run_dataset(job: tuple[str, int | None, float, int]) -> dict[str, object]:
     methods: dict[str, object] = {}
     entry: dict[str, object] = {"note": data.note, "scans": len(data.scans), "methods": methods}
     for mname, make in _methods().items():
-        if make is None:
-            methods[mname] = "not available"
+        if make is None:  # a visible row, with the command that installs the peer
+            methods[mname] = f"not installed: {PEERS_INSTALL}"
+            print(f"{name:19s} {mname:31s} {methods[mname]}")
             continue
         t0 = time.time()
         try:

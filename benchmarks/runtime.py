@@ -169,7 +169,7 @@ def main() -> None:
     args = parser.parse_args()
     doc = run(quick=args.quick)
     print_table(doc)
-    out = RESULTS.with_name("runtime-quick.json") if args.quick else RESULTS
+    out = RESULTS.with_name("runtime_quick.json") if args.quick else RESULTS
     write_text_atomic(out, json.dumps(doc, indent=1) + "\n")
     print(f"wrote {out}")
 

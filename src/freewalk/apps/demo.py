@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import time
 from collections.abc import Callable
@@ -34,6 +35,7 @@ from freewalk.errors import ConfigError
 from freewalk.logs.atomic import claim_output_folder, write_text_atomic
 from freewalk.logs.mapfile import read_map, write_map
 from freewalk.logs.rooms import load_room, room_to_json
+from freewalk.logsetup import get_logger, stage
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.localize import Localizer
 from freewalk.mapping.mapbuild import build_map_separated
@@ -50,6 +52,9 @@ from freewalk.world.floorplan import FloorPlan
 
 ProgressFn = Callable[[int, int], None]
 SESSION_SCHEMA = "freewalk.session/1"
+
+
+logger = get_logger(__name__)
 
 
 @dataclass(frozen=True)
@@ -199,7 +204,12 @@ def run_demo(
         if on_progress is not None:
             on_progress(done, total)
 
-    line_map = build_room_map(plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed, map_progress)
+    with stage(logger, f"mapping walk in {plan.name}") as figures:
+        line_map = build_room_map(
+            plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed, map_progress
+        )
+        figures.update({"loop m": cfg.mapping_length_m, "scans": n_map})
+        figures["map segments"] = len(line_map)
     out.mkdir(parents=True, exist_ok=True)
     if force and (out / "session").is_dir():
         shutil.rmtree(out / "session")  # asked for: the old recording goes
@@ -226,13 +236,29 @@ def run_demo(
     def on_frame(pose: VirtualPose) -> None:
         if on_progress is not None and pose.frame % 60 == 0:
             on_progress(n_map + pose.frame, total)
+        if pose.frame % 600 == 0:  # every 10 s of session time
+            logger.debug(
+                "t %.0f s: virtual (%.1f, %.1f) m, resets %d, injected %.0f deg",
+                pose.t_s,
+                pose.position_m[0],
+                pose.position_m[1],
+                session.counts["resets"],
+                math.degrees(session.injected_abs_rad),
+            )
 
     t0 = time.perf_counter()
-    try:
-        poses, interrupted = run_until_interrupted(session, wrapped, duration_s, on_frame=on_frame)
-    finally:
-        with holding_interrupts():
-            session.close()
+    with stage(logger, f"session: {cfg.controller}, {cfg.minutes:g} min") as figures:
+        try:
+            poses, interrupted = run_until_interrupted(
+                session, wrapped, duration_s, on_frame=on_frame
+            )
+        finally:
+            with holding_interrupts():
+                session.close()
+        figures.update(frames=len(poses), resets=int(session.counts["resets"]))
+        figures["faults injected"] = dict(getattr(wrapped, "injected", {})) or "none"
+        if interrupted:
+            figures["interrupted"] = True
     elapsed = time.perf_counter() - t0
     truth_t, truth_poses = source.truth()
     extra: dict[str, Any] = {
@@ -241,8 +267,9 @@ def run_demo(
         "interrupted": interrupted,
     }
     run = SessionRun(poses, session, elapsed, truth_t, truth_poses, extra)
-    with holding_interrupts():
+    with holding_interrupts(), stage(logger, f"write {out}") as figures:
         summary = write_outputs(out, run, plan, line_map, meta)
+        figures["files"] = ", ".join(sorted(p.name for p in out.iterdir()))
     if interrupted:
         raise Interrupted(f"interrupted; wrote the run so far to {out}", last_signal())
     return summary

@@ -27,6 +27,7 @@ from freewalk.errors import ConfigError, InputError, MapError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.sources import LaserLog, load_laser_log
+from freewalk.logsetup import get_logger, stage
 from freewalk.mapping.line_merge import MERGE_RULES, merge_lines
 from freewalk.mapping.linemap import LineMap, transform_segments
 from freewalk.mapping.lines import extract_segments
@@ -34,6 +35,7 @@ from freewalk.mapping.localize import LocalizerConfig, global_localize, localize
 from freewalk.mapping.mapbuild import MapBuildConfig, build_map_separated
 from freewalk.mapping.slam_line import LineSlamConfig, run_line_slam
 
+logger = get_logger(__name__)
 ProgressFn = Callable[[int, int], None]
 MODES = ("line", "point")
 WALKS = ("loop", "random")
@@ -58,6 +60,23 @@ def load_source(
     length_m: float = 60.0,
 ) -> LaserLog:
     """A LaserLog from a file or from ``sim:ROOM`` (a walk of ``walk`` kind and length)."""
+    with stage(logger, f"read {source}") as figures:
+        laser_log = _load_source(source, seed, laser_topic, walk, length_m)
+        scans = laser_log.scans
+        figures["scans"] = len(scans)
+        if scans:
+            figures["beams"] = len(scans[0].ranges_m)
+            figures["seconds"] = scans[-1].t_s - scans[0].t_s
+        figures["ground truth"] = "yes" if laser_log.ground_truth is not None else "no"
+        for key in ("timestamps", "rejected", "dropped"):
+            if key in laser_log.meta:
+                figures[key] = laser_log.meta[key]
+    return laser_log
+
+
+def _load_source(
+    source: str, seed: int, laser_topic: str | None, walk: str, length_m: float
+) -> LaserLog:
     if source.startswith("sim:"):
         from freewalk.logs.rooms import load_room
         from freewalk.sim.carrier import simulate_walk
@@ -83,6 +102,7 @@ class _Timer:
         now = time.perf_counter()
         self.ms.append(1e3 * (now - self._t))
         self._t = now
+        logger.debug("scan %d/%d: %.1f ms", done, total, self.ms[-1])
         if self.forward is not None:
             self.forward(done, total)
 
@@ -137,6 +157,40 @@ def _point_mode(log: LaserLog, on_progress: ProgressFn) -> tuple[LineMap, Trajec
     return LineMap(segments=segs, points=map_xy, provenance={"builder": "point-slam"}), traj
 
 
+def _build(
+    log: LaserLog, mode: str, separated: bool, merge_rule: str | None, timer: _Timer
+) -> tuple[LineMap, Trajectory2D]:
+    """The map and trajectory of one of the three builders."""
+    if mode == "point":
+        return _point_mode(log, timer)
+    if separated:
+        build = MapBuildConfig()
+        if merge_rule is not None:
+            build = replace(build, slam=replace(build.slam, merge_rule=merge_rule))
+        return build_map_separated(log.scans, build, on_progress=timer)
+    slam = LineSlamConfig(merge_rule=merge_rule or "view")
+    line_map, traj, _ = run_line_slam(log.scans, slam, on_progress=timer)
+    return line_map, traj
+
+
+def _stage_figures(traj: Trajectory2D, ms: list[float]) -> dict[str, object]:
+    """What -v reports of a SLAM or localisation stage."""
+    ok: list[object] = list(traj.meta.get("ok", []))  # type: ignore[call-overload]
+    figures: dict[str, object] = {"poses": len(traj), "path m": traj.path_length_m()}
+    if ok:
+        figures["flagged"] = sum(not bool(v) for v in ok)
+    if ms:
+        figures["ms per scan p50"] = float(np.median(ms))
+    return figures
+
+
+def _log_errors(summary: dict[str, object]) -> None:
+    keys = ("position error rms m", "end-point error m", "ATE rmse (aligned) m")
+    if any(k in summary for k in keys):
+        shown = ", ".join(f"{k} {float(summary[k]):.3g}" for k in keys if k in summary)  # type: ignore[arg-type]
+        logger.info("against the truth: %s", shown)
+
+
 def map_source(
     source: str,
     mode: str = "line",
@@ -161,16 +215,13 @@ def map_source(
         raise ConfigError("--separated builds a line map; it cannot be combined with --mode point")
     log = load_source(source, seed, laser_topic, walk, length_m)
     timer = _Timer(on_progress)
-    if mode == "point":
-        line_map, traj = _point_mode(log, timer)
-    elif separated:
-        build = MapBuildConfig()
-        if merge_rule is not None:
-            build = replace(build, slam=replace(build.slam, merge_rule=merge_rule))
-        line_map, traj = build_map_separated(log.scans, build, on_progress=timer)
-    else:
-        slam = LineSlamConfig(merge_rule=merge_rule or "view")
-        line_map, traj, _ = run_line_slam(log.scans, slam, on_progress=timer)
+    what = (
+        "point SLAM" if mode == "point" else "separated map building" if separated else "line SLAM"
+    )
+    with stage(logger, what) as figures:
+        line_map, traj = _build(log, mode, separated, merge_rule, timer)
+        figures.update(_stage_figures(traj, timer.ms))
+        figures["map segments"] = len(line_map)
     prov = dict(line_map.provenance)
     prov.update({"source": log.source, "mode": mode, "separated": separated, "seed": seed})
     gt = None
@@ -181,6 +232,7 @@ def map_source(
     ok = [bool(v) for v in traj.meta.get("ok", [True] * len(traj))]  # type: ignore[attr-defined]
     summary = _summary(log, traj, gt, timer.ms, ok)
     summary["map segments"] = len(line_map)
+    _log_errors(summary)
     return MappingReport(log, line_map, traj, gt, summary)
 
 
@@ -204,7 +256,9 @@ def localize_source(
     """
     from freewalk.logs.mapfile import read_map
 
-    line_map = read_map(map_path)
+    with stage(logger, f"read map {map_path}") as figures:
+        line_map = read_map(map_path)
+        figures["segments"] = len(line_map)
     if len(line_map) == 0:
         raise MapError("the map holds no line segments to localise against", path=map_path)
     log = load_source(source, seed, laser_topic, walk, length_m)
@@ -222,10 +276,14 @@ def localize_source(
     else:
         T0 = np.zeros(3)
     timer = _Timer(on_progress)
-    traj, results = localize_scans(line_map, log.scans, T0, config, timer)
+    with stage(logger, "localise") as figures:
+        traj, results = localize_scans(line_map, log.scans, T0, config, timer)
+        figures.update(_stage_figures(traj, timer.ms))
+        figures["not matched"] = sum(not r.ok for r in results)
     summary = _summary(log, traj, gt, timer.ms, [r.ok for r in results])
     summary["map segments"] = len(line_map)
     summary["escape restarts"] = int(sum(r.restarts for r in results))
+    _log_errors(summary)
     return MappingReport(log, line_map, traj, gt, summary)
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from freewalk.errors import ConfigError
 from freewalk.logs.rooms import load_room
+from freewalk.logsetup import get_logger, stage
 from freewalk.redirect.registry import make_controller
 from freewalk.sim.multi import simulate_multi
 from freewalk.sim.paths import VirtualPath, make_path
@@ -25,6 +26,8 @@ from freewalk.sim.srl_net import load_srl_policy
 from freewalk.sim.virtual_worlds import make_virtual_world, random_walk_inside
 from freewalk.sim.walkers import HumanWalker, ToolkitWalker, make_walker
 from freewalk.world.floorplan import FloorPlan
+
+logger = get_logger(__name__)
 
 
 @dataclass
@@ -85,7 +88,11 @@ def simulate(
         raise ConfigError(
             f"unknown range sensor '{range_sensor}'; choose one of {', '.join(RANGE_SENSORS)}"
         )
-    plan = load_room(room)
+    with stage(logger, "room and controller") as figures:
+        plan = load_room(room)
+        x0, y0, x1, y1 = plan.bounds
+        figures.update(room=plan.name, size=f"{x1 - x0:g} x {y1 - y0:g} m", controller=controller)
+        figures.update(limits=limits, walker=walker, walkers=walkers, reset=reset)
     policy = functools.partial(load_srl_policy, srl_models) if controller == "srl" else None
 
     def new_controller() -> Any:
@@ -127,11 +134,11 @@ def simulate(
         )
     results: list[RunResult] = []
     interrupted = False
-    try:
-        for i in range(paths):
-            vp = vpath(seed + i)
-            results.append(
-                simulate_run(
+    with stage(logger, f"{paths} {path} path(s)") as figures:
+        try:
+            for i in range(paths):
+                vp = vpath(seed + i)
+                r = simulate_run(
                     plan,
                     ctrl,
                     vp,
@@ -141,13 +148,25 @@ def simulate(
                     seed=seed + i,
                     virtual_world=world,
                 )
-            )
-            if on_progress is not None:
-                on_progress(i + 1, paths)
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: report the paths walked so far
-        if not results:
-            raise
-        interrupted = True
+                results.append(r)
+                logger.debug(
+                    "path %d (seed %d): virtual %.1f m, real %.1f m, %d resets, min wall %.2f m",
+                    i + 1,
+                    seed + i,
+                    r.metrics["virtual_distance_m"],
+                    r.metrics["real_distance_m"],
+                    r.metrics["resets"],
+                    r.metrics["min_wall_distance_m"],
+                )
+                if on_progress is not None:
+                    on_progress(i + 1, paths)
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: report the paths walked so far
+            if not results:
+                raise
+            interrupted = True
+            figures["interrupted"] = True
+        figures["virtual m"] = sum(float(r.metrics["virtual_distance_m"]) for r in results)
+        figures["resets"] = sum(int(r.metrics["resets"]) for r in results)
     runs = [dict(r.metrics, seed=seed + i) for i, r in enumerate(results)]
     report = {
         "room": plan.name,

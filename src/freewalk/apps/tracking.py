@@ -32,6 +32,9 @@ from freewalk.inertial.pipeline import (
     track_foot as _track_foot,
 )
 from freewalk.logs.sources import ImuLog, load_imu_log
+from freewalk.logsetup import get_logger, stage
+
+logger = get_logger(__name__)
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,7 +69,13 @@ def track_log(
 ) -> TrackReport:
     """Run the foot pipeline on a loaded recording and evaluate it."""
     config = config or FootTrackConfig()
-    tr = _track_foot(log.imu, config)
+    with stage(logger, f"foot pipeline ({config.detector} stance detector)") as figures:
+        tr = _track_foot(log.imu, config)
+        figures["strides"] = tr.zupt.n_strides
+        figures["distance m"] = tr.zupt.distance_m
+        figures["stance share"] = float(tr.stance.mean())
+    for k, xy in enumerate(tr.zupt.stride_positions_m[:, :2]):
+        logger.debug("stride %d: x %.3f m, y %.3f m", k, xy[0], xy[1])
     imu = log.imu
     summary: dict[str, object] = {
         "file": log.source,
@@ -104,6 +113,13 @@ def track_log(
     if "footprints_m" in log.meta and "footprint_strides" in log.meta:
         fp = footprint_error(
             tr, np.asarray(log.meta["footprints_m"]), np.asarray(log.meta["footprint_strides"])
+        )
+        logger.info(
+            "against the %d measured footprints: mean error %.3f m, %.2f %% of %.1f m",
+            len(log.meta["footprints_m"]),  # type: ignore[arg-type]
+            fp["mean_error_m"],
+            fp["mean_error_pct"],
+            fp["distance_truth_m"],
         )
         summary.update(
             {
@@ -145,7 +161,16 @@ def track_file(
     loop: bool = False,
 ) -> TrackReport:
     """Load an IMU recording (format detected from its header) and track the foot."""
-    return track_log(load_imu_log(path, fmt, topic), config, loop)
+    with stage(logger, f"read {path}") as figures:
+        log = load_imu_log(path, fmt, topic)
+        figures.update({"format": log.format, "samples": len(log.imu), "rate Hz": log.imu.rate_hz})
+        counts = log.meta.get("counts", {})
+        if isinstance(counts, dict):
+            figures["rows"] = counts.get("rows", len(log.imu))
+            problems = {k.replace("_", " "): v for k, v in counts.items() if k != "rows" and v}
+            figures["rejected or repaired"] = problems or "none"
+        figures["ground truth"] = "footprints" if "footprints_m" in log.meta else "none"
+    return track_log(log, config, loop)
 
 
 def write_outputs(

@@ -39,9 +39,8 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
             "Map the court from a simulated 30 m walk; write the map and a PDF figure.",
         ),
         Example(
-            "freewalk map ../shared/data/carmen/aces-corrected.log.gz --out aces.json "
-            "--trajectory aces.tum --plot aces.png",
-            "Map the ACES building from its CARMEN log; the figure shows the error per scan.",
+            "freewalk map ../shared/data/rosbag/scan_tools-demo.bag --out bag.json --plot bag.png",
+            "Map a real laser recording (a ROS bag; CARMEN logs work the same way).",
         ),
     ),
     "localize": (
@@ -53,7 +52,7 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
     ),
     "track": (
         Example(
-            "freewalk track ../shared/data/imu/gait-driven/SensorConnectData_1.csv.gz "
+            "freewalk track ../shared/data/imu/gait-driven/SensorConnectData_31.csv.gz "
             "--plot walk.png",
             "Dead-reckon a foot-IMU walk and score it against its measured footprints.",
         ),

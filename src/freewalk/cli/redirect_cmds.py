@@ -211,13 +211,11 @@ def simulate_cmd(
         )
     rep = out.report
     s = rep["summary"]
-    per = "per-path means over " if len(rep["runs"]) > 1 else ""
+    n = len(rep["runs"])
+    what = f"per-path means of {n} {path} paths" if n > 1 else f"one {path} path"
     if walkers > 1:
-        per = f"per-walker means, {walkers} walkers, "
-    title = (
-        f"{rep['controller']} in {rep['room']} ({rep['limits']} limits): "
-        f"{per}{len(rep['runs'])} x {path} path"
-    )
+        what = f"per-walker means, {walkers} walkers x {n} {path} paths"
+    title = f"{rep['controller']} in {rep['room']}, {rep['limits']} limits: {what}"
     console.print(_table(title, s, walkers))
     if json_out is not None:
         write_text_atomic(json_out, json.dumps(rep, indent=1))

@@ -237,3 +237,52 @@ def test_doc_command_runs(doc: DocCommand, pages: dict[Path, Page]) -> None:
     else:
         assert res.returncode == 0, shown
         assert "Traceback" not in res.stderr, shown
+
+
+def _python_blocks(page: Path, needle: str) -> list[str]:
+    text = page.read_text(encoding="utf-8")
+    blocks = re.findall(r"^\s*```python\n(.*?)^\s*```", text, re.S | re.M)
+    return [re.sub(r"^  ", "", b, flags=re.M) for b in blocks if needle in b]
+
+
+@pytest.mark.slow
+def test_websocket_client_of_the_docs_runs_without_warnings(tmp_path: Path) -> None:
+    """docs/runtime.md's WebSocket client, against a real stream, with warnings as errors."""
+    pytest.importorskip("websockets")
+    (client,) = _python_blocks(REPO / "docs" / "runtime.md", "websockets.sync.client")
+    made = subprocess.run(
+        [str(FREEWALK), "demo", "--minutes", "0.1", "--mapping-m", "20", "--out", "run"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert made.returncode == 0, made.stderr
+    port = _free_port()
+    stream = subprocess.Popen(
+        [str(FREEWALK), "stream", "run", "--websocket", f"127.0.0.1:{port}"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        code = client.replace("127.0.0.1:8765", f"127.0.0.1:{port}")
+        deadline, res = time.monotonic() + 60, None
+        while time.monotonic() < deadline:
+            res = subprocess.run(
+                [sys.executable, "-W", "error", "-c", code],
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+            if "ConnectionRefusedError" not in res.stderr:
+                break
+            time.sleep(0.3)
+        assert res is not None and res.returncode == 0, res.stderr if res else ""
+        hello, pose = res.stdout.splitlines()[:2]
+        assert '"hello": true' in hello and '"position_m"' in pose
+        assert "Warning" not in res.stderr
+    finally:
+        stream.terminate()
+        stream.wait(timeout=30)

@@ -63,12 +63,19 @@ def finish_plan_axes(
         ax.set_aspect("equal")
     else:
         ax.set_aspect("equal", adjustable=adjustable)
-    ax.set_title(title, fontsize=title_size)
+    ax.set_title(wrap_title(title), fontsize=title_size)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.3, color="0.85")
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7.5, loc="best", framealpha=0.85)
+
+
+def wrap_title(title: str, width_chars: int = 64) -> str:
+    """A title broken into lines that fit a 6-inch panel (never cut at the figure's edge)."""
+    import textwrap
+
+    return "\n".join(textwrap.fill(line, width_chars) for line in title.splitlines())
 
 
 def fit_to(ax: Any, xy_min: Any, xy_max: Any, margin: float = 0.06) -> None:

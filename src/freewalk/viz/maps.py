@@ -16,7 +16,14 @@ import numpy as np
 
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.linemap import LineMap
-from freewalk.viz.figures import STYLE, finish_plan_axes, new_figure, save_figure, scale_bar
+from freewalk.viz.figures import (
+    STYLE,
+    finish_plan_axes,
+    new_figure,
+    save_figure,
+    scale_bar,
+    wrap_title,
+)
 
 MAX_POINTS = 20000  # scan points drawn (evenly thinned beyond this)
 
@@ -73,7 +80,9 @@ def _error_panel(ax: Any, traj: Trajectory2D, truth: Trajectory2D) -> None:
     ax.plot(np.arange(len(err)), err, **STYLE["real"], label="position error")
     ax.axhline(rms, color="0.4", lw=0.8, ls=":", label=f"rms {rms:.2f} m")
     ax.set_title(
-        f"Error against the truth: rms {rms:.2f} m, max {err.max():.2f} m, end {err[-1]:.2f} m",
+        wrap_title(
+            f"Error against the truth: rms {rms:.2f} m, max {err.max():.2f} m, end {err[-1]:.2f} m"
+        ),
         fontsize=9,
     )
     ax.set_xlabel("scan number")

@@ -16,7 +16,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from freewalk.viz.figures import STYLE, finish_plan_axes, fit_to, new_figure, save_figure, scale_bar
+from freewalk.viz.figures import (
+    STYLE,
+    finish_plan_axes,
+    fit_to,
+    new_figure,
+    save_figure,
+    scale_bar,
+    wrap_title,
+)
 from freewalk.world.floorplan import FloorPlan, polygon_edges
 
 # The room's share of the plotted box below which it gets its own panel: with the 6 %
@@ -105,7 +113,7 @@ def plot_paths(
             ax, "The real room (to scale)", "x (m, map)", "y (m, map)", adjustable="box"
         )
         _virtual_panel(axes[1], virt, walls)
-        fig.suptitle(title, fontsize=10)
+        fig.suptitle(wrap_title(title, 130), fontsize=10)
     else:
         fit_to(ax, v_lo, v_hi)
         finish_plan_axes(ax, title, "x (m, map)", "y (m, map)", title_size=10, adjustable="box")

@@ -49,7 +49,7 @@ def plot_map(
             LineCollection(
                 list(line_map.segments.reshape(-1, 2, 2)),
                 colors=STYLE["map"]["color"],
-                linewidths=STYLE["map"]["lw"],
+                linewidths=STYLE["map"]["lw"] * (0.6 if len(line_map) > 300 else 1.0),
                 label=f"map lines ({len(line_map)})",
             )
         )

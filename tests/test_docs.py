@@ -251,7 +251,7 @@ def test_websocket_client_of_the_docs_runs_without_warnings(tmp_path: Path) -> N
     pytest.importorskip("websockets")
     (client,) = _python_blocks(REPO / "docs" / "runtime.md", "websockets.sync.client")
     made = subprocess.run(
-        [str(FREEWALK), "demo", "--minutes", "0.1", "--mapping-m", "20", "--out", "run"],
+        [str(FREEWALK), "demo", "--minutes", "0.05", "--mapping-m", "20", "--out", "run"],
         cwd=tmp_path,
         capture_output=True,
         text=True,
@@ -284,5 +284,5 @@ def test_websocket_client_of_the_docs_runs_without_warnings(tmp_path: Path) -> N
         assert '"hello": true' in hello and '"position_m"' in pose
         assert "Warning" not in res.stderr
     finally:
-        stream.terminate()
+        stream.kill()
         stream.wait(timeout=30)

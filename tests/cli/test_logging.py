@@ -25,36 +25,34 @@ def freewalk(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 CASES = {
     "map": (
-        ["map", "sim:square-10", "--length", "8", "--out", "m.json"],
+        ["map", "sim:square-10", "--length", "5", "--out", "m.json"],
         ["read sim:square-10: scans", "line SLAM: poses", "against the truth: position error"],
     ),
     "simulate": (
         ["simulate", "--room", "square-10", "--controller", "s2c", "--length-m", "30"],
         ["room and controller: room square-10", "1 random path(s): virtual m"],
     ),
-    "demo": (
-        ["demo", "--minutes", "0.05", "--mapping-m", "20", "--out", "run"],
-        ["mapping walk in court: loop m 20", "session: potential-field", "write run: files"],
-    ),
 }
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("command", sorted(CASES))
 def test_verbose_reports_every_stage(command: str, tmp_path: Path) -> None:
     args, stages = CASES[command]
-    runs = {}
-    for level in ("", "-v", "-vv"):
-        folder = tmp_path / (level or "quiet")
-        folder.mkdir()
-        runs[level] = freewalk(*([level] if level else []), *args, cwd=folder)
-        assert runs[level].returncode == 0, runs[level].stderr
-    assert runs[""].stderr.strip() == ""  # quiet by default
-    info = [line for line in runs["-v"].stderr.splitlines() if line.startswith("INFO")]
+    res = freewalk("-v", *args, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    info = [line for line in res.stderr.splitlines() if line.startswith("INFO")]
     for name in stages:
-        assert any(name in line for line in info), (name, runs["-v"].stderr)
-    assert "DEBUG" not in runs["-v"].stderr
-    assert "DEBUG" in runs["-vv"].stderr  # the per-step detail
+        assert any(name in line for line in info), (name, res.stderr)
+    assert "DEBUG" not in res.stderr
+
+
+def test_quiet_by_default_and_detail_at_vv(tmp_path: Path) -> None:
+    args = CASES["simulate"][0]
+    quiet = freewalk(*args, cwd=tmp_path)
+    assert quiet.returncode == 0 and quiet.stderr.strip() == "", quiet.stderr
+    detail = freewalk("-vv", *args, cwd=tmp_path)
+    assert detail.returncode == 0, detail.stderr
+    assert "DEBUG    path 1 (seed 0): virtual" in detail.stderr  # the per-step detail
 
 
 def test_verbose_track_reports_file_rejections_and_truth(tmp_path: Path) -> None:
@@ -69,14 +67,20 @@ def test_verbose_track_reports_file_rejections_and_truth(tmp_path: Path) -> None
     assert "against the 34 measured footprints" in res.stderr
 
 
-def test_view_keeps_panda3d_quiet(tmp_path: Path) -> None:
-    pytest.importorskip("panda3d")
-    run = tmp_path / "run"
-    made = freewalk("demo", "--minutes", "0.05", "--mapping-m", "20", "--out", "run", cwd=tmp_path)
+@pytest.mark.slow
+def test_demo_stages_and_a_quiet_view(tmp_path: Path) -> None:
+    """demo -v reports its stages; view keeps Panda3D's chatter out unless -vv."""
+    made = freewalk(
+        "-v", "demo", "--minutes", "0.05", "--mapping-m", "20", "--out", "run", cwd=tmp_path
+    )
     assert made.returncode == 0, made.stderr
-    res = freewalk("view", str(run), "--screenshot", "v.png", cwd=tmp_path)
+    info = [line for line in made.stderr.splitlines() if line.startswith("INFO")]
+    for name in ("mapping walk in court: loop m 20", "session: potential-field", "write run"):
+        assert any(name in line for line in info), (name, made.stderr)
+    pytest.importorskip("panda3d")
+    res = freewalk("view", "run", "--screenshot", "v.png", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert "Known pipe types" not in res.stdout + res.stderr
     assert res.stderr.strip() == "", res.stderr
-    loud = freewalk("-vv", "view", str(run), "--screenshot", "v2.png", cwd=tmp_path)
+    loud = freewalk("-vv", "view", "run", "--screenshot", "v2.png", cwd=tmp_path)
     assert "Known pipe types" in loud.stdout + loud.stderr

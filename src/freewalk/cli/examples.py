@@ -71,8 +71,8 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
     ),
     "demo": (
         Example(
-            "freewalk demo --room court --minutes 2 --out runs/court",
-            "The whole system in simulation: map the court, walk 2 minutes, write the run folder.",
+            "freewalk demo --room court --minutes 1 --out runs/court",
+            "The whole system in simulation: map the court, walk a minute, write the run folder.",
         ),
     ),
     "replay": (

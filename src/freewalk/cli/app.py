@@ -8,7 +8,6 @@ and the command's examples (:mod:`freewalk.cli.examples`) close the help.
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 import typer
@@ -16,6 +15,7 @@ from typer.core import TyperArgument, TyperGroup, TyperOption
 
 from freewalk import __version__
 from freewalk.cli.examples import epilog
+from freewalk.errors import ConfigError
 from freewalk.logsetup import configure
 
 
@@ -81,23 +81,16 @@ class FreewalkGroup(TyperGroup):
             _tidy_help_option(command)
             command.epilog = command.epilog or epilog(name)
 
-    def main(self, *args: Any, **kwargs: Any) -> Any:
-        """Run; a usage error (a bad option value) is one line on stderr and exit code 2."""
-        standalone = kwargs.pop("standalone_mode", True)
-        kwargs["standalone_mode"] = False
-        if not standalone:
-            return super().main(*args, **kwargs)
+    def invoke(self, ctx: Any) -> Any:
+        """Run a command; a bad option value (click's usage error, raised while the
+        command's options are parsed and checked) becomes a one-line ConfigError, which
+        ``freewalk.cli.main`` prints as ``freewalk: error: ...`` with exit code 2."""
         try:
-            code = super().main(*args, **kwargs)
+            return super().invoke(ctx)
         except _click_exception() as exc:
-            ctx = getattr(exc, "ctx", None)
-            if type(exc).__name__ == "NoArgsIsHelpError" and ctx is not None:
-                typer.echo(ctx.get_help())
-            else:
-                where = f"; see {ctx.command_path} --help" if ctx is not None else ""
-                typer.echo(f"freewalk: error: {exc.format_message()}{where}", err=True)
-            sys.exit(exc.exit_code)
-        sys.exit(code if isinstance(code, int) else 0)
+            where = getattr(exc, "ctx", None) or ctx
+            message = exc.format_message().rstrip(".")
+            raise ConfigError(f"{message}; see {where.command_path} --help") from None
 
 
 app = typer.Typer(

@@ -83,7 +83,7 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
     ),
     "stream": (
         Example(
-            "freewalk stream runs/court --fast --websocket 127.0.0.1:8765",
+            "freewalk stream runs/court --fast --websocket 127.0.0.1:8765 --out runs/court-stream",
             "Serve the run's poses over WebSocket (drop --fast to hold to the wall clock).",
         ),
     ),

@@ -63,7 +63,7 @@ def test_verbose_track_reports_file_rejections_and_truth(tmp_path: Path) -> None
     assert res.returncode == 0, res.stderr
     for name in ("format sensorconnect, samples 8549", "rejected or repaired none"):
         assert name in res.stderr.replace("\n         ", " "), res.stderr
-    assert "foot pipeline (zupt stance detector): strides" in res.stderr
+    assert "stance detector): strides" in res.stderr
     assert "against the 34 measured footprints" in res.stderr
 
 

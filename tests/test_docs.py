@@ -231,6 +231,8 @@ def test_doc_command_runs(doc: DocCommand, pages: dict[Path, Page]) -> None:
         argv, cwd=page.folder, env=env, capture_output=True, text=True, timeout=540
     )
     shown = f"{doc.id}: {doc.command}\nstdout:\n{res.stdout[-3000:]}\nstderr:\n{res.stderr[-3000:]}"
+    if res.returncode == 2 and "pip install 'freewalk[" in res.stderr and not doc.expect_error:
+        pytest.skip(f"an optional dependency is not installed: {res.stderr.strip()}")
     if doc.expect_error:
         assert res.returncode == 2, shown
         assert res.stderr.strip().startswith("freewalk: error:"), shown

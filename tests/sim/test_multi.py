@@ -108,4 +108,5 @@ def test_cli_walkers_and_ring(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--room", "square-10", "--controller", "none", "--range-sensor", "sonar"])
     assert exc.value.code == 2
-    assert "unknown range sensor" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--range-sensor" in err and "sonar" in err

@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 EXTRAS ?= all,dev
 
-.PHONY: install demo test lint typecheck bench clean
+.PHONY: install demo test lint typecheck bench clean chromium
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -32,6 +32,14 @@ test: $(STAMP) lint typecheck
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[$(EXTRAS),peers]'
 	for b in benchmarks/*.py; do $(PY) $$b || exit 1; done
+
+# The browser tests (tests/viz/test_web.py) drive Debian's Chromium with playwright
+# (never `playwright install`: no browser download). Installs it when missing (root).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
+	  else echo "chromium missing: run 'sudo apt-get install -y chromium' for the browser tests"; fi; }
 
 clean:
 	rm -rf $(VENV) build dist .pytest_cache .mypy_cache .ruff_cache

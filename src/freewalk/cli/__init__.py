@@ -18,6 +18,7 @@ from freewalk.cli import (  # noqa: F401  (registration side effect)
     redirect_cmds,
     runtime_cmds,
     sensor_cmds,
+    sweep_cmds,
 )
 from freewalk.cli.app import app
 from freewalk.errors import FreewalkError

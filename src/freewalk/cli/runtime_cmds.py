@@ -83,6 +83,23 @@ def _free_folder(folder: Path) -> Path:
 FORCE_HELP = "Write into a non-empty --out folder, replacing what is there."
 OSC_HELP = "Stream poses over OSC/UDP to HOST:PORT (e.g. 127.0.0.1:9000)."
 WS_HELP = "Serve poses over WebSocket on HOST:PORT (e.g. 127.0.0.1:8765)."
+WEB_HELP = (
+    "Serve the operator's live page (map, scan, paths, warnings, gauges) on HOST:PORT "
+    "or PORT (loopback; e.g. 8080, 0 = any free port); implies --realtime."
+)
+
+
+def _web_sinks(web: str | None, room: str | None, map_path: Path | None, limits: str) -> list[Any]:
+    """The live page's sink for --web (none without it); prints the address to open."""
+    if web is None:
+        return []
+    from freewalk.logs.rooms import load_room
+    from freewalk.viz.web import web_sink_for
+
+    segments = load_room(room).segments if room else None
+    sink = web_sink_for(web, segments, map_path, limits, title=f"freewalk ({limits} limits)")
+    console.print(f"live page: {sink.url}")
+    return [sink]
 
 
 @app.command("demo")
@@ -134,6 +151,7 @@ def demo_cmd(
         ),
     ] = False,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
+    web: Annotated[str | None, typer.Option("--web", help=WEB_HELP)] = None,
 ) -> None:
     """A complete simulated session: map the room, walk N minutes, write the run folder."""
     from freewalk.apps.demo import DemoConfig, run_demo
@@ -150,7 +168,8 @@ def demo_cmd(
         faults=tuple(parse_fault(f) for f in fault or []),
     )
     folder = out if out is not None else _free_folder(Path("runs") / f"demo-{seed}")
-    sinks = _stream_sinks(osc, websocket, realtime or view)
+    sinks = _web_sinks(web, room, folder / "map.json", limits)
+    sinks += _stream_sinks(osc, websocket, realtime or view or web is not None)
     if view:
         from freewalk.logs.rooms import load_room
         from freewalk.viz.viewer import FarmViewer, ViewerSink, has_display
@@ -188,18 +207,16 @@ def replay_cmd(
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="Wall-clock pace.")] = False,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
+    web: Annotated[str | None, typer.Option("--web", help=WEB_HELP)] = None,
 ) -> None:
     """Rerun a recorded session from its bag through the same loop; compare the outputs."""
     from freewalk.apps.replay import replay
+    from freewalk.viz.web import run_limits
 
+    sinks = _web_sinks(web, None, run / "map.json", run_limits(run))
+    sinks += _stream_sinks(osc, websocket, realtime or web is not None)
     with progress(f"replay {run}") as update:
-        summary = replay(
-            run,
-            out,
-            sinks=_stream_sinks(osc, websocket, realtime),
-            on_progress=update,
-            force=force,
-        )
+        summary = replay(run, out, sinks=sinks, on_progress=update, force=force)
     print_summary(f"freewalk replay ({run})", _table(summary))
     if not all(summary["identical"].values()):
         raise typer.Exit(1)
@@ -253,9 +270,20 @@ def view_cmd(
         typer.Option("--time", help="Session time (s) of the screenshot (default: the middle)."),
     ] = None,
     size: Annotated[str, typer.Option("--size", help="Window size WxH.")] = "800x600",
+    web: Annotated[
+        str | None,
+        typer.Option("--web", help="Play the run on the live page at HOST:PORT instead."),
+    ] = None,
 ) -> None:
     """The first-person farm view of a recorded session (window, or --screenshot)."""
     from freewalk.viz.viewer import view_run
+
+    if web is not None:
+        from freewalk.viz.web import play_run, run_limits
+
+        sinks = _web_sinks(web, None, run / "map.json", run_limits(run))
+        play_run(run, sinks[0])
+        return
 
     try:
         w, h = (int(v) for v in size.lower().split("x"))
@@ -295,6 +323,7 @@ def live_cmd(
     ] = None,
     osc: Annotated[str | None, typer.Option("--osc", help=OSC_HELP)] = None,
     websocket: Annotated[str | None, typer.Option("--websocket", help=WS_HELP)] = None,
+    web: Annotated[str | None, typer.Option("--web", help=WEB_HELP)] = None,
 ) -> None:
     """A session on the live devices: locomotion, redirection, pose stream, recording."""
     import math
@@ -316,6 +345,6 @@ def live_cmd(
         limits,
         minutes,
         room,
-        extra_sinks=_stream_sinks(osc, websocket, False),
+        extra_sinks=_web_sinks(web, room, map_path, limits) + _stream_sinks(osc, websocket, False),
     )
     print_summary(f"freewalk live ({out})", _table(summary))

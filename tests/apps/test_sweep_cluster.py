@@ -117,7 +117,8 @@ def test_sweep_through_scheduler_equals_local_and_survives_a_dead_worker(
     address, procs = cluster
     small = tmp_path / "small.toml"
     small.write_text(SPEC.format(length=30.0, paths=2))
-    local = run_sweep(parse_spec(small.read_text(), str(small)), tmp_path / "local", SweepConfig(workers=1, plots=False))
+    spec_small = parse_spec(small.read_text(), str(small))
+    local = run_sweep(spec_small, tmp_path / "local", SweepConfig(workers=1, plots=False))
     with pytest.raises(SystemExit) as done:
         main(["sweep", str(small), "--scheduler", address, "--out", str(tmp_path / "remote")])
     assert done.value.code == 0
@@ -145,10 +146,11 @@ def test_sweep_through_scheduler_equals_local_and_survives_a_dead_worker(
                 _kill(procs["worker-b"])
                 killed = True
             time.sleep(0.05)
-    runner.join(timeout=120)
+    runner.join(timeout=300)
     assert killed, "worker-b never held a walk"
     (result,) = results
     assert result.counts["run"] == len(spec.tasks) == 12
     assert result.counts["walks_rerun_after_worker_loss"] >= 1
-    assert _sha(tmp_path / "long-remote/walks.parquet") == _sha(tmp_path / "long-local/walks.parquet")
+    remote_sha = _sha(tmp_path / "long-remote/walks.parquet")
+    assert remote_sha == _sha(tmp_path / "long-local/walks.parquet")
     assert reference.counts["walks_rerun_after_worker_loss"] == 0

@@ -17,12 +17,12 @@ import pytest
 
 pytest.importorskip("websockets", reason="needs the [stream] extra")
 
-from websockets.exceptions import ConnectionClosed  # noqa: E402
-from websockets.sync.client import connect  # noqa: E402
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
 
-from freewalk.core.messages import LaserScan  # noqa: E402
-from freewalk.core.pose import ResetState, VirtualPose  # noqa: E402
-from freewalk.viz.web import WebConfig, WebSink, page_html, parse_web  # noqa: E402
+from freewalk.core.messages import LaserScan
+from freewalk.core.pose import ResetState, VirtualPose
+from freewalk.viz.web import WebConfig, WebSink, page_html, parse_web
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [
@@ -55,7 +55,9 @@ def _pose(k: int, laser_ok: bool = True, reset: bool = False) -> VirtualPose:
 
 
 def _scan(t: float) -> LaserScan:
-    return LaserScan(t_s=t, angle_min_rad=-2.0, angle_increment_rad=0.01, ranges_m=np.full(401, 3.0))
+    return LaserScan(
+        t_s=t, angle_min_rad=-2.0, angle_increment_rad=0.01, ranges_m=np.full(401, 3.0)
+    )
 
 
 def test_parse_web_defaults_to_loopback() -> None:
@@ -71,11 +73,11 @@ def test_sink_is_o1_per_frame_bounded_and_counts_what_it_drops() -> None:
             sink.on_events([("laser", _scan(k / 60.0)), ("head", _scan(k / 60.0))])
             sink.on_frame(_pose(k))
         per_frame_us = (time.perf_counter() - t0) / 3000 * 1e6
-        assert len(sink._states) <= 3  # noqa: SLF001
+        assert len(sink._states) <= 3
         assert sink.queued == 3000 and sink.dropped + sink.skipped >= 1
         assert per_frame_us < 2000  # generous: the point is no blocking, not a timing claim
         # Paths keep a point per 5 cm of motion, not one per frame.
-        assert 0 < len(sink._real) < 3000  # noqa: SLF001
+        assert 0 < len(sink._real) < 3000
     finally:
         sink.close()
 
@@ -85,7 +87,7 @@ def test_server_serves_the_page_and_updates_then_says_the_session_ended() -> Non
     try:
         import urllib.request
 
-        with urllib.request.urlopen(sink.url, timeout=5) as r:  # noqa: S310 - loopback
+        with urllib.request.urlopen(sink.url, timeout=5) as r:
             body = r.read().decode()
             assert r.headers["Content-Type"].startswith("text/html")
         assert body == page_html() and "NO SESSION" in body
@@ -171,7 +173,9 @@ def test_a_real_browser_shows_map_paths_and_the_warning_during_a_demo(tmp_path: 
         "--fault",
         "laser-unplug@4+30",
     ]
-    demo = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    demo = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
+    )
     try:
         url = None
         assert demo.stdout is not None

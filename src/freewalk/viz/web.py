@@ -56,7 +56,8 @@ class WebConfig:
     point is kept when the user moved this far; scan_points: at most this many scan
     points per update; limit_deg_s: the injected-rotation gauge's full scale (the
     limits' rate at 1 m/s walking); frame_budget_ms: the frame-time gauge's budget
-    (1 / display rate); head_timeout_s: no head-IMU sample for this long = dropout.
+    (1 / display rate); head_timeout_s: no head-IMU sample for this long = dropout;
+    scan_timeout_s: a scan older than this is not drawn (runtime/health.py's laser timeout).
     """
 
     host: str = "127.0.0.1"
@@ -68,6 +69,7 @@ class WebConfig:
     limit_deg_s: float = 13.0
     frame_budget_ms: float = 1000.0 / 60.0
     head_timeout_s: float = 0.2
+    scan_timeout_s: float = 0.25
     title: str = "freewalk"
 
     def __post_init__(self) -> None:
@@ -189,7 +191,8 @@ class WebSink:
         self._keep(self._virtual, float(pose.position_m[0]), float(pose.position_m[1]))
         if now < self._next_pub:
             return
-        self._next_pub = now + self._period
+        # Keep the phase (a frame every 16.7 ms would otherwise stretch 50 ms to 66.7 ms).
+        self._next_pub = max(self._next_pub + self._period, now - self._period)
         if len(self._states) == self._states.maxlen:
             self.dropped += 1  # the deque drops the oldest on append
         head_out = pose.t_s - self._last_head_t > self.config.head_timeout_s
@@ -352,10 +355,12 @@ class WebSink:
             warnings.append("HEAD IMU DROPOUT: head frozen")
         if p.reset.active:
             warnings.append(f"RESET IN PROGRESS ({p.reset.kind}): turn the user")
+        # The current scan only: a stale one (laser out) drawn at today's pose would mislead.
+        fresh = s.scan is not None and p.t_s - s.scan.t_s <= self.config.scan_timeout_s
         scan = (
-            []
-            if s.scan is None or p.T_map_base is None
-            else scan_points_map(s.scan, p.T_map_base, self.config.scan_points)
+            scan_points_map(s.scan, p.T_map_base, self.config.scan_points)
+            if fresh and s.scan is not None and p.T_map_base is not None
+            else []
         )
         return {
             "type": "update",

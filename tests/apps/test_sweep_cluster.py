@@ -14,7 +14,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,7 +22,7 @@ import pytest
 
 distributed = pytest.importorskip("distributed", reason="needs the [sweep] extra")
 
-from freewalk.apps.sweep import SweepConfig, SweepResult, run_sweep  # noqa: E402
+from freewalk.apps.sweep import SweepConfig, run_sweep  # noqa: E402
 from freewalk.apps.sweep_spec import parse_spec  # noqa: E402
 from freewalk.cli import main  # noqa: E402
 
@@ -129,28 +128,48 @@ def test_sweep_through_scheduler_equals_local_and_survives_a_dead_worker(
     text = SPEC.format(length=120.0, paths=2)
     spec = parse_spec(text, "long.toml")
     reference = run_sweep(spec, tmp_path / "long-local", SweepConfig(workers=1, plots=False))
-    results: list[SweepResult] = []
-    runner = threading.Thread(
-        target=lambda: results.append(
-            run_sweep(spec, tmp_path / "long-remote", SweepConfig(scheduler=address, plots=False))
-        )
+    long_spec = tmp_path / "long.toml"
+    long_spec.write_text(text)
+    # The remote sweep is a separate `freewalk sweep --scheduler` process, as a user runs it.
+    sweep = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "from freewalk.cli import main; main()",
+            "sweep",
+            str(long_spec),
+            "--scheduler",
+            address,
+            "--out",
+            str(tmp_path / "long-remote"),
+            "--no-plots",
+        ],
+        stdout=(tmp_path / "sweep.log").open("wb"),
+        stderr=subprocess.STDOUT,
     )
-    runner.start()
     killed = False
-    with distributed.Client(address, timeout=30) as client:
-        deadline = time.monotonic() + 60
-        while not killed and time.monotonic() < deadline and runner.is_alive():
-            info = client.scheduler_info()["workers"]
-            b = [a for a, w in info.items() if w.get("name") == "worker-b"]
-            if b and client.processing(workers=b).get(b[0]):
-                _kill(procs["worker-b"])
-                killed = True
-            time.sleep(0.05)
-    runner.join(timeout=300)
+    try:
+        with distributed.Client(address, timeout=30) as client:
+            deadline = time.monotonic() + 90
+            while not killed and time.monotonic() < deadline and sweep.poll() is None:
+                info = client.scheduler_info()["workers"]
+                b = [a for a, w in info.items() if w.get("name") == "worker-b"]
+                if b and client.processing(workers=b).get(b[0]):
+                    _kill(procs["worker-b"])
+                    killed = True
+                time.sleep(0.05)
+        sweep.wait(timeout=240)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait(timeout=10)
+    log = (tmp_path / "sweep.log").read_text()
     assert killed, "worker-b never held a walk"
-    (result,) = results
-    assert result.counts["run"] == len(spec.tasks) == 12
-    assert result.counts["walks_rerun_after_worker_loss"] >= 1
+    assert sweep.returncode == 0, log
+    counts = json.loads((tmp_path / "long-remote/sweep.json").read_text())
+    assert counts["run"] == len(spec.tasks) == 12
+    assert counts["walks_rerun_after_worker_loss"] >= 1, log
+    assert "rerun after a worker died" in log
     remote_sha = _sha(tmp_path / "long-remote/walks.parquet")
     assert remote_sha == _sha(tmp_path / "long-local/walks.parquet")
     assert reference.counts["walks_rerun_after_worker_loss"] == 0

@@ -141,3 +141,21 @@ def test_a_walk_that_fails_is_an_error_row_not_a_crash(tmp_path: Path) -> None:
     assert bad["status"] == "error" and "outside the walkable area" in bad["error"]
     assert good["status"] == "ok" and result.counts["errors"] == 1
     assert [c["room"] for c in result.summary] == ["square-6"]
+
+
+def test_replay_every_recorded_session_in_a_folder(tmp_path: Path) -> None:
+    from freewalk.apps.demo import DemoConfig, run_demo
+
+    runs = tmp_path / "runs"
+    cfg = DemoConfig(room="square-8", minutes=0.1, mapping_length_m=20.0, seed=3)
+    run_demo(cfg, runs / "a")
+    (runs / "not-a-run").mkdir()
+    spec = parse_spec(f'[[replay]]\nfolder = "{runs}"\n', "r.toml")
+    assert [Path(t.run_dir).name for t in spec.tasks] == ["a"]
+    result = run_sweep(spec, tmp_path / "out", SweepConfig(workers=1, plots=False))
+    (row,) = result.rows
+    assert row["kind"] == "replay" and row["status"] == "ok", row
+    assert row["identical_to_recording"] is True and row["room"] == "square-8"
+    assert row["reset_count"] is not None and row["sum_virtual_distance_travelled"] > 0
+    assert (tmp_path / "out/replays/a/trajectory_virtual.tum").is_file()
+    assert not (runs / "a" / "replay").exists()  # the recording is left alone

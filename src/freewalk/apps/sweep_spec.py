@@ -267,7 +267,8 @@ def _replay_tasks(
             f"{source}:{loc.line_of('replay', index, 'folder')}: [[replay]] needs 'folder'"
         )
     folder = Path(str(entry["folder"]))
-    folder = folder if folder.is_absolute() else base / folder
+    # Absolute: a worker on another machine has another working directory.
+    folder = (folder if folder.is_absolute() else base / folder).resolve()
     if not folder.is_dir():
         line = loc.line_of("replay", index, "folder")
         raise ConfigError(f"{source}:{line}: no such folder {folder}")

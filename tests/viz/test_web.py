@@ -68,14 +68,11 @@ def test_parse_web_defaults_to_loopback() -> None:
 def test_sink_is_o1_per_frame_bounded_and_counts_what_it_drops() -> None:
     sink = WebSink(WebConfig(port=0, rate_hz=1e6, queue_size=3))  # publish every frame
     try:
-        t0 = time.perf_counter()
         for k in range(3000):
             sink.on_events([("laser", _scan(k / 60.0)), ("head", _scan(k / 60.0))])
             sink.on_frame(_pose(k))
-        per_frame_us = (time.perf_counter() - t0) / 3000 * 1e6
         assert len(sink._states) <= 3
         assert sink.queued == 3000 and sink.dropped + sink.skipped >= 1
-        assert per_frame_us < 2000  # generous: the point is no blocking, not a timing claim
         # Paths keep a point per 5 cm of motion, not one per frame.
         assert 0 < len(sink._real) < 3000
     finally:

@@ -110,6 +110,7 @@ def cluster(tmp_path: Path) -> Iterator[tuple[str, dict[str, subprocess.Popen[by
             _kill(p)
 
 
+@pytest.mark.slow
 def test_sweep_through_scheduler_equals_local_and_survives_a_dead_worker(
     tmp_path: Path, cluster: tuple[str, dict[str, subprocess.Popen[bytes]]]
 ) -> None:

@@ -47,7 +47,7 @@ def test_spec_expands_the_grid_in_file_order() -> None:
 def test_the_benchmark_spec_is_the_benchmark_grid() -> None:
     spec = load_spec(Path(__file__).parents[2] / "benchmarks/sweeps/redirection.toml")
     at_271 = [t for t in spec.tasks if t.beams == 271]
-    assert len(at_271) == 6 * 2 * len(CONTROLLERS) * 20
+    assert len(at_271) == 6 * 2 * 8 * 20  # the eight controllers it was measured with
     assert len(spec.tasks) - len(at_271) == 6 * 2 * 3
 
 

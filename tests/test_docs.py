@@ -145,6 +145,7 @@ class Page:
     def argv(self, command: str) -> list[str]:
         text = command.replace("../shared/data", str(SHARED_DATA))
         text = text.replace("/tmp/", f"{self.folder}/tmp/")
+        text = re.sub(r"(?<![\w/.])benchmarks/", f"{REPO}/benchmarks/", text)
         text = re.sub(r"(--websocket\s+127\.0\.0\.1:)\d+", rf"\g<1>{_free_port()}", text)
         if any(d in text for d in DEVICES):
             for device, pty in self.start_emulators().items():

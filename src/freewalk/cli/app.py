@@ -53,11 +53,14 @@ def _tidy_help_option(command: Any) -> None:
 
 def _click_exception() -> Any:
     """Click's error shown to the user (typer >= 0.20 vendors click as typer._click)."""
-    try:
-        from typer._click.exceptions import ClickException
-    except ImportError:  # pragma: no cover - older typer on click
-        from click.exceptions import ClickException  # type: ignore[no-redef]
-    return ClickException
+    import importlib
+
+    for module in ("typer._click.exceptions", "click.exceptions"):  # newer typer, older typer
+        try:
+            return importlib.import_module(module).ClickException
+        except ImportError:  # pragma: no cover - depends on the installed typer
+            continue
+    raise ImportError("neither typer._click nor click is installed")  # pragma: no cover
 
 
 def _is_path(param: Any) -> bool:

@@ -116,6 +116,12 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
             needs="devices",
         ),
     ),
+    "sweep": (
+        Example(
+            "freewalk sweep benchmarks/sweeps/smoke.toml --out sweeps/smoke --workers 1",
+            "The smallest sweep: two controllers, one room, two 30 m paths, into a Parquet table.",
+        ),
+    ),
     "emulate": (
         Example(
             "freewalk emulate hokuyo --link /tmp/ttyHOKUYO",

@@ -114,6 +114,24 @@ RUN_ARGUMENT = typer.Argument(
     help="A run folder written by freewalk demo or live.", callback=existing("folder")
 )
 
+WEB_HELP = (
+    "Serve the operator's live page (map, scan, paths, warnings, gauges) on HOST:PORT "
+    "or PORT (loopback; e.g. 8080, 0 = any free port); implies --realtime."
+)
+
+
+def _web_sinks(web: str | None, room: str | None, map_path: Path | None, limits: str) -> list[Any]:
+    """The live page's sink for --web (none without it); prints the address to open."""
+    if web is None:
+        return []
+    from freewalk.logs.rooms import load_room
+    from freewalk.viz.web import web_sink_for
+
+    segments = load_room(room).segments if room else None
+    sink = web_sink_for(web, segments, map_path, limits, title=f"freewalk ({limits} limits)")
+    console.print(f"live page: {sink.url}")
+    return [sink]
+
 
 @app.command("demo")
 def demo_cmd(
@@ -185,6 +203,7 @@ def demo_cmd(
         ),
     ] = False,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
+    web: Annotated[str | None, typer.Option("--web", help=WEB_HELP, metavar="HOST:PORT")] = None,
 ) -> None:
     """A complete simulated session: map the room, walk N minutes, write the run folder."""
     from freewalk.apps.demo import DemoConfig, run_demo
@@ -202,7 +221,8 @@ def demo_cmd(
         faults=tuple(parse_fault(f) for f in fault or []),
     )
     folder = out if out is not None else _free_folder(Path("runs") / f"demo-{seed}")
-    sinks = _stream_sinks(osc, websocket, realtime or view)
+    sinks = _web_sinks(web, room, folder / "map.json", limits)
+    sinks += _stream_sinks(osc, websocket, realtime or view or web is not None)
     if view:
         from freewalk.logs.rooms import load_room
         from freewalk.viz.viewer import FarmViewer, ViewerSink, has_display
@@ -241,18 +261,16 @@ def replay_cmd(
     websocket: Annotated[str | None, WS_OPTION] = None,
     realtime: Annotated[bool, typer.Option("--realtime", help="Run at wall-clock pace.")] = False,
     force: Annotated[bool, typer.Option("--force", help=FORCE_HELP)] = False,
+    web: Annotated[str | None, typer.Option("--web", help=WEB_HELP, metavar="HOST:PORT")] = None,
 ) -> None:
     """Rerun a recorded session from its bag through the same loop; compare the outputs."""
     from freewalk.apps.replay import replay
+    from freewalk.viz.web import run_limits
 
+    sinks = _web_sinks(web, None, run / "map.json", run_limits(run))
+    sinks += _stream_sinks(osc, websocket, realtime or web is not None)
     with progress(f"replay {run}") as update:
-        summary = replay(
-            run,
-            out,
-            sinks=_stream_sinks(osc, websocket, realtime),
-            on_progress=update,
-            force=force,
-        )
+        summary = replay(run, out, sinks=sinks, on_progress=update, force=force)
     print_summary(f"freewalk replay ({run})", _table(summary))
     if not all(summary["identical"].values()):
         raise typer.Exit(1)
@@ -327,9 +345,24 @@ def view_cmd(
         str,
         typer.Option("--size", help="Window size WxH (pixels).", metavar="WxH", callback=size_text),
     ] = "800x600",
+    web: Annotated[
+        str | None,
+        typer.Option(
+            "--web",
+            help="Play the run on the live page at HOST:PORT instead.",
+            metavar="HOST:PORT",
+        ),
+    ] = None,
 ) -> None:
     """The first-person farm view of a recorded session (window, or --screenshot)."""
     from freewalk.viz.viewer import view_run
+
+    if web is not None:
+        from freewalk.viz.web import play_run, run_limits
+
+        sinks = _web_sinks(web, None, run / "map.json", run_limits(run))
+        play_run(run, sinks[0])
+        return
 
     w, h = (int(v) for v in size.lower().split("x"))  # checked by its callback
     path = view_run(run, screenshot, t_s, (w, h))
@@ -391,6 +424,7 @@ def live_cmd(
     ] = None,
     osc: Annotated[str | None, OSC_OPTION] = None,
     websocket: Annotated[str | None, WS_OPTION] = None,
+    web: Annotated[str | None, typer.Option("--web", help=WEB_HELP, metavar="HOST:PORT")] = None,
 ) -> None:
     """A session on the live devices: locomotion, redirection, pose stream, recording."""
     import math
@@ -409,6 +443,6 @@ def live_cmd(
         limits,
         minutes,
         room,
-        extra_sinks=_stream_sinks(osc, websocket, False),
+        extra_sinks=_web_sinks(web, room, map_path, limits) + _stream_sinks(osc, websocket, False),
     )
     print_summary(f"freewalk live ({out})", _table(summary))

@@ -18,13 +18,14 @@ SOURCE_HELP = (
 )
 
 
-def _initial(text: str | None) -> list[float] | None:
+def _pose(text: str | None, option: str) -> list[float] | None:
+    """X,Y,YAW_DEG -> [x, y, yaw_rad]; None stays None."""
     if text is None:
         return None
     try:
         x, y, deg = (float(v) for v in text.split(","))
     except ValueError as exc:
-        raise ConfigError(f"--initial must be X,Y,YAW_DEG (metres, degrees), got {text!r}") from exc
+        raise ConfigError(f"{option} must be X,Y,YAW_DEG (metres, degrees), got {text!r}") from exc
     return [x, y, math.radians(deg)]
 
 
@@ -116,8 +117,57 @@ def localize_cmd(
 
     with progress("localising") as update:
         report = localize_source(
-            source, map_file, seed, laser_topic, walk, length_m, _initial(initial), search, update
+            source,
+            map_file,
+            seed,
+            laser_topic,
+            walk,
+            length_m,
+            _pose(initial, "--initial"),
+            search,
+            update,
         )
     print_summary(f"localize {source}", report.summary)
     for path in write_outputs(report, None, trajectory, ground_truth, plot):
         console.print(f"wrote {path}")
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    trajectory: Annotated[Path, typer.Argument(help="A TUM trajectory (freewalk's or any).")],
+    relations: Annotated[
+        Path, typer.Option("--relations", help="A .relations file (Kümmerle et al. 2009).")
+    ],
+    bag: Annotated[
+        Path | None,
+        typer.Option("--bag", help="The log's bag: its tf_static gives the laser's mounting."),
+    ] = None,
+    laser_offset: Annotated[
+        str | None,
+        typer.Option("--laser-offset", help="T_base_laser X,Y,YAW_DEG (instead of --bag)."),
+    ] = None,
+    child_frame: Annotated[
+        str | None,
+        typer.Option(
+            "--child-frame", help="laser | base_link (default: the TUM header's, else base_link)."
+        ),
+    ] = None,
+    max_dt_ms: Annotated[
+        float, typer.Option("--max-dt-ms", help="Stamp tolerance when matching poses (ms).")
+    ] = 1.0,
+) -> None:
+    """Score a trajectory on relations: mean/std of its translation and rotation errors."""
+    from freewalk.apps.evaluate import EvaluateRequest, evaluate_trajectory
+
+    offset = _pose(laser_offset, "--laser-offset")
+    report = evaluate_trajectory(
+        EvaluateRequest(
+            trajectory,
+            relations,
+            bag,
+            None if offset is None else (offset[0], offset[1], offset[2]),
+            child_frame,
+            max_dt_ms * 1e-3,
+        )
+    )
+    print_summary(f"evaluate {trajectory}", report.summary)

@@ -34,13 +34,13 @@ from freewalk.core.messages import ImuSample, ImuSeries, LaserScan
 from freewalk.errors import FormatError, InputError, require
 from freewalk.logs import rosbag_codec as codec
 from freewalk.logs.rosbag_bagmeta import metadata_yaml
-from freewalk.logs.rosbag_codec import PoseSample, TfSample
+from freewalk.logs.rosbag_codec import OdomSample, PoseSample, TfSample
 from freewalk.logs.rosbag_scan import RawBag, scan_mcap, scan_ros1
 from freewalk.logs.sources import ImuLog, LaserLog
 from freewalk.logsetup import get_logger
 
 log = get_logger(__name__)
-BagObject = LaserScan | ImuSample | TfSample | PoseSample | dict[str, object] | str
+BagObject = LaserScan | ImuSample | TfSample | PoseSample | OdomSample | dict[str, object] | str
 BagItem = tuple[str, float, BagObject]
 REPAIR_HINT = (
     "repair it with `rosbag reindex FILE` (ROS 1) or `ros2 bag reindex FOLDER` "
@@ -53,6 +53,7 @@ KNOWN_TYPES = {
     codec.TF_TYPE,
     codec.POSE_TYPE,
     codec.STRING_TYPE,
+    codec.ODOM_TYPE,
 }
 
 # --------------------------------------------------------------------------- raw messages
@@ -247,6 +248,9 @@ def _convert(raw: Iterable[RawMsg], counts: dict[str, int] | None = None) -> Ite
             yield topic, pose.t_s, pose
         elif msgtype == codec.STRING_TYPE:
             yield topic, _log_ns * 1e-9, codec.msg_to_json(msg)
+        elif msgtype == codec.ODOM_TYPE:
+            odom = codec.msg_to_odom(msg)
+            yield topic, odom.t_s, odom
     yield from flush()
 
 
@@ -276,14 +280,20 @@ def _pick_topic(path: Path, found: dict[str, int], topic: str | None, kind: str)
 
 
 def _collect(
-    path: Path, cls: type, kind: str, topic: str | None
+    path: Path, cls: type, kind: str, topic: str | None, extras: list[BagItem] | None = None
 ) -> tuple[str, list[Any], dict[str, object]]:
+    """One topic's items of type cls; odometry and static transforms go to ``extras``."""
     raw, meta = _iter_raw(path)
     counts: dict[str, int] = meta.setdefault("counts", {})  # type: ignore[assignment]
     by_topic: dict[str, list[Any]] = {}
-    for t, _, item in _convert(raw, counts):
-        if isinstance(item, cls):
-            by_topic.setdefault(t, []).append(item)
+    for item in _convert(raw, counts):
+        if isinstance(item[2], cls):
+            by_topic.setdefault(item[0], []).append(item[2])
+        elif extras is not None and (
+            isinstance(item[2], OdomSample)
+            or (isinstance(item[2], TfSample) and item[0] == "/tf_static")
+        ):
+            extras.append(item)
     chosen = _pick_topic(path, {k: len(v) for k, v in by_topic.items()}, topic, kind)
     items = _increasing(by_topic[chosen], counts)
     if not items:
@@ -305,10 +315,25 @@ def _increasing(items: list[Any], counts: dict[str, int]) -> list[Any]:
 
 
 def read_bag_scans(path: str | Path, topic: str | None = None) -> LaserLog:
-    """The sensor_msgs/LaserScan messages of one topic (the only one when topic is None)."""
+    """The sensor_msgs/LaserScan messages of one topic (the only one when topic is None).
+
+    The bag's wheel odometry (nav_msgs/Odometry, :mod:`freewalk.logs.odometry`) and the
+    laser's mounting on the robot (tf_static) come along in ``odometry`` / ``T_base_laser``.
+    """
+    from freewalk.logs.odometry import odometry_of_bag
+
     p = Path(path)
-    chosen, scans, meta = _collect(p, LaserScan, "LaserScan", topic)
-    return LaserLog(scans=scans, source=str(p), meta={**meta, "topic": chosen})
+    extras: list[BagItem] = []
+    chosen, scans, meta = _collect(p, LaserScan, "LaserScan", topic, extras)
+    frame = scans[0].frame_id if scans else "laser"
+    odometry, T_base_laser, odo_meta = odometry_of_bag(p, extras, frame)
+    return LaserLog(
+        scans=scans,
+        source=str(p),
+        meta={**meta, **odo_meta, "topic": chosen},
+        odometry=odometry,
+        T_base_laser=T_base_laser,
+    )
 
 
 def read_bag_imu(path: str | Path, topic: str | None = None) -> ImuLog:
@@ -535,9 +560,16 @@ def _qos_text(conn: Any) -> str:
 
 
 def write_ros1_bag(path: str | Path, items: Iterable[tuple[str, BagObject]]) -> Path:
-    """Write (topic, LaserScan | ImuSample) items to a ROS 1 bag (mag on <topic>/mag)."""
+    """Write (topic, LaserScan | ImuSample | TfSample | OdomSample) items to a ROS 1 bag."""
     rosbag1 = require("rosbags.rosbag1", "ros")
     ts = _typestore(True)
+    if codec.TF_TYPE not in ts.types:  # ROS 1 Noetic's store lacks tf2_msgs: add it
+        typesys = require("rosbags.typesys", "ros")
+        ts.register(
+            typesys.get_types_from_msg(  # type: ignore[attr-defined]
+                "geometry_msgs/TransformStamped[] transforms", codec.TF_TYPE
+            )
+        )
     p = Path(path)
     if p.exists():
         raise InputError("exists already", path=p)
@@ -561,8 +593,14 @@ def write_ros1_bag(path: str | Path, items: Iterable[tuple[str, BagObject]]) -> 
                 put(topic, codec.IMU_TYPE, imu, obj.t_s)
                 if mag is not None:
                     put(topic + "/mag", codec.MAG_TYPE, mag, obj.t_s)
+            elif isinstance(obj, TfSample):
+                put(topic, codec.TF_TYPE, codec.tf_to_msg(ts, obj), obj.t_s)
+            elif isinstance(obj, OdomSample):
+                put(topic, codec.ODOM_TYPE, codec.odom_to_msg(ts, obj), obj.t_s)
             else:
                 raise InputError(
-                    f"write_ros1_bag writes scans and IMU samples, not {type(obj).__name__}", path=p
+                    f"write_ros1_bag writes scans, IMU samples, transforms and odometry, "
+                    f"not {type(obj).__name__}",
+                    path=p,
                 )
     return p

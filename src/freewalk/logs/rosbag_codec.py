@@ -24,6 +24,7 @@ MAG_TYPE = "sensor_msgs/msg/MagneticField"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 STRING_TYPE = "std_msgs/msg/String"
+ODOM_TYPE = "nav_msgs/msg/Odometry"
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +44,17 @@ class PoseSample:
 
     t_s: float
     frame_id: str
+    position_m: FloatArray
+    quaternion: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
+class OdomSample:
+    """A nav_msgs/Odometry pose: T_frame_child, position (m) and orientation [w, x, y, z]."""
+
+    t_s: float
+    frame_id: str
+    child_frame_id: str
     position_m: FloatArray
     quaternion: FloatArray
 
@@ -213,3 +225,30 @@ def msg_to_json(msg: Any) -> dict[str, object] | str:
     except ValueError:
         return str(msg.data)
     return value if isinstance(value, dict) else str(msg.data)
+
+
+def msg_to_odom(msg: Any) -> OdomSample:
+    """nav_msgs/Odometry -> OdomSample (its pose; the twist and covariances are not used)."""
+    return OdomSample(
+        t_s=from_time(msg.header.stamp),
+        frame_id=str(msg.header.frame_id),
+        child_frame_id=str(msg.child_frame_id),
+        position_m=_arr3(msg.pose.pose.position),
+        quaternion=_q_wxyz(msg.pose.pose.orientation),
+    )
+
+
+def odom_to_msg(ts: Any, o: OdomSample) -> Any:
+    """OdomSample -> nav_msgs/Odometry (zero twist and covariances; for tests and recordings)."""
+    pos = ts.types["geometry_msgs/msg/Point"](
+        x=float(o.position_m[0]), y=float(o.position_m[1]), z=float(o.position_m[2])
+    )
+    pose = ts.types["geometry_msgs/msg/Pose"](position=pos, orientation=_quat(ts, o.quaternion))
+    cov = np.zeros(36)
+    pwc = ts.types["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov)
+    zero = _vec3(ts, np.zeros(3))
+    twist = ts.types["geometry_msgs/msg/Twist"](linear=zero, angular=zero)
+    twc = ts.types["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=cov)
+    return ts.types[ODOM_TYPE](
+        header=header(ts, o.t_s, o.frame_id), child_frame_id=o.child_frame_id, pose=pwc, twist=twc
+    )

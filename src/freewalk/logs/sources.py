@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from freewalk.core.messages import ImuSeries, LaserScan
+from freewalk.core.types import FloatArray
 from freewalk.errors import FormatError, InputError
 from freewalk.geometry.trajectory import Trajectory2D
 
@@ -26,12 +27,17 @@ class LaserLog:
 
     ``ground_truth`` holds T_world_laser at each scan's time (for example a
     CARMEN log's corrected poses), for evaluation only: never an input.
+    ``odometry`` is a legal input: T_odom_base of the robot's own odometry (a bag's
+    nav_msgs/Odometry, or a walker's foot-IMU dead reckoning) at its own stamps;
+    ``T_base_laser`` the laser's mounting on that base (a bag's tf_static; None: unknown).
     """
 
     scans: list[LaserScan]
     source: str
     ground_truth: Trajectory2D | None = None
     meta: dict[str, object] = field(default_factory=dict)
+    odometry: Trajectory2D | None = None
+    T_base_laser: FloatArray | None = None
 
 
 @dataclass(frozen=True, eq=False)

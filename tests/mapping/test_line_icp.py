@@ -1,10 +1,12 @@
 """ICP of a line map against a point scan, and the escape."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from freewalk.logs.rooms import load_room
+from freewalk.mapping.escape import LINE_ESCAPE
 from freewalk.mapping.line_icp import (
-    EscapeConfig,
     LineIcpConfig,
     SegmentIndex,
     match_line_map,
@@ -76,7 +78,7 @@ def test_escape_leaves_a_rotational_local_minimum() -> None:
     start = T + np.array([0.0, 0.0, np.deg2rad(40.0)])  # rotated far: plain ICP settles wrong
     plain = match_line_map(pts, idx, start)
     best, restarts = match_with_escape(
-        pts, idx, start, escape=EscapeConfig(rotation_rad=np.deg2rad(20.0))
+        pts, idx, start, escape=replace(LINE_ESCAPE, kick_rad=np.deg2rad(20.0))
     )
     assert restarts >= 1
     assert (

@@ -49,6 +49,7 @@ from scipy.spatial import cKDTree
 from freewalk.core.types import FloatArray
 from freewalk.errors import ConfigError
 from freewalk.geometry.angles import wrap_angle
+from freewalk.mapping.escape import LINE_ESCAPE, EscapeConfig, escape_local_minimum
 from freewalk.mapping.icp import MatchResult
 from freewalk.mapping.linemap import sample_segments
 
@@ -84,16 +85,6 @@ class LineIcpConfig:
             raise ConfigError(
                 "LineIcpConfig: need 0 < min_distance_m <= max_distance_m and sample_spacing_m > 0"
             )
-
-
-@dataclass(frozen=True)
-class EscapeConfig:
-    """The local-minimum escape (Ch. III-H): user-specified rotations, tried in turn."""
-
-    enabled: bool = True
-    rotation_rad: float = np.deg2rad(10.0)  # the "user-specified amount of rotation"
-    max_restarts: int = 4  # +-1x, +-2x the rotation, last step's direction first
-    trapped_mean_distance_m: float = 0.08  # trapped when the mean distance exceeds this
 
 
 class SegmentIndex:
@@ -332,22 +323,19 @@ def match_with_escape(
     config: LineIcpConfig | None = None,
     escape: EscapeConfig | None = None,
 ) -> tuple[MatchResult, int]:
-    """ICP, then the local-minimum escape when trapped (Ch. III-H); returns (best, restarts)."""
-    cfg, esc = config or LineIcpConfig(), escape or EscapeConfig()
-    best = match_line_map(points_xy, index, T_init, cfg)
-    if not esc.enabled or (best.ok and best.mean_distance_m <= esc.trapped_mean_distance_m):
-        return best, 0
-    sign = 1.0 if best.last_rotation_step_rad >= 0 else -1.0
-    restarts = 0
-    for k in range(esc.max_restarts):
-        # Rotate the scan (last step's direction first), restart ICP from there.
-        amount = sign * esc.rotation_rad * (1 + k // 2) * (1 if k % 2 == 0 else -1)
-        start = best.T_target_source.copy() if best.ok else np.asarray(T_init, float).copy()
-        start[2] = wrap_angle(start[2] + amount)
-        trial = match_line_map(points_xy, index, start, cfg)
-        restarts += 1
-        if trial.ok and (not best.ok or _better(trial, best)):
-            best = trial
-        if best.ok and best.mean_distance_m <= esc.trapped_mean_distance_m:
-            break
+    """ICP, then the local-minimum escape when trapped (Ch. III-H); returns (best, restarts).
+
+    The escape is :func:`freewalk.mapping.escape.escape_local_minimum` with the line
+    matcher's schedule (:data:`~freewalk.mapping.escape.LINE_ESCAPE` by default), scored
+    by the mean point-to-line distance and compared by :func:`_better`.
+    """
+    cfg = config or LineIcpConfig()
+
+    def match(T: FloatArray) -> tuple[MatchResult, float]:
+        res = match_line_map(points_xy, index, T, cfg)
+        return res, res.mean_distance_m
+
+    best, _, restarts = escape_local_minimum(
+        match, T_init, escape or LINE_ESCAPE, better=lambda a, b: _better(a[0], b[0])
+    )
     return best, restarts

@@ -26,7 +26,8 @@ from numpy.typing import ArrayLike
 from freewalk.core.messages import LaserScan
 from freewalk.core.types import FloatArray
 from freewalk.geometry.trajectory import Trajectory2D
-from freewalk.mapping.line_icp import EscapeConfig, LineIcpConfig, SegmentIndex, match_with_escape
+from freewalk.mapping.escape import LINE_ESCAPE, EscapeConfig
+from freewalk.mapping.line_icp import LineIcpConfig, SegmentIndex, match_with_escape
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.motion import (
     MAX_SPEED_M_S,
@@ -43,7 +44,7 @@ class LocalizerConfig:
     """Localisation parameters (Ch. IV-C); the matcher's own are in ``icp`` and ``escape``."""
 
     icp: LineIcpConfig = field(default_factory=LineIcpConfig)
-    escape: EscapeConfig = field(default_factory=EscapeConfig)
+    escape: EscapeConfig = LINE_ESCAPE
     constant_velocity: bool = True  # predict with the last motion when no prior is given
     max_speed_m_s: float = MAX_SPEED_M_S  # the predicted motion is clamped to these
     max_turn_rad_s: float = MAX_TURN_RAD_S

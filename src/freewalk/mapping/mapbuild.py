@@ -19,7 +19,7 @@ its points lie off the map, so that a room larger than one view (the ballroom's
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -28,7 +28,8 @@ from freewalk.errors import ConfigError
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.line_icp import LineIcpConfig
 from freewalk.mapping.linemap import LineMap
-from freewalk.mapping.slam_line import LineSlam, LineSlamConfig, SlamStep, trajectory_of
+from freewalk.mapping.slam_line import LineSlam, LineSlamConfig
+from freewalk.mapping.steps import SlamStep, trajectory_of
 
 ProgressFn = Callable[[int, int], None]
 
@@ -75,9 +76,7 @@ def build_map_separated(
         step = slam.update(scan, merge=i in chosen)
         if not step.merged and step.ok and slam.last_inlier_fraction < 1 - cfg.unmapped_fraction:
             slam.merge_last()  # the view holds much the map does not: merge it as well
-            step = SlamStep(
-                **{**step.__dict__, "merged": True, "n_segments": int(slam.segments.shape[0])}
-            )
+            step = replace(step, merged=True, n_segments=int(slam.segments.shape[0]))
         steps.append(step)
         if on_progress is not None:
             on_progress(i + 1, len(scans))
@@ -88,4 +87,4 @@ def build_map_separated(
         "merged": int(sum(s.merged for s in steps)),
         "n_merged_scheduled": len(chosen),
     }
-    return slam.line_map(prov), trajectory_of(scans, steps)
+    return slam.line_map(prov), trajectory_of(steps)

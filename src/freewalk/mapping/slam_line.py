@@ -37,9 +37,9 @@ from freewalk.errors import ConfigError
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.mapping.correction import CorrectionConfig, correct
+from freewalk.mapping.escape import LINE_ESCAPE, EscapeConfig
 from freewalk.mapping.icp import MatchResult
 from freewalk.mapping.line_icp import (
-    EscapeConfig,
     LineIcpConfig,
     SegmentIndex,
     bounded_mean_m,
@@ -57,6 +57,7 @@ from freewalk.mapping.motion import (
     VelocityPrior,
 )
 from freewalk.mapping.search import CoarseSearchConfig, coarse_search
+from freewalk.mapping.steps import SlamStep, trajectory_of
 
 ProgressFn = Callable[[int, int], None]
 
@@ -67,7 +68,7 @@ class LineSlamConfig:
 
     lines: LineConfig = field(default_factory=LineConfig)
     icp: LineIcpConfig = field(default_factory=lambda: LineIcpConfig(min_inlier_fraction=0.3))
-    escape: EscapeConfig = field(default_factory=EscapeConfig)
+    escape: EscapeConfig = LINE_ESCAPE
     correction: CorrectionConfig = field(default_factory=CorrectionConfig)
     use_correction: bool = True
     merge_rule: str = "view"  # Ch. III-D's rule; see line_merge for "replace" and "anchor"
@@ -93,21 +94,6 @@ class LineSlamConfig:
                 f"LineSlamConfig.coarse_search must be auto, always or never, "
                 f"not {self.coarse_search!r}"
             )
-
-
-@dataclass(frozen=True)
-class SlamStep:
-    """The outcome of one SLAM cycle."""
-
-    t_s: float
-    T_map_laser: FloatArray
-    ok: bool
-    reason: str
-    rmse_m: float
-    restarts: int
-    n_pairs_corrected: int
-    merged: bool
-    n_segments: int
 
 
 class LineSlam:
@@ -299,20 +285,6 @@ class LineSlam:
         )
 
 
-def trajectory_of(
-    scans: Sequence[LaserScan], steps: Sequence[SlamStep], frame: str = "map"
-) -> Trajectory2D:
-    """One pose per scan from the SLAM steps."""
-    poses = np.array([s.T_map_laser for s in steps], dtype=float).reshape(-1, 3)
-    return Trajectory2D(
-        t_s=np.array([s.t_s for s in scans], dtype=float),
-        poses=poses,
-        frame=frame,
-        child_frame="laser",
-        meta={"ok": [s.ok for s in steps]},
-    )
-
-
 def run_line_slam(
     scans: Sequence[LaserScan],
     config: LineSlamConfig | None = None,
@@ -336,4 +308,4 @@ def run_line_slam(
         "merged": int(sum(s.merged for s in steps)),
     }
     flags = np.array([not s.ok for s in steps], dtype=bool)
-    return slam.line_map(prov), trajectory_of(scans, steps), flags
+    return slam.line_map(prov), trajectory_of(steps), flags

@@ -41,6 +41,7 @@ from freewalk.mapping.merge import MergeConfig, old_points_kept
 from freewalk.mapping.plicp import icp_point_to_line, scan_normals
 from freewalk.mapping.quality import FitQuality, FreeSpace, ReverseCheck, fit_quality
 from freewalk.mapping.search import CoarseSearchConfig, coarse_search
+from freewalk.mapping.steps import SlamStep, trajectory_of
 
 
 @dataclass(frozen=True)
@@ -95,21 +96,6 @@ class PointSlamConfig:
             raise ConfigError(
                 f"coarse_search must be auto, always or never, not {self.coarse_search!r}"
             )
-
-
-@dataclass(frozen=True)
-class SlamStep:
-    """One cycle's outcome: the pose T_map_laser, and why a scan was flagged."""
-
-    t_s: float
-    T_map_laser: FloatArray
-    ok: bool
-    reason: str = ""
-    match: MatchResult | None = None
-    fit: FitQuality | None = None
-    searched: bool = False
-    restarts: int = 0
-    n_map_points: int = 0
 
 
 @dataclass
@@ -193,7 +179,14 @@ class PointSlam:
         self._merge(pts, T_new, view)
         self._last_free = free
         return SlamStep(
-            scan.t_s, T_new.copy(), True, "", best, q, searched, restarts, len(self.map_xy)
+            scan.t_s,
+            T_new.copy(),
+            True,
+            match=best,
+            fit=q,
+            searched=searched,
+            restarts=restarts,
+            n_map_points=len(self.map_xy),
         )
 
     def _merge(self, pts: FloatArray, T_map_laser: FloatArray, view: tuple[float, float]) -> None:
@@ -301,9 +294,9 @@ class PointSlam:
             prior.copy(),
             False,
             reason,
-            match,
-            fit,
-            searched,
+            match=match,
+            fit=fit,
+            searched=searched,
             n_map_points=len(self.map_xy),
         )
 
@@ -326,11 +319,6 @@ def run_point_slam(
         steps.append(slam.update(scan))
         if on_progress is not None:
             on_progress(i + 1, len(scans))
-    traj = Trajectory2D(
-        t_s=np.array([s.t_s for s in steps], dtype=float),
-        poses=np.array([s.T_map_laser for s in steps], dtype=float).reshape(-1, 3),
-        frame="map",
-        child_frame="laser",
-        meta={"mode": "point", "flagged": int(sum(not s.ok for s in steps))},
-    )
+    flagged = int(sum(not s.ok for s in steps))
+    traj = trajectory_of(steps, meta={"mode": "point", "flagged": flagged})
     return traj, slam.map_xy.copy(), steps

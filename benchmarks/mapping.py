@@ -1,24 +1,37 @@
-"""Mapping benchmark: freewalk's SLAM modes and the peers, side by side.
+"""Mapping benchmark: freewalk's default graph SLAM, the dissertation's variants and peers.
 
-For each of the five real CARMEN logs and the simulated ballroom, court and corridor
-walks (the simulated UTM-30LX carried around a loop), every method runs on the same
-scans in the same process, and is scored against the ground truth:
+Three kinds of data, every method on the same scans, one process per (data, method) job
+(so the CPU time and the peak memory are that job's own):
 
-- ATE RMSE after SE(2) alignment (and its along/across-track parts),
-- relative translation / rotation error per step (per keyframe on the real logs) and
-  per metre travelled (Kuemmerle-style, distance windows of 1 m), the end-point error,
-- CPU ms per scan (p50, p95; one thread: BLAS/OpenMP pinned to 1 before numpy loads),
-- peak traced memory (tracemalloc over the first scans; C++ peers' own heaps are not
-  visible to tracemalloc and are therefore not counted: marked in the JSON).
+- ``bench:NAME``: the Freiburg SLAM benchmark (Kümmerle et al. 2009), the raw logs as ROS
+  bags with every scan and the wheel odometry (intel, aces, fr079, mit-csail; all scans,
+  no subsampling), scored by the relations metric (``freewalk.mapping.relations``, the
+  laser mounting from the bag's tf_static): mean / std of the translational (m) and
+  rotational (deg) error, the largest, the number off by more than 1 m.
+- ``carmen:NAME``: the five corrected CARMEN keyframe logs (0.1-1 m apart): ATE after
+  SE(2) alignment and the mean relative error per keyframe step against the corrected poses.
+- ``sim:ROOM``: 100 m loops of the simulated UTM-30LX (1081 beams, 40 Hz).
 
-Methods: freewalk point mode (the dissertation's three merge rules, and scan-to-scan),
-freewalk line mode (``freewalk.mapping.slam_line``, when present), KISS-ICP (voxel
-0.05 m, scan-matching.md 2.3) and small_gicp GICP chained scan to scan (the previous
-step as the initial guess).  Plus the dissertation's Table 1 on a 1081-beam simulated
-scan pair: brute force vs K-D tree vs K-D tree on the old scan down-sampled by 20.
+Methods: ``default`` (``freewalk map``'s graph SLAM: scan-to-map front end with the bag's
+odometry as a prior, keyframes, loop closure, gtsam), ``default-no-odometry`` (the same
+without odometry, on the bags), the dissertation's ``line`` (real-time line SLAM, Ch.
+III-G) and ``point`` (point SLAM, Ch. III-E, the three merge rules), and the peers that
+install here: ``kiss-icp`` (voxel 0.05 m), ``small-gicp`` (GICP scan to scan), and
+``yag-slam`` (a Karto-style graph SLAM from the package index) when it imports.
 
-    .venv/bin/python benchmarks/mapping.py            # full run
-    .venv/bin/python benchmarks/mapping.py --quick    # a smoke run: few scans per log
+Times are CPU seconds of the job's process (one thread: BLAS pinned before numpy loads):
+per scan mean and p99 of the whole method; for the graph SLAM also its front end alone and
+its back end (loop search + optimisation) amortised per scan, and the optimisation time
+alone.  Peak memory: the process's peak RSS (``ru_maxrss``, includes the loaded log).
+
+Tuning and held-out split: every parameter of the default was chosen on the first 35 % of
+each benchmark log's duration (relations whose first stamp lies there: ``in-sample``); the
+rest (``held-out``) was not looked at while tuning.  Both are printed side by side.
+
+    .venv/bin/python benchmarks/mapping.py --jobs 2                 # every missing job
+    .venv/bin/python benchmarks/mapping.py --only bench:intel:default
+    .venv/bin/python benchmarks/mapping.py --table                  # aggregate, print markdown
+    .venv/bin/python benchmarks/mapping.py --quick       # smoke run -> mapping_quick.json
 """
 
 from __future__ import annotations
@@ -31,479 +44,472 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import resource  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
-import tracemalloc  # noqa: E402
 from collections.abc import Callable, Sequence  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from freewalk.core.messages import LaserScan  # noqa: E402
-from freewalk.geometry.se2 import se2_compose, se2_inverse, se2_relative  # noqa: E402
+from freewalk.geometry.se2 import se2_compose  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
-from freewalk.logs.carmen import read_carmen  # noqa: E402
-from freewalk.logs.rooms import load_room  # noqa: E402
-from freewalk.mapping.icp import IcpConfig, icp_point_to_point  # noqa: E402
-from freewalk.mapping.merge import MergeConfig, merge_point_maps  # noqa: E402
-from freewalk.mapping.metrics import evaluate  # noqa: E402
-from freewalk.mapping.slam_point import PointSlam, PointSlamConfig  # noqa: E402
-from freewalk.sim.laser import SimulatedLaser  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "carmen"
-OUT = ROOT / "benchmarks" / "results" / "mapping.json"
-REAL_LOGS = ["intel", "aces", "csail", "freiburg-079", "infinite-corridor"]
-SIM_ROOMS = ["ballroom", "court", "corridor"]
-LONGEST_FIRST = {"infinite-corridor": 9, "intel": 8, "freiburg-079": 7, "aces": 6, "csail": 5}
-
-Stepper = Callable[[LaserScan], np.ndarray]  # one scan in, T_map_laser out
+DATA = ROOT.parent / "shared" / "data"
+RESULTS = ROOT / "benchmarks" / "results"
+JOBS_DIR = RESULTS / "mapping"
+BENCH = ["mit-csail", "aces", "fr079", "intel"]
+CARMEN = ["intel", "aces", "csail", "freiburg-079", "infinite-corridor"]
+SIM = ["ballroom", "court", "corridor"]
+IN_SAMPLE_SHARE = 0.35  # relations whose t1 lies in the first 35 % of the log: tuning data
+CARTOGRAPHER = {"mit-csail": 0.0319, "aces": 0.0375, "fr079": 0.0452, "intel": 0.0229}
+METHODS_BENCH = [
+    "default",
+    "default-no-odometry",
+    "line",
+    "point",
+    "kiss-icp",
+    "small-gicp",
+    "yag-slam",
+]
+METHODS_OTHER = ["default", "line", "point", "kiss-icp", "small-gicp"]
 
 
 @dataclass
-class Dataset:
+class Data:
     name: str
     scans: list[LaserScan]
-    gt: np.ndarray  # (N, 3) true T_world_laser
-    note: str
+    odometry: Any = None  # OdometryPrior
+    T_base_laser: np.ndarray | None = None
+    gt: np.ndarray | None = None  # carmen / sim: T_world_laser per scan
+    relations: Any = None
+    meta: dict[str, object] = field(default_factory=dict)
 
 
-# ---------------------------------------------------------------- methods (factories)
+def load_data(name: str, limit: int | None) -> Data:
+    kind, _, what = name.partition(":")
+    if kind == "bench":
+        from freewalk.logs.relations import read_relations
+        from freewalk.logs.sources import load_laser_log
+        from freewalk.mapping.odometry import OdometryPrior
+
+        log = load_laser_log(DATA / "slam-benchmark" / f"{what}.bag")
+        odo = log.odometry
+        prior = (
+            OdometryPrior.from_poses(odo.t_s, odo.poses, log.T_base_laser)
+            if odo is not None
+            else None
+        )
+        scans = log.scans[:limit] if limit else log.scans
+        rel = read_relations(DATA / "slam-benchmark" / f"{what}.relations")
+        meta = {"scans": len(scans), "of": len(log.scans), "beams": scans[0].n_beams}
+        return Data(name, scans, prior, log.T_base_laser, None, rel, meta)
+    if kind == "carmen":
+        from freewalk.logs.carmen import read_carmen
+
+        log = read_carmen(DATA / "carmen" / f"{what}-corrected.log.gz")
+        assert log.ground_truth is not None
+        n = min(limit, len(log.scans)) if limit else len(log.scans)
+        return Data(name, log.scans[:n], gt=log.ground_truth.poses[:n], meta={"scans": n})
+    if kind == "sim":
+        from freewalk.logs.rooms import load_room
+        from freewalk.sim.carrier import simulate_walk
+
+        log = simulate_walk(load_room(what), "loop", 12.0 if limit else 100.0, seed=7)
+        assert log.ground_truth is not None
+        return Data(name, log.scans, gt=log.ground_truth.poses, meta={"scans": len(log.scans)})
+    raise SystemExit(f"unknown data {name!r}")
 
 
-def point_mode(merge: MergeConfig) -> Callable[[], Stepper]:
-    def make() -> Stepper:
-        slam = PointSlam(PointSlamConfig(merge=merge))
-        return lambda scan: slam.update(scan).T_map_laser
-
-    return make
+# ---------------------------------------------------------------- methods
+# each: (data) -> (poses (N, 3) T_map_laser, CPU s per scan (N,), extra figures)
+Result = tuple[np.ndarray, np.ndarray, dict[str, object]]
 
 
-def line_mode() -> Callable[[], Stepper] | None:
-    try:
-        from freewalk.mapping.slam_line import LineSlam
-    except ImportError:
-        return None
+def _stepper(data: Data, step: Callable[[LaserScan], np.ndarray]) -> Result:
+    poses, cpu = [], []
+    for scan in data.scans:
+        t0 = time.process_time()
+        poses.append(np.asarray(step(scan), dtype=float))
+        cpu.append(time.process_time() - t0)
+    return np.array(poses), np.array(cpu), {}
 
-    def make() -> Stepper:
-        slam = LineSlam()
-        return lambda scan: np.asarray(slam.update(scan).T_map_laser, dtype=float)
 
-    return make
+def m_default(data: Data, odometry: bool = True) -> Result:
+    from freewalk.mapping.graph_slam import GraphSlam, GraphSlamConfig
+
+    slam = GraphSlam(GraphSlamConfig(), data.odometry if odometry else None)
+    cpu = []
+    for scan in data.scans:
+        t0 = time.process_time()
+        slam.update(scan)
+        cpu.append(time.process_time() - t0)
+    t0 = time.process_time()
+    res = slam.result()
+    final_s = time.process_time() - t0
+    front = np.array([r.front_s for r in res.records])
+    back = np.array([r.back_s for r in res.records])
+    extra = {
+        "front_ms_mean": 1e3 * float(front.mean()),
+        "front_ms_p99": 1e3 * float(np.percentile(front, 99)),
+        "back_ms_per_scan": 1e3 * float((back.sum() + final_s) / len(back)),
+        "optimize_s": res.optimize_s,
+        "keyframes": len(res.keyframe_poses),
+        "loops": len(res.loops),
+        "flagged": int(sum(not r.ok for r in res.records)),
+        "searched": int(sum(r.searched for r in res.records)),
+        "line_pair_share": float(np.mean([r.line_fraction for r in res.records])),
+        "odometry_jumps": res.odometry_jumps,
+        "odometry": bool(odometry and data.odometry is not None),
+    }
+    return res.trajectory.poses, np.array(cpu), extra
+
+
+def m_line(data: Data) -> Result:
+    from freewalk.mapping.slam_line import LineSlam
+
+    slam = LineSlam()
+    return _stepper(data, lambda s: slam.update(s).T_map_laser)
+
+
+def m_point(data: Data) -> Result:
+    from freewalk.mapping.slam_point import PointSlam
+
+    slam = PointSlam()
+    return _stepper(data, lambda s: slam.update(s).T_map_laser)
 
 
 def _xyz(scan: LaserScan) -> np.ndarray:
     p = scan.points_xy()
+    p = p[np.hypot(p[:, 0], p[:, 1]) <= 50.0]
     return np.column_stack([p, np.zeros(len(p))]).astype(np.float64)
 
 
-def kiss_icp() -> Callable[[], Stepper] | None:
-    try:
-        from kiss_icp.config import KISSConfig
-        from kiss_icp.kiss_icp import KissICP
-    except ImportError:
-        return None
+def m_kiss(data: Data) -> Result:
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
 
-    def make() -> Stepper:
-        cfg = KISSConfig()
-        cfg.data.max_range = 50.0
-        cfg.data.min_range = 0.1
-        cfg.data.deskew = False
-        cfg.mapping.voxel_size = 0.05
-        odom = KissICP(cfg)
+    cfg = KISSConfig()
+    cfg.data.max_range = 50.0
+    cfg.data.min_range = 0.1
+    cfg.data.deskew = False
+    cfg.mapping.voxel_size = 0.05
+    odom = KissICP(cfg)
 
-        def step(scan: LaserScan) -> np.ndarray:
-            xyz = _xyz(scan)
-            odom.register_frame(xyz, np.zeros(len(xyz)))
-            T = odom.last_pose
-            return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
+    def step(scan: LaserScan) -> np.ndarray:
+        xyz = _xyz(scan)
+        odom.register_frame(xyz, np.zeros(len(xyz)))
+        T = odom.last_pose
+        return np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
 
-        return step
-
-    return make
+    return _stepper(data, step)
 
 
-def small_gicp_chain() -> Callable[[], Stepper] | None:
-    try:
-        import small_gicp
-    except ImportError:
-        return None
+def m_gicp(data: Data) -> Result:
+    import small_gicp
 
-    def make() -> Stepper:
-        state: dict[str, np.ndarray] = {"pose": np.zeros(3), "vel": np.zeros(3)}
-        prev: list[np.ndarray] = []
+    state = {"pose": np.zeros(3), "vel": np.zeros(3)}
+    prev: list[np.ndarray] = []
 
-        def step(scan: LaserScan) -> np.ndarray:
-            xyz = _xyz(scan)
-            if prev and len(xyz) >= 10 and len(prev[0]) >= 10:
-                v = state["vel"]
-                init = np.eye(4)
-                c, s = np.cos(v[2]), np.sin(v[2])
-                init[:2, :2] = [[c, -s], [s, c]]
-                init[:2, 3] = v[:2]
-                res = small_gicp.align(
-                    prev[0],
-                    xyz,
-                    init_T_target_source=init,
-                    registration_type="GICP",
-                    downsampling_resolution=0.05,
-                    max_correspondence_distance=1.0,
-                    num_threads=1,
-                )
-                T = res.T_target_source
-                rel = np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
-                state["vel"] = rel
-                state["pose"] = se2_compose(state["pose"], rel)
-            if len(xyz) >= 10:
-                prev[:] = [xyz]
-            return state["pose"].copy()
+    def step(scan: LaserScan) -> np.ndarray:
+        xyz = _xyz(scan)
+        if prev and len(xyz) >= 10:
+            v = state["vel"]
+            init = np.eye(4)
+            c, s = np.cos(v[2]), np.sin(v[2])
+            init[:2, :2] = [[c, -s], [s, c]]
+            init[:2, 3] = v[:2]
+            res = small_gicp.align(
+                prev[0],
+                xyz,
+                init_T_target_source=init,
+                registration_type="GICP",
+                downsampling_resolution=0.05,
+                max_correspondence_distance=1.0,
+                num_threads=1,
+            )
+            T = res.T_target_source
+            rel = np.array([T[0, 3], T[1, 3], np.arctan2(T[1, 0], T[0, 0])])
+            state["vel"] = rel
+            state["pose"] = se2_compose(state["pose"], rel)
+        if len(xyz) >= 10:
+            prev[:] = [xyz]
+        return state["pose"].copy()
 
-        return step
-
-    return make
+    return _stepper(data, step)
 
 
-# ---------------------------------------------------------------- running and scoring
+def m_yag(data: Data) -> Result:
+    """yag-slam (Karto's matcher and SPA, from the package index), untuned: its default
+    configuration, every scan given with the bag's odometry (laser frame) as its odom pose."""
+    from yag_slam.graph_slam import GraphSlam as YagSlam
+    from yag_slam.models import LocalizedRangeScan
 
-
-def run_method(make: Callable[[], Stepper], data: Dataset, mem_scans: int) -> dict[str, object]:
-    step = make()
-    poses, ms = [], []
-    for scan in data.scans:
+    if data.odometry is None:
+        raise RuntimeError("yag-slam needs odometry: only the bench logs have it")
+    slam = YagSlam.default()
+    scans_in, cpu = [], []
+    for s in data.scans:
         t0 = time.process_time()
-        poses.append(np.asarray(step(scan), dtype=float))
-        ms.append(1000.0 * (time.process_time() - t0))
-    P = np.array(poses)
-    e = evaluate(P, data.gt)
-    # memory: a second pass over the first scans under tracemalloc
-    tracemalloc.start()
-    step2 = make()
-    for scan in data.scans[:mem_scans]:
-        step2(scan)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    out: dict[str, object] = e.as_dict()
-    out.update(_along_across(P, data.gt))
-    est_len = float(np.sum(np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1)))
-    out.update(
-        {
-            "ms_p50": float(np.median(ms)),
-            "ms_p95": float(np.percentile(ms, 95)),
-            "peak_traced_mib": peak / 2**20,
-            "memory_scans": min(mem_scans, len(data.scans)),
-            "path_length_ratio": est_len / max(e.path_length_m, 1e-9),
-        }
+        T = data.odometry.pose_at(min(max(s.t_s, data.odometry.t_s[0]), data.odometry.t_s[-1]))
+        T = se2_compose(T, data.odometry.T_base_laser)
+        r = np.nan_to_num(np.asarray(s.ranges_m, dtype=float), nan=0.0, posinf=s.range_max_m)
+        q = LocalizedRangeScan(
+            r, s.angle_min_rad, s.angle_max_rad, s.angle_increment_rad,
+            s.range_min_m, s.range_max_m, min(s.range_max_m, 30.0), T[0], T[1], T[2],
+        )  # fmt: skip
+        slam.process_scan(q)
+        scans_in.append(q)
+        cpu.append(time.process_time() - t0)
+    poses = np.array(
+        [[q.corrected_pose.x, q.corrected_pose.y, q.corrected_pose.euler[-1]] for q in scans_in]
     )
-    return out
+    return poses, np.array(cpu), {"note": "yag-slam 0.3.0 default config, untuned"}
 
 
-def _along_across(P: np.ndarray, gt: np.ndarray) -> dict[str, float]:
-    """ATE split into along-track and across-track parts (RMS), after SE(2) alignment."""
-    from freewalk.mapping.metrics import align_se2, apply_alignment
+METHODS: dict[str, Callable[[Data], Result]] = {
+    "default": m_default,
+    "default-no-odometry": lambda d: m_default(d, odometry=False),
+    "line": m_line,
+    "point": m_point,
+    "kiss-icp": m_kiss,
+    "small-gicp": m_gicp,
+    "yag-slam": m_yag,
+}
 
-    A = apply_alignment(align_se2(P, gt), P)
-    d = A[:, :2] - gt[:, :2]
-    tangent = np.gradient(gt[:, :2], axis=0)
-    norm = np.linalg.norm(tangent, axis=1, keepdims=True)
-    tangent = np.where(norm > 1e-9, tangent / np.maximum(norm, 1e-12), [1.0, 0.0])
-    along = np.sum(d * tangent, axis=1)
-    across = d[:, 0] * -tangent[:, 1] + d[:, 1] * tangent[:, 0]
+
+# ---------------------------------------------------------------- scoring
+
+
+def score(data: Data, poses: np.ndarray) -> dict[str, object]:
+    if data.relations is not None:
+        from freewalk.mapping.relations import relation_errors
+
+        rel = data.relations
+        t = np.array([s.t_s for s in data.scans])
+        t_cut = t[0] + IN_SAMPLE_SHARE * (t[-1] - t[0])
+        out: dict[str, object] = {}
+        parts = {
+            "all": np.ones(len(rel), bool),
+            "in_sample": rel.t1_s <= t_cut,
+            "held_out": rel.t1_s > t_cut,
+        }
+        for part, m in parts.items():
+            if not m.any():
+                continue
+            try:
+                e = relation_errors(
+                    t, poses, rel.t1_s[m], rel.t2_s[m], rel.motion[m], data.T_base_laser
+                )
+            except Exception as exc:  # no relation inside a short (quick) run
+                out[part] = {"error": str(exc)}
+                continue
+            out[part] = {
+                "n": e.scored,
+                "unmatched": e.unmatched,
+                "trans_mean_m": e.trans_mean_m,
+                "trans_std_m": e.trans_std_m,
+                "rot_mean_deg": e.rot_mean_deg,
+                "rot_std_deg": e.rot_std_deg,
+                "trans_max_m": e.trans_max_m,
+                "over_1m": e.over(1.0),
+            }
+        return out
+    from freewalk.mapping.metrics import evaluate
+
+    assert data.gt is not None
+    e = evaluate(poses, data.gt)
     return {
-        "ate_along_rms_m": float(np.sqrt(np.mean(along**2))),
-        "ate_across_rms_m": float(np.sqrt(np.mean(across**2))),
+        "ate_rmse_m": e.ate_m.rmse,
+        "rel_step_m": e.rel_step_m.mean,
+        "rel_step_deg": e.rel_step_deg.mean,
+        "end_point_m": e.end_point_m,
     }
 
 
-# ---------------------------------------------------------------- data
-
-
-def real_log(name: str, limit: int | None) -> Dataset:
-    log = read_carmen(DATA / f"{name}-corrected.log.gz")
-    assert log.ground_truth is not None
-    n = len(log.scans) if limit is None else min(limit, len(log.scans))
-    note = f"{n} of {len(log.scans)} scans, {log.scans[0].n_beams} beams, every scan processed"
-    return Dataset(name, log.scans[:n], log.ground_truth.poses[:n], note)
-
-
-def sim_walk(room: str, length_m: float, seed: int) -> Dataset:
+def run_job(data_name: str, method: str, quick: bool) -> dict[str, object]:
+    limit = 300 if quick else None
+    data = load_data(data_name, limit)
+    t0 = time.time()
+    entry: dict[str, object] = {"data": data_name, "method": method, "meta": data.meta}
     try:
-        from freewalk.sim.carrier import simulate_walk
-
-        log = simulate_walk(load_room(room), "loop", length_m, seed=seed)
-        assert log.ground_truth is not None
-        note = f"freewalk.sim.carrier loop of {length_m:.0f} m, UTM-30LX at 40 Hz, seed {seed}"
-        return Dataset(f"sim:{room}", log.scans, log.ground_truth.poses, note)
-    except ImportError:
-        return _own_loop(room, length_m, seed)
-
-
-def _own_loop(room: str, length_m: float, seed: int) -> Dataset:
-    """A scripted rectangular loop at 1.3 m/s (used only when the carrier is absent)."""
-    plan = load_room(room)
-    laser = SimulatedLaser(plan, seed=seed)
-    x0, y0, x1, y1 = plan.bounds
-    cx, cy = plan.center
-    w, h = 0.6 * (x1 - x0), 0.6 * (y1 - y0)
-    per = 2 * (w + h)
-    s = np.arange(0.0, min(length_m, per), 1.3 / 40.0)
-    pts = []
-    for si in s:
-        u = si % per
-        if u < w:
-            pts.append((cx - w / 2 + u, cy - h / 2, 0.0))
-        elif u < w + h:
-            pts.append((cx + w / 2, cy - h / 2 + u - w, np.pi / 2))
-        elif u < 2 * w + h:
-            pts.append((cx + w / 2 - (u - w - h), cy + h / 2, np.pi))
-        else:
-            pts.append((cx - w / 2, cy + h / 2 - (u - 2 * w - h), -np.pi / 2))
-    gt = np.array(pts)
-    scans = [laser.scan(i / 40.0, p) for i, p in enumerate(gt)]
-    return Dataset(f"sim:{room}", scans, gt, f"own scripted loop of {s[-1]:.0f} m (no carrier)")
-
-
-# ---------------------------------------------------------------- Table 1
-
-
-def table1(repeats: int) -> dict[str, object]:
-    """One map-building cycle (match + merge) on a 1081-beam pair, three search setups."""
-    plan = load_room("court")
-    laser = SimulatedLaser(plan, seed=11)
-    c = np.asarray(plan.center, dtype=float)
-    T_map_old = np.array([c[0], c[1], 0.3])
-    T_old_new = np.array([0.11, 0.02, np.deg2rad(2.0)])  # as in scan-matching.md Table 7
-    T_map_new = se2_compose(T_map_old, T_old_new)
-    old = laser.scan(0.0, T_map_old)
-    new = laser.scan(0.025, T_map_new)
-    view = (new.angle_min_rad, new.angle_max_rad)
-    truth = se2_inverse(T_old_new)  # T_new_old: moves the old scan into the new frame
-    setups = {
-        "brute force": IcpConfig(correspondence="brute", downsample_step=1),
-        "K-D tree": IcpConfig(downsample_step=1),
-        "down-sampled by 20 + K-D tree": IcpConfig(downsample_step=20, min_downsampled_points=0),
-    }
-    rows: dict[str, object] = {}
-    for name, cfg in setups.items():
-        times, res = [], None
-        for _ in range(repeats if name != "brute force" else 1):
-            t0 = time.process_time()
-            res = icp_point_to_point(old.points_xy(), new.points_xy(), np.zeros(3), cfg)
-            T_new_old = res.T_target_source
-            merge_point_maps(_moved(old.points_xy(), T_new_old), new.points_xy(), np.zeros(3), view)
-            times.append(time.process_time() - t0)
-        assert res is not None
-        err = se2_relative(truth, res.T_target_source)
-        rows[name] = {
-            "iterations": res.iterations,
-            "seconds_per_cycle": float(np.median(times)),
-            "error_m": float(np.hypot(err[0], err[1])),
-            "error_deg": float(abs(np.rad2deg(err[2]))),
-            "n_old": len(old.points_xy()),
-            "n_new": len(new.points_xy()),
+        poses, cpu, extra = METHODS[method](data)
+    except Exception as exc:  # a peer that fails is reported, not hidden
+        entry["error"] = f"{type(exc).__name__}: {exc}"
+        return entry
+    entry.update(
+        {
+            "scores": score(data, poses),
+            "cpu_ms_mean": 1e3 * float(cpu.mean()),
+            "cpu_ms_p99": 1e3 * float(np.percentile(cpu, 99)),
+            "scan_period_s": float(np.median(np.diff([s.t_s for s in data.scans]))),
+            "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "wall_s": time.time() - t0,
+            "loadavg": os.getloadavg(),
+            **extra,
         }
-    rows["dissertation_seconds"] = {
-        "brute force": 127.49573576200,
-        "K-D tree": 10.70492927460,
-        "down-sampled by 20 + K-D tree": 1.13340847026,
-    }
-    return rows
-
-
-def _moved(points: np.ndarray, T: np.ndarray) -> np.ndarray:
-    from freewalk.geometry.se2 import se2_apply
-
-    return se2_apply(T, points)
-
-
-# ---------------------------------------------------------------- main
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="few scans per log: a smoke run")
-    ap.add_argument("--only", nargs="*", default=None, help="dataset names to run")
-    ap.add_argument("--out", type=Path, default=OUT)
-    ap.add_argument(
-        "--markdown",
-        type=Path,
-        default=None,
-        help="print the results of a mapping.json as a markdown table and exit",
     )
-    ap.add_argument(
-        "--update",
-        action="store_true",
-        help="keep the other datasets of an existing --out file (with --only)",
-    )
-    ap.add_argument(
-        "--jobs",
-        type=int,
-        default=1,
-        help="datasets in parallel worker processes (ms are per-process CPU time)",
-    )
-    args = ap.parse_args(argv)
-    if args.markdown is not None:
-        print(markdown_table(json.loads(args.markdown.read_text())))
-        return 0
-    limit = 60 if args.quick else None
-    sim_len = 12.0 if args.quick else 100.0
-    mem_scans = 30 if args.quick else 100
+    return entry
 
-    names = [
-        n
-        for n in REAL_LOGS + [f"sim:{r}" for r in SIM_ROOMS]
-        if args.only is None or n in args.only
-    ]
-    load = os.getloadavg()
-    t_start = time.time()
-    # the longest datasets first, so that parallel workers finish together
-    order = sorted(names, key=lambda n: -LONGEST_FIRST.get(n, 0))
-    jobs = [(name, limit, sim_len, mem_scans) for name in order]
-    if args.jobs > 1:
-        import multiprocessing as mp
 
-        with mp.get_context("spawn").Pool(args.jobs) as pool:
-            done = pool.map(_run_dataset, jobs, chunksize=1)
+# ---------------------------------------------------------------- jobs, table, main
+
+
+def all_jobs() -> list[str]:
+    jobs = [f"bench:{n}:{m}" for n in BENCH for m in METHODS_BENCH]
+    jobs += [f"carmen:{n}:{m}" for n in CARMEN for m in METHODS_OTHER]
+    jobs += [f"sim:{r}:{m}" for r in SIM for m in METHODS_OTHER]
+    return jobs
+
+
+def job_path(job: str, quick: bool) -> Path:
+    return JOBS_DIR / ("quick" if quick else "full") / (job.replace(":", "__") + ".json")
+
+
+def _one(job: str, quick: bool) -> None:
+    kind, name, method = job.split(":")
+    entry = run_job(f"{kind}:{name}", method, quick)
+    path = job_path(job, quick)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, json.dumps(entry, indent=1, default=float))
+    print(summary_line(entry), flush=True)
+
+
+def summary_line(e: dict[str, Any]) -> str:
+    head = f"{e['data']:22s} {e['method']:20s}"
+    if "error" in e:
+        return f"{head} ERROR {e['error']}"
+    s = e["scores"]
+    if "all" in s and "trans_mean_m" in s["all"]:
+        a, i, h = s["all"], s.get("in_sample", {}), s.get("held_out", {})
+        fig = (
+            f"rel {a['trans_mean_m']:.4f}±{a['trans_std_m']:.4f} m {a['rot_mean_deg']:.2f} deg "
+            f">1m {a['over_1m']} | in {i.get('trans_mean_m', float('nan')):.4f} "
+            f"held {h.get('trans_mean_m', float('nan')):.4f}"
+        )
+    elif "ate_rmse_m" in s:
+        fig = (
+            f"ATE {s['ate_rmse_m']:.3f} m rel/step {s['rel_step_m']:.4f} m "
+            f"{s['rel_step_deg']:.2f} deg"
+        )
     else:
-        done = [_run_dataset(j) for j in jobs]
-    by_name = dict(zip(order, done, strict=True))
-    results: dict[str, object] = {n: by_name[n] for n in names}
-    t1 = table1(repeats=3 if args.quick else 10)
-    _print_table1(t1)
-    doc = {
+        fig = str(s)
+    return f"{head} {fig} | cpu {e['cpu_ms_mean']:.2f} ms p99 {e['cpu_ms_p99']:.1f}"
+
+
+def collect(quick: bool) -> dict[str, Any]:
+    folder = job_path("x:y:z", quick).parent
+    entries = [json.loads(p.read_text()) for p in sorted(folder.glob("*.json"))]
+    return {
         "benchmark": "mapping",
-        "quick": args.quick,
-        "datasets": results,
-        "table1": t1,
+        "quick": quick,
+        "in_sample_share": IN_SAMPLE_SHARE,
+        "split": "parameters of the default tuned on relations with t1 in the first 35 % of "
+        "each benchmark log (in_sample); held_out: the rest",
+        "cartographer_trans_m": CARTOGRAPHER,
+        "jobs": entries,
         "machine": {
             "platform": platform.platform(),
             "python": platform.python_version(),
             "cpu_count": os.cpu_count(),
-            "loadavg_at_start": load,
-            "loadavg_at_end": os.getloadavg(),
-            "note": "shared machine: other processes ran alongside; ms are CPU "
-            "time of this process (one thread), which load inflates less "
-            "than wall time",
+            "loadavg_at_collect": os.getloadavg(),
+            "note": "2 cores shared with 7 other sessions: each job's loadavg is in its entry; "
+            "CPU times are the job process's own",
         },
-        "memory_note": "peak_traced_mib is tracemalloc's peak over the first memory_scans "
-        "scans; allocations inside C++ (KISS-ICP, small_gicp) are not traced",
-        "jobs": args.jobs,
-        "wall_s": time.time() - t_start,
-    }
-    if args.update and args.out.exists():
-        old = json.loads(args.out.read_text())
-        merged = dict(old.get("datasets", {}))
-        merged.update(results)
-        doc["datasets"] = merged
-        doc["updated"] = sorted(results)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out, json.dumps(doc, indent=1, default=float))
-    print(f"wrote {args.out}")
-    return 0
-
-
-def _methods() -> dict[str, Callable[[], Stepper] | None]:
-    return {
-        "freewalk point (3 merge rules)": point_mode(MergeConfig()),
-        "freewalk point (scan-to-scan)": point_mode(MergeConfig(keep_radius_m=0.0)),
-        "freewalk line": line_mode(),
-        "KISS-ICP": kiss_icp(),
-        "small_gicp GICP": small_gicp_chain(),
     }
 
 
-def _run_dataset(job: tuple[str, int | None, float, int]) -> dict[str, object]:
-    """Every method on one dataset, in this process (a worker when --jobs > 1)."""
-    name, limit, sim_len, mem_scans = job
-    data = sim_walk(name[4:], sim_len, seed=7) if name.startswith("sim:") else real_log(name, limit)
-    methods: dict[str, object] = {}
-    entry: dict[str, object] = {"note": data.note, "scans": len(data.scans), "methods": methods}
-    for mname, make in _methods().items():
-        if make is None:
-            methods[mname] = "not available"
-            continue
-        t0 = time.time()
-        try:
-            r = run_method(make, data, mem_scans)
-        except Exception as exc:  # a peer that crashes is reported, not hidden
-            r = {"error": f"{type(exc).__name__}: {exc}"}
-        r["wall_s"] = time.time() - t0
-        methods[mname] = r
-        _print_row(name, mname, r)
-    return entry
+def _f(v: object, spec: str) -> str:
+    return format(v, spec) if isinstance(v, int | float) else "-"
 
 
-def markdown_table(doc: dict[str, Any]) -> str:
-    """The results as a markdown table (one row per dataset and method)."""
-    head = (
-        "| data | method | ATE RMSE m | rel/step m (mean) | rel/step deg | rel/m m (mean) "
-        "| end m | ms p50 | ms p95 | MiB |"
-    )
-    lines = [head, "|" + "---|" * 10]
-    for dname, entry in doc["datasets"].items():
-        for mname, r in entry["methods"].items():
-            if not isinstance(r, dict) or "error" in r:
-                lines.append(
-                    f"| {dname} | {mname} | {r if isinstance(r, str) else r['error']} "
-                    "| | | | | | | |"
-                )
-                continue
-            lines.append(
-                f"| {dname} | {mname} | {r['ate_m']['rmse']:.3f} | {r['rel_step_m']['mean']:.4f} "
-                f"| {r['rel_step_deg']['mean']:.2f} | {r['rel_metre_m']['mean']:.3f} "
-                f"| {r['end_point_m']:.2f} | {r['ms_p50']:.2f} | {r['ms_p95']:.2f} "
-                f"| {r['peak_traced_mib']:.1f} |"
-            )
-    t1 = doc["table1"]
-    lines += [
-        "",
-        "| Table 1 setup | iterations | s per cycle | dissertation s | error mm | error deg |",
-        "|---|---|---|---|---|---|",
+def markdown(doc: dict[str, Any]) -> str:
+    out = [
+        "| log | method | rel. trans m (mean ± std) | rot deg (mean ± std) | max m | > 1 m "
+        "| in-sample m | held-out m | CPU ms/scan mean | p99 | front ms mean | back ms/scan "
+        "| optimise s | loops | MiB |",
+        "|" + "---|" * 15,
     ]
-    for name, row in t1.items():
-        if name == "dissertation_seconds":
+    rows = [e for e in doc["jobs"] if e["data"].startswith("bench:")]
+    other = [e for e in doc["jobs"] if not e["data"].startswith("bench:")]
+    order = {m: k for k, m in enumerate(METHODS_BENCH)}
+    for e in sorted(rows, key=lambda e: (BENCH.index(e["data"][6:]), order.get(e["method"], 99))):
+        if "error" in e:
+            out.append(f"| {e['data'][6:]} | {e['method']} | {e['error']} |" + " |" * 12)
             continue
-        lines.append(
-            f"| {name} | {row['iterations']} | {row['seconds_per_cycle']:.4f} | "
-            f"{t1['dissertation_seconds'][name]:.2f} | {row['error_m'] * 1000:.1f} | "
-            f"{row['error_deg']:.2f} |"
+        a, i, h = (
+            e["scores"]["all"],
+            e["scores"].get("in_sample", {}),
+            e["scores"].get("held_out", {}),
         )
-    return "\n".join(lines)
-
-
-def _fmt(v: object, spec: str) -> str:
-    return format(v, spec) if isinstance(v, int | float) else str(v)
-
-
-def _print_row(dataset: str, method: str, r: dict[str, object]) -> None:
-    if "error" in r:
-        print(f"{dataset:19s} {method:31s} ERROR {r['error']}")
-        return
-    ate = r["ate_m"]["rmse"]  # type: ignore[index]
-    rs = r["rel_step_m"]["mean"]  # type: ignore[index]
-    rd = r["rel_step_deg"]["mean"]  # type: ignore[index]
-    rm = r["rel_metre_m"]["mean"]  # type: ignore[index]
-    print(
-        f"{dataset:19s} {method:31s} ATE {_fmt(ate, '7.3f')} m  rel/step {_fmt(rs, '6.4f')} m "
-        f"{_fmt(rd, '5.2f')} deg  rel/m {_fmt(rm, '6.3f')} m  "
-        f"end {_fmt(r['end_point_m'], '7.2f')} m  ms p50 {_fmt(r['ms_p50'], '6.2f')} "
-        f"p95 {_fmt(r['ms_p95'], '6.2f')}  "
-        f"mem {_fmt(r['peak_traced_mib'], '5.1f')} MiB",
-        flush=True,
-    )
-
-
-def _print_table1(t1: dict[str, object]) -> None:
-    print("Table 1 (one cycle, 1081-beam pair):")
-    diss = t1["dissertation_seconds"]
-    for name, row in t1.items():
-        if name == "dissertation_seconds":
+        out.append(
+            f"| {e['data'][6:]} | {e['method']} | {a['trans_mean_m']:.4f} ± {a['trans_std_m']:.4f} "
+            f"| {a['rot_mean_deg']:.2f} ± {a['rot_std_deg']:.2f} | {a['trans_max_m']:.2f} "
+            f"| {a['over_1m']} | {_f(i.get('trans_mean_m'), '.4f')} "
+            f"| {_f(h.get('trans_mean_m'), '.4f')} "
+            f"| {e['cpu_ms_mean']:.2f} | {e['cpu_ms_p99']:.1f} "
+            f"| {_f(e.get('front_ms_mean'), '.2f')} "
+            f"| {_f(e.get('back_ms_per_scan'), '.2f')} | {_f(e.get('optimize_s'), '.1f')} "
+            f"| {e.get('loops', '-')} | {e['peak_rss_mib']:.0f} |"
+        )
+    out += [
+        "",
+        "| data | method | ATE RMSE m | rel/step m | rel/step deg | end m "
+        "| CPU ms/scan mean | p99 | MiB |",
+        "|" + "---|" * 9,
+    ]
+    for e in sorted(other, key=lambda e: (e["data"], METHODS_OTHER.index(e["method"]))):
+        if "error" in e:
+            out.append(f"| {e['data']} | {e['method']} | {e['error']} |" + " |" * 6)
             continue
-        print(
-            f"  {name:32s} iterations {row['iterations']:3d}  {row['seconds_per_cycle']:.4f} s "  # type: ignore[index]
-            f"(dissertation {diss[name]:.2f} s)  error {row['error_m'] * 1000:.1f} mm "  # type: ignore[index]
-            f"{row['error_deg']:.2f} deg"
-        )  # type: ignore[index]
+        s = e["scores"]
+        out.append(
+            f"| {e['data']} | {e['method']} | {s['ate_rmse_m']:.3f} | {s['rel_step_m']:.4f} "
+            f"| {s['rel_step_deg']:.2f} | {s['end_point_m']:.2f} | {e['cpu_ms_mean']:.2f} "
+            f"| {e['cpu_ms_p99']:.1f} | {e['peak_rss_mib']:.0f} |"
+        )
+    return "\n".join(out)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="300 scans per log: a smoke run")
+    ap.add_argument("--only", nargs="*", default=None, help="jobs KIND:NAME:METHOD (or prefixes)")
+    ap.add_argument("--jobs", type=int, default=1, help="job processes at once")
+    ap.add_argument("--redo", action="store_true", help="rerun jobs that have a result")
+    ap.add_argument("--table", action="store_true", help="only aggregate and print")
+    ap.add_argument("--job", default=None, help=argparse.SUPPRESS)  # one job, in this process
+    args = ap.parse_args(argv)
+    if args.job is not None:
+        _one(args.job, args.quick)
+        return 0
+    if not args.table:
+        jobs = [
+            j
+            for j in all_jobs()
+            if args.only is None or any(j == o or j.startswith(o) for o in args.only)
+        ]
+        todo = [j for j in jobs if args.redo or not job_path(j, args.quick).exists()]
+        running: list[subprocess.Popen[bytes]] = []
+        for j in todo:
+            while len(running) >= args.jobs:
+                running = [p for p in running if p.poll() is None]
+                time.sleep(0.5)
+            cmd = [sys.executable, __file__, "--job", j] + (["--quick"] if args.quick else [])
+            running.append(subprocess.Popen(cmd))
+        for p in running:
+            p.wait()
+    doc = collect(args.quick)
+    out = RESULTS / ("mapping_quick.json" if args.quick else "mapping.json")
+    write_text_atomic(out, json.dumps(doc, indent=1, default=float))
+    print(markdown(doc))
+    print(f"wrote {out}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -27,15 +27,20 @@ from freewalk.errors import ConfigError, InputError, MapError
 from freewalk.geometry.se2 import se2_compose, se2_inverse
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.sources import LaserLog, load_laser_log
+from freewalk.logsetup import get_logger
+from freewalk.mapping.graph_slam import GraphSlamResult
 from freewalk.mapping.line_merge import MERGE_RULES, merge_lines
 from freewalk.mapping.linemap import LineMap, transform_segments
 from freewalk.mapping.lines import extract_segments
 from freewalk.mapping.localize import LocalizerConfig, global_localize, localize_scans
 from freewalk.mapping.mapbuild import MapBuildConfig, build_map_separated
+from freewalk.mapping.odometry import OdometryPrior
 from freewalk.mapping.slam_line import LineSlamConfig, run_line_slam
 
+log_ = get_logger(__name__)
+
 ProgressFn = Callable[[int, int], None]
-MODES = ("line", "point")
+MODES = ("graph", "line", "point")
 WALKS = ("loop", "random")
 
 
@@ -48,6 +53,7 @@ class MappingReport:
     trajectory: Trajectory2D
     ground_truth: Trajectory2D | None
     summary: dict[str, object] = field(default_factory=dict)
+    graph: GraphSlamResult | None = None  # the graph SLAM's keyframes and loop closures
 
 
 def load_source(
@@ -137,9 +143,87 @@ def _point_mode(log: LaserLog, on_progress: ProgressFn) -> tuple[LineMap, Trajec
     return LineMap(segments=segs, points=map_xy, provenance={"builder": "point-slam"}), traj
 
 
+def check_stamps(log: LaserLog) -> None:
+    """Scans without stamps are one clear error; stamps that go backwards a counted warning."""
+    t = np.array([s.t_s for s in log.scans], dtype=float)
+    if len(t) > 1 and (not np.all(np.isfinite(t)) or np.ptp(t) == 0.0):
+        raise InputError(
+            f"the {len(t)} scans carry no usable stamps (all equal to {t[0]:g} or not finite): "
+            "the mapping needs each scan's time (header.stamp)",
+            path=log.source,
+        )
+    back = int(np.sum(np.diff(t) <= 0))
+    if back:
+        log_.warning(
+            "%s: %d scan stamps do not increase; motion priors are skipped there", log.source, back
+        )
+
+
+def _odometry_prior(
+    log: LaserLog, odometry: Trajectory2D | None, use: bool
+) -> OdometryPrior | None:
+    """The OdometryPrior of the source (a bag's /odom) or of a given trajectory, or None."""
+    odo = odometry if odometry is not None else log.odometry
+    if not use or odo is None or len(odo) < 2:
+        return None
+    mount = log.T_base_laser if log.T_base_laser is not None else np.zeros(3)
+    prior = OdometryPrior.from_poses(odo.t_s, odo.poses, mount)
+    if prior.jumps:
+        log_.warning(
+            "%s: the odometry jumps %d times (faster than %.1f m/s or %.1f rad/s); "
+            "no odometry prior across those steps",
+            log.source,
+            prior.jumps,
+            prior.config.max_speed_m_s,
+            prior.config.max_turn_rad_s,
+        )
+    return prior
+
+
+def _graph_mode(
+    log: LaserLog, on_progress: ProgressFn, odometry: Trajectory2D | None, use_odometry: bool
+) -> tuple[LineMap, Trajectory2D, GraphSlamResult, dict[str, object]]:
+    """Graph SLAM (freewalk.mapping.graph_slam); lines of keyframes 1 m apart at their poses."""
+    from freewalk.mapping.graph_slam import run_graph_slam
+
+    check_stamps(log)
+    prior = _odometry_prior(log, odometry, use_odometry)
+    res = run_graph_slam(log.scans, odometry=prior, on_progress=on_progress)
+    segs, last = np.empty((0, 4)), None
+    for i, T in zip(res.keyframe_scans, res.keyframe_poses, strict=True):
+        if last is not None and np.hypot(*(T[:2] - last[:2])) < 1.0:
+            continue
+        scan = log.scans[int(i)]
+        new = transform_segments(T, extract_segments(scan.points_xy()))
+        segs = merge_lines(
+            segs, new, T, "replace", (scan.angle_min_rad, scan.angle_max_rad), scan.range_max_m
+        )
+        last = T
+    line_map = LineMap(segs, res.point_map(), provenance={"builder": "graph-slam"})
+    front = np.array([r.front_s for r in res.records])
+    back = np.array([r.back_s for r in res.records])
+    lines = float(np.mean([r.line_fraction for r in res.records])) if res.records else 0.0
+    info: dict[str, object] = {
+        "odometry": (
+            "none (constant velocity)"
+            if prior is None
+            else f"{'given' if odometry is not None else log.meta.get('odometry topic', 'log')}"
+            f", {prior.jumps} jumps skipped"
+        ),
+        "matching": f"point-to-line on {100 * lines:.0f} % of pairs, point-to-point on the rest",
+        "keyframes": len(res.keyframe_poses),
+        "loop closures": len(res.loops),
+        "front end CPU ms/scan mean": 1e3 * float(front.mean()) if len(front) else 0.0,
+        "front end CPU ms/scan p99": 1e3 * float(np.percentile(front, 99)) if len(front) else 0.0,
+        "back end CPU ms/scan": 1e3 * float(back.sum() / max(len(back), 1)),
+        "optimisation s": res.optimize_s,
+    }
+    return line_map, res.trajectory, res, info
+
+
 def map_source(
     source: str,
-    mode: str = "line",
+    mode: str = "graph",
     separated: bool = False,
     seed: int = 0,
     laser_topic: str | None = None,
@@ -147,21 +231,31 @@ def map_source(
     length_m: float = 60.0,
     on_progress: ProgressFn | None = None,
     merge_rule: str | None = None,
+    odometry: Trajectory2D | None = None,
+    use_odometry: bool = True,
 ) -> MappingReport:
-    """Build a map from a source: line SLAM, the separated map building, or point SLAM.
+    """Build a map from a source: graph SLAM (default), line SLAM, separated, or point SLAM.
 
     ``merge_rule`` (line mode): view | replace | anchor; default view for SLAM (the
     dissertation's real-time rule), replace for the separated building (Ch. IV-B).
+    ``odometry`` (graph mode): T_odom_base over time from what the user has (a walker's
+    foot-IMU dead reckoning); default: the source's own (a bag's /odom), if any.
     """
     if mode not in MODES:
         raise ConfigError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
     if merge_rule is not None and merge_rule not in MERGE_RULES:
         raise ConfigError(f"--merge must be one of {', '.join(MERGE_RULES)}, got {merge_rule!r}")
-    if mode == "point" and separated:
-        raise ConfigError("--separated builds a line map; it cannot be combined with --mode point")
+    if mode != "line" and separated:
+        raise ConfigError(f"--separated builds a line map; it needs --mode line, not {mode}")
+    if mode != "line" and merge_rule is not None:
+        raise ConfigError(f"--merge is a rule of the line mode; it needs --mode line, not {mode}")
     log = load_source(source, seed, laser_topic, walk, length_m)
     timer = _Timer(on_progress)
-    if mode == "point":
+    graph: GraphSlamResult | None = None
+    info: dict[str, object] = {}
+    if mode == "graph":
+        line_map, traj, graph, info = _graph_mode(log, timer, odometry, use_odometry)
+    elif mode == "point":
         line_map, traj = _point_mode(log, timer)
     elif separated:
         build = MapBuildConfig()
@@ -181,7 +275,8 @@ def map_source(
     ok = [bool(v) for v in traj.meta.get("ok", [True] * len(traj))]  # type: ignore[attr-defined]
     summary = _summary(log, traj, gt, timer.ms, ok)
     summary["map segments"] = len(line_map)
-    return MappingReport(log, line_map, traj, gt, summary)
+    summary.update(info)
+    return MappingReport(log, line_map, traj, gt, summary, graph)
 
 
 def localize_source(
@@ -236,8 +331,13 @@ def write_outputs(
     ground_truth: Path | None = None,
     plot: Path | None = None,
     title: str = "",
+    grid: Path | None = None,
 ) -> list[Path]:
-    """Write whichever outputs were asked for; returns their paths."""
+    """Write whichever outputs were asked for; returns their paths.
+
+    ``grid``: an occupancy grid for ROS map_server (NAME.yaml + NAME.pgm) from the graph
+    SLAM's keyframe scans at their optimised poses.
+    """
     from freewalk.logs.tum import write_tum_2d
 
     written: list[Path] = []
@@ -256,7 +356,29 @@ def write_outputs(
                 path=report.log.source,
             )
         written.append(write_tum_2d(ground_truth, report.ground_truth))
-    if plot is not None:
+    if grid is not None:
+        from freewalk.logs.occupancy import write_map_server
+        from freewalk.mapping.occupancy import occupancy_grid
+
+        if report.graph is None:
+            raise ConfigError("--grid needs the graph SLAM (the default --mode graph)")
+        g = report.graph
+        scans = [report.log.scans[int(i)] for i in g.keyframe_scans]
+        written += write_map_server(grid, occupancy_grid(scans, g.keyframe_poses))
+    if plot is not None and report.graph is not None:
+        from freewalk.viz.graph import plot_graph_map
+
+        written.append(
+            plot_graph_map(
+                plot,
+                report.line_map,
+                report.graph,
+                report.ground_truth,
+                title
+                or f"{report.log.source}: graph SLAM, {len(report.graph.loops)} loop closures",
+            )
+        )
+    elif plot is not None:
         from freewalk.viz.maps import plot_map
 
         written.append(

@@ -44,9 +44,24 @@ def map_cmd(
         typer.Option("--ground-truth", help="Write the true poses (TUM) in the same frame."),
     ] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help="Write a PNG of the map.")] = None,
+    grid: Annotated[
+        Path | None,
+        typer.Option(
+            "--grid", help="Write an occupancy grid for ROS map_server (NAME.yaml + NAME.pgm)."
+        ),
+    ] = None,
     mode: Annotated[
-        str, typer.Option("--mode", help="line (line SLAM) | point (point SLAM).")
-    ] = "line",
+        str,
+        typer.Option(
+            "--mode",
+            help="graph (default: graph SLAM with loop closure) | line (the dissertation's "
+            "line SLAM) | point (its point SLAM).",
+        ),
+    ] = "graph",
+    no_odometry: Annotated[
+        bool,
+        typer.Option("--no-odometry", help="Graph mode: ignore the log's odometry (/odom)."),
+    ] = False,
     separated: Annotated[
         bool,
         typer.Option(
@@ -74,10 +89,19 @@ def map_cmd(
 
     with progress("mapping") as update:
         report = map_source(
-            source, mode, separated, seed, laser_topic, walk, length_m, update, merge
+            source,
+            mode,
+            separated,
+            seed,
+            laser_topic,
+            walk,
+            length_m,
+            update,
+            merge,
+            use_odometry=not no_odometry,
         )
     print_summary(f"map {source}", report.summary)
-    for path in write_outputs(report, out, trajectory, ground_truth, plot):
+    for path in write_outputs(report, out, trajectory, ground_truth, plot, grid=grid):
         console.print(f"wrote {path}")
 
 

@@ -9,8 +9,10 @@ two scan stamps is the odometry's motion carried to the laser by its mounting:
 with T_odom_base(t) interpolated linearly (x, y, and the unwrapped heading).  The prior is
 withheld (None: the matcher predicts without it) outside the odometry's time span, across a
 gap longer than ``max_gap_s``, and across a jump: a step between consecutive odometry poses
-faster than ``max_speed_m_s`` or ``max_turn_rad_s``.  Jumps are counted (``jumps``), so the
-caller can warn once with the number.
+longer than ``min_jump_m`` and than ``max_speed_m_s`` times its time step (or turning more
+than ``min_jump_rad`` and ``max_turn_rad_s`` times its time step).  The floors matter for
+logs whose stamps are irregular (intel: samples 0.1 ms apart that move 6 cm).  Jumps are
+counted (``jumps``), so the caller can warn once with the number.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ class OdometryConfig:
 
     max_speed_m_s: float = 5.0
     max_turn_rad_s: float = 2 * np.pi
-    max_gap_s: float = 1.0
-    min_jump_m: float = 0.05  # a step shorter than this is never a jump (stamp jitter)
+    max_gap_s: float = 2.0
+    min_jump_m: float = 0.3  # a step shorter than this is never a jump (stamp jitter)
+    min_jump_rad: float = 0.5
 
 
 @dataclass
@@ -57,9 +60,10 @@ class OdometryPrior:
         step = se2_relative(P[:-1], P[1:]) if len(P) > 1 else np.zeros((0, 3))
         dist = np.hypot(step[:, 0], step[:, 1])
         with np.errstate(divide="ignore", invalid="ignore"):
-            fast = (dist > self.config.min_jump_m) & (
-                (dist > self.config.max_speed_m_s * dt)
-                | (np.abs(step[:, 2]) > self.config.max_turn_rad_s * np.maximum(dt, 1e-3))
+            cfg = self.config
+            fast = ((dist > cfg.min_jump_m) & (dist > cfg.max_speed_m_s * dt)) | (
+                (np.abs(step[:, 2]) > cfg.min_jump_rad)
+                & (np.abs(step[:, 2]) > cfg.max_turn_rad_s * dt)
             )
         self.jumps = int(np.sum(fast))
         self._bad = fast | (dt > self.config.max_gap_s)

@@ -249,10 +249,12 @@ def m_yag(data: Data) -> Result:
     configuration, every scan given with the bag's odometry (laser frame) as its odom pose."""
     from yag_slam.graph_slam import GraphSlam as YagSlam
     from yag_slam.models import LocalizedRangeScan
+    from yag_slam.scan_matching import Scan2DMatcherCpp
 
     if data.odometry is None:
         raise RuntimeError("yag-slam needs odometry: only the bench logs have it")
-    slam = YagSlam.default()
+    # GraphSlam.default() passes the config dicts where matchers belong (0.3.0): build them
+    slam = YagSlam(Scan2DMatcherCpp({}), Scan2DMatcherCpp({}, loop=True))
     scans_in, cpu = [], []
     for s in data.scans:
         t0 = time.process_time()

@@ -19,6 +19,12 @@ pytest.importorskip("rosbags")
 pytest.importorskip("gtsam")
 
 
+def _ok(args: list[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    assert exc.value.code == 0
+
+
 def _bag(tmp_path: Path, jump: bool = False, stamps: bool = True, scans: bool = True) -> Path:
     from freewalk.logs.rosbag import write_ros1_bag
     from freewalk.logs.rosbag_codec import OdomSample, TfSample
@@ -46,7 +52,7 @@ def test_bag_with_odometry_gives_map_grid_plot(
     out = tmp_path / "m.json"
     main_args = ["map", str(bag), "--out", str(out), "--trajectory", str(tmp_path / "t.tum")]
     main_args += ["--grid", str(tmp_path / "g.yaml"), "--plot", str(tmp_path / "m.png")]
-    main(main_args)
+    _ok(main_args)
     text = capsys.readouterr().out
     assert "odometry" in text and "/odom, 0 jumps skipped" in text
     assert "point-to-line on" in text and "loop closures" in text
@@ -61,7 +67,7 @@ def test_odometry_that_jumps_is_a_counted_warning(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     bag = _bag(tmp_path, jump=True)
-    main(["map", str(bag), "--out", str(tmp_path / "m.json")])
+    _ok(["map", str(bag), "--out", str(tmp_path / "m.json")])
     cap = capsys.readouterr()
     assert "odometry jumps 1 times" in cap.err
     assert "1 jumps skipped" in cap.out

@@ -146,6 +146,14 @@ def _point_mode(log: LaserLog, on_progress: ProgressFn) -> tuple[LineMap, Trajec
 def check_stamps(log: LaserLog) -> None:
     """Scans without stamps are one clear error; stamps that go backwards a counted warning."""
     t = np.array([s.t_s for s in log.scans], dtype=float)
+    counts = log.meta.get("counts")
+    dropped = int(counts.get("out_of_order", 0)) if isinstance(counts, dict) else 0
+    if dropped and dropped >= len(t):  # the reader kept only scans whose stamp increases
+        raise InputError(
+            f"the scans carry no usable stamps: {dropped} of {dropped + len(t)} do not "
+            "increase (header.stamp missing?); the mapping needs each scan's time",
+            path=log.source,
+        )
     if len(t) > 1 and (not np.all(np.isfinite(t)) or np.ptp(t) == 0.0):
         raise InputError(
             f"the {len(t)} scans carry no usable stamps (all equal to {t[0]:g} or not finite): "
@@ -223,7 +231,7 @@ def _graph_mode(
 
 def map_source(
     source: str,
-    mode: str = "graph",
+    mode: str | None = None,
     separated: bool = False,
     seed: int = 0,
     laser_topic: str | None = None,
@@ -236,11 +244,14 @@ def map_source(
 ) -> MappingReport:
     """Build a map from a source: graph SLAM (default), line SLAM, separated, or point SLAM.
 
+    ``mode`` None: graph, or line when ``separated`` or ``merge_rule`` is given.
     ``merge_rule`` (line mode): view | replace | anchor; default view for SLAM (the
     dissertation's real-time rule), replace for the separated building (Ch. IV-B).
     ``odometry`` (graph mode): T_odom_base over time from what the user has (a walker's
     foot-IMU dead reckoning); default: the source's own (a bag's /odom), if any.
     """
+    if mode is None:  # the default: graph SLAM, unless a line-mode option asks for line SLAM
+        mode = "line" if separated or merge_rule is not None else "graph"
     if mode not in MODES:
         raise ConfigError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
     if merge_rule is not None and merge_rule not in MERGE_RULES:

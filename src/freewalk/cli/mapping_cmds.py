@@ -51,13 +51,13 @@ def map_cmd(
         ),
     ] = None,
     mode: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--mode",
             help="graph (default: graph SLAM with loop closure) | line (the dissertation's "
-            "line SLAM) | point (its point SLAM).",
+            "line SLAM; the default with --separated or --merge) | point (its point SLAM).",
         ),
-    ] = "graph",
+    ] = None,
     no_odometry: Annotated[
         bool,
         typer.Option("--no-odometry", help="Graph mode: ignore the log's odometry (/odom)."),

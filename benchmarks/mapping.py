@@ -143,7 +143,9 @@ def _stepper(data: Data, step: Callable[[LaserScan], np.ndarray]) -> Result:
 def m_default(data: Data, odometry: bool = True) -> Result:
     from freewalk.mapping.graph_slam import GraphSlam, GraphSlamConfig
 
-    slam = GraphSlam(GraphSlamConfig(), data.odometry if odometry else None)
+    slam = GraphSlam(
+        GraphSlamConfig(), data.odometry if odometry else None, clock=time.process_time
+    )
     cpu = []
     for scan in data.scans:
         t0 = time.process_time()
@@ -329,7 +331,7 @@ def score(data: Data, poses: np.ndarray) -> dict[str, object]:
     return {
         "ate_rmse_m": e.ate_m.rmse,
         "rel_step_m": e.rel_step_m.mean,
-        "rel_step_deg": e.rel_step_deg.mean,
+        "rel_step_deg": float(np.degrees(e.rel_step_rad.mean)),
         "end_point_m": e.end_point_m,
     }
 

@@ -196,7 +196,9 @@ def _graph_mode(
 
     check_stamps(log)
     prior = _odometry_prior(log, odometry, use_odometry)
-    res = run_graph_slam(log.scans, odometry=prior, on_progress=on_progress)
+    res = run_graph_slam(
+        log.scans, odometry=prior, on_progress=on_progress, clock=time.process_time
+    )
     segs, last = np.empty((0, 4)), None
     for i, T in zip(res.keyframe_scans, res.keyframe_poses, strict=True):
         if last is not None and np.hypot(*(T[:2] - last[:2])) < 1.0:

@@ -24,12 +24,12 @@ Every keyframe (the back end):
 
 Every scan's pose is its keyframe's pose composed with the front end's motion since that
 keyframe, so the trajectory, the point map and the line map all follow the optimised
-graph.  Times: CPU seconds of the front end and of the back end per scan, apart.
+graph.  Times (with a ``clock``, e.g. ``time.process_time``; the pure package reads none
+itself): seconds of the front end and of the back end per scan, apart.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -156,10 +156,14 @@ class GraphSlam:
     _velocity: FloatArray = field(default_factory=lambda: np.zeros(3))  # per second, laser frame
     _t_last: float | None = None
     _local: PointMap | None = None
+    clock: Callable[[], float] | None = None  # e.g. time.process_time: per-scan CPU figures
+
+    def _now(self) -> float:
+        return self.clock() if self.clock is not None else 0.0
 
     def update(self, scan: LaserScan) -> ScanRecord:
         """Match one scan, make a keyframe when due, close loops; returns its record."""
-        c0 = time.process_time()
+        c0 = self._now()
         cfg = self.config
         pts = scan_points(scan, cfg)
         if not self.graph.poses:
@@ -189,10 +193,10 @@ class GraphSlam:
         kf = self.graph.poses[-1]
         step = se2_relative(kf, self._T)
         if np.hypot(step[0], step[1]) >= cfg.keyframe_m or abs(step[2]) >= cfg.keyframe_rad:
-            front_end = time.process_time() - c0
-            b0 = time.process_time()
+            front_end = self._now() - c0
+            b0 = self._now()
             self._keyframe(len(self.records), pts, step, ok)
-            back = time.process_time() - b0
+            back = self._now() - b0
             return self._record(scan, ok, searched, reg, c0, back, front_end)
         return self._record(scan, ok, searched, reg, c0, back)
 
@@ -260,9 +264,9 @@ class GraphSlam:
             if loop is not None:
                 self.loops.append(loop)
                 self.graph.add_edge(loop.j, loop.k, loop.T_j_k, cfg.loops.sigmas, loop=True)
-                o0 = time.process_time()
+                o0 = self._now()
                 self.graph.optimize()
-                self.optimize_s += time.process_time() - o0
+                self.optimize_s += self._now() - o0
                 self._T = self.graph.poses[-1].copy()
         self._rebuild_local()
 
@@ -286,7 +290,7 @@ class GraphSlam:
             searched=searched,
             inlier_fraction=reg.inlier_fraction if reg is not None else 0.0,
             line_fraction=reg.line_fraction if reg is not None else 0.0,
-            front_s=front_s if front_s is not None else time.process_time() - c0 - back_s,
+            front_s=front_s if front_s is not None else self._now() - c0 - back_s,
             back_s=back_s,
         )
         self.records.append(rec)
@@ -295,9 +299,9 @@ class GraphSlam:
     def result(self) -> GraphSlamResult:
         """The trajectory from the optimised keyframe poses (one final optimisation)."""
         if self.graph.poses and self.graph.n_loops:
-            o0 = time.process_time()
+            o0 = self._now()
             self.graph.optimize()
-            self.optimize_s += time.process_time() - o0
+            self.optimize_s += self._now() - o0
         P = np.asarray(self.graph.poses, dtype=float).reshape(-1, 3)
         recs = self.records
         if len(P):
@@ -330,9 +334,10 @@ def run_graph_slam(
     config: GraphSlamConfig | None = None,
     odometry: OdometryPrior | None = None,
     on_progress: ProgressFn | None = None,
+    clock: Callable[[], float] | None = None,
 ) -> GraphSlamResult:
     """Graph SLAM over a recording; odometry (T_odom_base over time) is optional."""
-    slam = GraphSlam(config if config is not None else GraphSlamConfig(), odometry)
+    slam = GraphSlam(config if config is not None else GraphSlamConfig(), odometry, clock=clock)
     for i, scan in enumerate(scans):
         slam.update(scan)
         if on_progress is not None:

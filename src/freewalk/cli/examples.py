@@ -50,6 +50,15 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
             "Locate every scan of another simulated walk in that map.",
         ),
     ),
+    "evaluate": (
+        Example(
+            "freewalk evaluate csail.tum --relations "
+            "../shared/data/slam-benchmark/mit-csail.relations "
+            "--bag ../shared/data/slam-benchmark/mit-csail.bag",
+            "Score a trajectory of the MIT CSAIL log on the benchmark's relations "
+            "(the bag gives the laser's mounting).",
+        ),
+    ),
     "track": (
         Example(
             "freewalk track ../shared/data/imu/gait-driven/SensorConnectData_31.csv.gz "

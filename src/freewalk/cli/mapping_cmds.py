@@ -29,7 +29,7 @@ SOURCE_HELP = (
 )
 
 
-MODES = ("line", "point")
+MODES = ("graph", "line", "point")
 WALKS = ("loop", "random")
 LENGTH = number(gt=0, le=100_000, unit="m")
 SEED = number(ge=0, le=2**32 - 1)
@@ -37,10 +37,11 @@ PLOT = figure_file()
 PLOT_HELP = "Write the figure: map, trajectory against the truth, error per scan (.png/.pdf/.svg)."
 
 
-def _initial(text: str | None) -> list[float] | None:
+def _pose(text: str | None, option: str) -> list[float] | None:
+    """X,Y,YAW_DEG -> [x, y, yaw_rad]; None stays None (checked by the option's callback)."""
     if text is None:
         return None
-    x, y, deg = parse_floats("--initial", text, ("X", "Y", "YAW_DEG"))
+    x, y, deg = parse_floats(option, text, ("X", "Y", "YAW_DEG"))
     return [x, y, math.radians(deg)]
 
 
@@ -67,15 +68,28 @@ def map_cmd(
         ),
     ] = None,
     plot: Annotated[Path | None, typer.Option("--plot", help=PLOT_HELP, callback=PLOT)] = None,
+    grid: Annotated[
+        Path | None,
+        typer.Option(
+            "--grid",
+            help="Write an occupancy grid for ROS map_server (NAME.yaml + NAME.pgm).",
+            callback=output_file(".yaml"),
+        ),
+    ] = None,
     mode: Annotated[
-        str,
+        str | None,
         typer.Option(
             "--mode",
-            help="line (line SLAM) | point (point SLAM).",
+            help="graph (default: graph SLAM with loop closure) | line (the dissertation's "
+            "line SLAM; the default with --separated or --merge) | point (its point SLAM).",
             metavar=metavar_of(MODES),
             callback=choice(*MODES),
         ),
-    ] = "line",
+    ] = None,
+    no_odometry: Annotated[
+        bool,
+        typer.Option("--no-odometry", help="Graph mode: ignore the log's odometry (/odom)."),
+    ] = False,
     separated: Annotated[
         bool,
         typer.Option(
@@ -118,10 +132,19 @@ def map_cmd(
 
     with progress("mapping") as update:
         report = map_source(
-            source, mode, separated, seed, laser_topic, walk, length_m, update, merge
+            source,
+            mode,
+            separated,
+            seed,
+            laser_topic,
+            walk,
+            length_m,
+            update,
+            merge,
+            use_odometry=not no_odometry,
         )
     print_summary(f"map {source}", report.summary)
-    for path in write_outputs(report, out, trajectory, ground_truth, plot):
+    for path in write_outputs(report, out, trajectory, ground_truth, plot, grid=grid):
         console.print(f"wrote {path}")
 
 
@@ -186,8 +209,80 @@ def localize_cmd(
 
     with progress("localising") as update:
         report = localize_source(
-            source, map_file, seed, laser_topic, walk, length_m, _initial(initial), search, update
+            source,
+            map_file,
+            seed,
+            laser_topic,
+            walk,
+            length_m,
+            _pose(initial, "--initial"),
+            search,
+            update,
         )
     print_summary(f"localize {source}", report.summary)
     for path in write_outputs(report, None, trajectory, ground_truth, plot):
         console.print(f"wrote {path}")
+
+
+@app.command("evaluate")
+def evaluate_cmd(
+    trajectory: Annotated[
+        Path,
+        typer.Argument(help="A TUM trajectory (freewalk's or any).", callback=existing()),
+    ],
+    relations: Annotated[
+        Path,
+        typer.Option(
+            "--relations", help="A .relations file (Kümmerle et al. 2009).", callback=existing()
+        ),
+    ],
+    bag: Annotated[
+        Path | None,
+        typer.Option(
+            "--bag",
+            help="The log's bag: its tf_static gives the laser's mounting.",
+            callback=existing(),
+        ),
+    ] = None,
+    laser_offset: Annotated[
+        str | None,
+        typer.Option(
+            "--laser-offset",
+            help="T_base_laser X,Y,YAW_DEG (instead of --bag).",
+            metavar="X,Y,YAW_DEG",
+            callback=pose_text(),
+        ),
+    ] = None,
+    child_frame: Annotated[
+        str | None,
+        typer.Option(
+            "--child-frame",
+            help="laser | base_link (default: the TUM header's, else base_link).",
+            metavar="laser|base_link",
+            callback=choice("laser", "base_link"),
+        ),
+    ] = None,
+    max_dt_ms: Annotated[
+        float,
+        typer.Option(
+            "--max-dt-ms",
+            help="Stamp tolerance when matching poses (ms).",
+            callback=number(gt=0, le=10_000, unit="ms"),
+        ),
+    ] = 1.0,
+) -> None:
+    """Score a trajectory on relations: mean/std of its translation and rotation errors."""
+    from freewalk.apps.evaluate import EvaluateRequest, evaluate_trajectory
+
+    offset = _pose(laser_offset, "--laser-offset")
+    report = evaluate_trajectory(
+        EvaluateRequest(
+            trajectory,
+            relations,
+            bag,
+            None if offset is None else (offset[0], offset[1], offset[2]),
+            child_frame,
+            max_dt_ms * 1e-3,
+        )
+    )
+    print_summary(f"evaluate {trajectory}", report.summary)

@@ -25,7 +25,40 @@ def _frames(w: SyntheticWalk, head: bool = True) -> list[LocomotionFrame]:
 
 
 def _distance(frames: list[LocomotionFrame]) -> float:
+    """The literal Ch. V mechanism's distance (the foot-driven positions)."""
+    xy = np.array([f.step_position_xy_m for f in frames])
+    return float(np.hypot(*np.diff(xy, axis=0).T).sum())
+
+
+def _smooth_distance(frames: list[LocomotionFrame]) -> float:
     return sum(math.hypot(*f.delta_world_xy_m) for f in frames)
+
+
+@pytest.mark.parametrize(
+    ("name", "head", "rel"),
+    [("straight", True, 0.03), ("turns90", True, 0.04), ("turns90", False, 0.1)],
+)
+def test_the_smooth_body_walks_the_body_path_continuously(
+    name: str, head: bool, rel: float
+) -> None:
+    w = simulate_walk(name, seed=8)
+    fr = _frames(w, head=head)
+    assert _smooth_distance(fr) == pytest.approx(w.body_path_length_m(), rel=rel)
+    # while the true body walks (after the first stride), the virtual one moves every frame
+    t = np.array([f.t_s for f in fr])
+    bx = np.interp(t, w.foot.t_s, w.truth.body_pose[:, 0])
+    by = np.interp(t, w.foot.t_s, w.truth.body_pose[:, 1])
+    true_v = np.r_[0.0, np.hypot(np.diff(bx), np.diff(by))] * 60.0
+    virt_v = np.array([math.hypot(*f.delta_world_xy_m) for f in fr]) * 60.0
+    walking = true_v > 0.5
+    start = int(np.argmax(walking)) + 120  # the first stride (2 s) starts from rest
+    still = (virt_v[start:] < 0.05) & walking[start:]
+    assert still.mean() < 0.05
+    if head:  # without a head the track turns with the foot's swinging yaw: faster wiggles
+        assert np.percentile(virt_v, 99) <= 1.5 * np.percentile(true_v, 99)
+    # it ends where the literal mechanism ends (stops within a stride)
+    end_gap = np.hypot(*np.subtract(fr[-1].position_xy_m, fr[-1].step_position_xy_m))
+    assert end_gap < 0.5
 
 
 def _step_directions(frames: list[LocomotionFrame]) -> list[str]:

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import pytest
 
 from freewalk.apps.live import DeviceSource
 from freewalk.errors import DeviceError
@@ -91,8 +95,8 @@ def test_device_source_drives_the_session_and_survives_an_unplug() -> None:
     assert t == sorted(t)
 
 
-def test_live_session_on_the_device_emulators(tmp_path: Path) -> None:
-    """`freewalk live` against the Hokuyo and MicroStrain emulators on ptys (3 s)."""
+def _live(tmp_path: Path, minutes: float, head_isense: bool = False) -> tuple[Path, Any]:
+    """`freewalk live` against the Hokuyo and MicroStrain emulators on ptys."""
     from typer.testing import CliRunner
 
     from freewalk.cli import app
@@ -106,27 +110,68 @@ def test_live_session_on_the_device_emulators(tmp_path: Path) -> None:
     write_map(tmp_path / "map.json", LineMap(segments=polygon_edges(hive.walls)))
     out = tmp_path / "run"
     with HokuyoEmulator() as hok, MicrostrainEmulator() as ms:
-        result = CliRunner().invoke(
-            app,
-            [
-                "live",
-                "--laser",
-                hok.path,
-                "--foot-imu",
-                ms.path,
-                "--map",
-                str(tmp_path / "map.json"),
-                "--start",
-                "10,7,0",
-                "--minutes",
-                "0.05",
-                "--out",
-                str(out),
-            ],
-        )
+        args = ["live", "--laser", hok.path, "--foot-imu", ms.path]
+        if head_isense:
+            args += ["--head-imu", "isense"]
+        args += ["--map", str(tmp_path / "map.json"), "--room", "hive", "--start", "10,7,0"]
+        args += ["--minutes", str(minutes), "--out", str(out)]
+        result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["frames"] >= 100
-    assert (out / "trajectory_virtual.tum").is_file()
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_live_session_on_the_device_emulators_replays(tmp_path: Path) -> None:
+    """A short live run on the emulators is a first-class run: its own clock, the room and
+    the wall distances in its summary, and a replay that reproduces it; the virtual walk
+    follows the emulated walk (a forward walk on a 10 m circle, 1.27 m/s)."""
+    from freewalk.apps.replay import replay
+
+    out, summary = _live(tmp_path, 0.12)
+    assert summary["frames"] >= 300
+    assert summary["room"] == "hive" and summary["min_wall_distance_m"] is not None
+    assert summary["limit_violations"] == 0
     topics = {t for t, _, _ in iter_bag(out / "session")}
     assert {"/scan", "/imu/foot", "/freewalk/session"} <= topics
+    # time from the run's own start, not the host clock
+    virtual = np.loadtxt(out / "trajectory_virtual.tum")
+    assert 0.0 <= virtual[0, 0] < 0.1 and virtual[-1, 0] < 60.0
+    # the virtual walk goes the way the emulated person walks: forward (+x at the start)
+    d = virtual[-1, 1:3] - virtual[0, 1:3]
+    walked_s = virtual[-1, 0] - 1.5  # the first strides start from rest
+    assert np.hypot(*d) == pytest.approx(1.27 * walked_s, rel=0.35)
+    assert d[0] > 0.8 * np.hypot(*d)
+    # and it replays over the same run time (not to the host clock's 1.8e9 s), walking
+    # the same walk (live, late events reach later frames: not bit-identical)
+    rs = replay(out)
+    assert rs["duration_s"] == pytest.approx(summary["duration_s"], abs=0.1)
+    again = np.loadtxt(out / "replay" / "trajectory_virtual.tum")
+    d2 = again[-1, 1:3] - again[0, 1:3]
+    assert np.hypot(*(d2 - d)) < 0.25 * np.hypot(*d)
+
+
+@pytest.fixture(scope="module")
+def isense_stub(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """The stand-in libisense.so of tests/sensors (InterSense's layout; a head turning)."""
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    assert gcc is not None, "a C compiler is needed to build the isense stand-in"
+    src = Path(__file__).parents[1] / "sensors" / "isense_stub.c"
+    lib = tmp_path_factory.mktemp("isense") / "libisense.so"
+    subprocess.run([gcc, "-shared", "-fPIC", "-O1", "-o", str(lib), str(src), "-lm"], check=True)
+    return str(lib)
+
+
+def test_live_with_an_orientation_only_head_loses_no_sample(
+    tmp_path: Path, isense_stub: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The InterSense binding's samples (orientation only: NaN rate and acceleration) all
+    reach the head; its yaw rate is derived from the orientation."""
+    monkeypatch.setenv("FREEWALK_ISENSE_LIB", isense_stub)
+    _, summary = _live(tmp_path, 0.06, head_isense=True)
+    samples, faults = summary["samples"], summary["faults"]
+    assert samples["head"] > 100
+    assert samples["head_dropped_by_locomotion"] == 0
+    assert "head_corrupt" not in faults and "head_out_of_order" not in faults, faults
+    # (the stand-in's clock advances 10 ms per read, slower than the frames poll it, so
+    # the health check may call the head late -- an outage of the stand-in, not a loss)
+    # the stand-in's head turns steadily: the controller saw a yaw rate from it
+    assert summary["controller_yaw_rate_deg_s_p99"] > 5.0

@@ -43,7 +43,7 @@ def test_replay_reproduces_the_trajectories_bit_for_bit(run_dir: Path) -> None:
 
 def test_the_bag_holds_the_inputs_and_the_settings(run_dir: Path) -> None:
     meta, events, (truth_t, truth) = read_session_bag(run_dir / "session")
-    assert meta["controller"] == "potential-field" and meta["room"] == "square-10"
+    assert meta.controller == "potential-field" and meta.room == "square-10"
     streams = {s for s, _ in events}
     assert streams == {"foot", "head", "laser"}
     assert len(truth_t) > 10 and truth.shape == (len(truth_t), 3)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,7 +11,9 @@ import pytest
 from freewalk.core.pose import VirtualPose
 from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import Steering, rotate_world_about_user
+from freewalk.redirect.limits import get_limits
 from freewalk.redirect.registry import make_controller
+from freewalk.redirect.resets import Resetter
 from freewalk.runtime.session import (
     Session,
     SessionConfig,
@@ -77,16 +80,18 @@ def test_the_person_walks_and_the_virtual_path_follows(run_a: tuple) -> None:
 def test_world_transform_matches_the_injected_rotation(run_a: tuple) -> None:
     _, poses, _ = run_a
     for p in poses[::37]:
-        # No localiser: map = odom, so T_virtual_world_map turns by exactly the injection.
+        # No localiser: map = odom, so T_virtual_world_map turns by the injection (up to
+        # the virtual head's lag behind the real head within a sample, < 0.5 deg).
         theta = p.T_virtual_world_map[2]
         assert math.remainder(theta + p.injected_yaw_total_rad, 2 * math.pi) == pytest.approx(
-            0.0, abs=1e-9
+            0.0, abs=math.radians(0.5)
         )
-        # And the virtual pose is that transform applied to the real pose.
+        # And it carries the real user onto the virtual one (position, head heading).
         assert p.T_map_base is not None
         T = compose(tuple(p.T_virtual_world_map), tuple(p.T_map_base))
         assert np.allclose(T[:2], p.T_virtual_world_base[:2], atol=1e-9)
-        assert math.remainder(T[2] - p.yaw_rad, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+        head_yaw = p.yaw_rad + p.extras["head_yaw_rel_rad"]
+        assert math.remainder(T[2] - head_yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_float_helpers_match_the_numpy_geometry() -> None:
@@ -96,7 +101,7 @@ def test_float_helpers_match_the_numpy_geometry() -> None:
         d = float(rng.uniform(-1, 1))
         ref = rotate_world_about_user(a, b, d)
         got = rotate_world(tuple(a), tuple(b), d)
-        assert np.allclose(ref[:2], got[:2], atol=1e-12)
+        assert np.allclose(ref[:2], got[:2], atol=1e-12)  # the same function now, via floats
         assert math.remainder(ref[2] - got[2], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
         ident = compose(tuple(a), inverse(tuple(a)))
         assert np.allclose(ident, 0.0, atol=1e-12)
@@ -112,6 +117,8 @@ class _Scripted:
     def __init__(self, rate: float) -> None:
         self.rate = rate
         self.calls = 0
+        self.limits = get_limits("dissertation")
+        self.resetter = Resetter()
 
     def reset_state(self) -> None:
         self.calls = 0
@@ -129,7 +136,16 @@ def test_injected_total_integrates_the_rate() -> None:
     # Scans arrive from frame 0, so the controller steers from the first frame on.
     steered = [p for p in poses if p.steering_ok]
     assert len(steered) > 200
-    assert poses[-1].injected_yaw_total_rad == pytest.approx(rate * len(steered) / 60.0, rel=1e-6)
+    # ... but never beyond what the limits allow for each frame's motion: standing, the
+    # dissertation's limits allow the 1 deg/s baseline only, so the loop clamps.
+    tr = session.trace
+    allowed = np.array(tr.allowed_rad)
+    want = np.minimum(rate / 60.0, allowed)
+    assert np.array(tr.world_rad) == pytest.approx(want, rel=1e-6)  # dt: ns frame stamps
+    assert poses[-1].injected_yaw_total_rad == pytest.approx(want.sum(), rel=1e-9)
+    assert session.counts["frames_clamped"] == int(np.sum(rate / 60.0 > allowed))
+    assert session.counts["frames_clamped"] > 10
+    assert session.counts["limit_violations"] == 0
 
 
 def test_canonical_scan_is_float32_exact() -> None:
@@ -142,3 +158,30 @@ def test_canonical_scan_is_float32_exact() -> None:
         c.ranges_m, c.ranges_m.astype(np.float32).astype(np.float64), equal_nan=True
     )
     assert canonical_scan(c) == c
+
+
+def test_no_return_beams_are_far_for_every_consumer() -> None:
+    """A real UTM-30LX reports no return as an error code, decoded NaN: the session hands
+    every consumer +inf ("far"), so the potential field steers as with the simulator's."""
+    from freewalk.sensors.emulators.hokuyo_emulator import NO_ECHO_CODE
+    from freewalk.sensors.scip import ScanGeometry
+
+    scan = canonical_scan(
+        ClosedLoopSource(PLAN, START, 1.0, seed=3).laser.scan(0.0, np.array(START))
+    )
+    r = scan.ranges_m.copy()
+    r[:300] = np.inf  # open to the right
+    geo = ScanGeometry()
+    codes = np.where(np.isposinf(r), NO_ECHO_CODE, geo.codes(r))  # what the emulator sends
+    decoded = geo.ranges_m(codes)
+    assert np.isnan(decoded[:300]).all()
+    results = []
+    as_inf = np.where(np.isnan(decoded), np.inf, decoded)  # the same mm, no return as +inf
+    for ranges in (as_inf, decoded):
+        ctrl = make_controller("potential-field")
+        session = Session(ctrl, config=SessionConfig(start_pose=START))
+        s = dataclasses.replace(scan, ranges_m=ranges)
+        pose = session.step(0.0, [("laser", s)])
+        assert session._scan is not None and not np.isnan(session._scan.ranges_m).any()
+        results.append(pose.injected_yaw_rate_rad_s)
+    assert results[0] == results[1] != 0.0

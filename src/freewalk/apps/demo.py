@@ -22,7 +22,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from freewalk import __version__
 from freewalk.apps.interrupt import (
     Interrupted,
     holding_interrupts,
@@ -34,22 +33,20 @@ from freewalk.errors import ConfigError
 from freewalk.logs.atomic import claim_output_folder, write_text_atomic
 from freewalk.logs.mapfile import read_map, write_map
 from freewalk.logs.rooms import load_room, room_to_json
+from freewalk.logs.runfolder import RunFolder
 from freewalk.mapping.linemap import LineMap
-from freewalk.mapping.localize import Localizer
 from freewalk.mapping.mapbuild import build_map_separated
-from freewalk.redirect.base import RoomBoundary
 from freewalk.redirect.registry import make_controller
 from freewalk.runtime.faults import Fault, FaultInjectingSource
-from freewalk.runtime.localization import AmortisedLocalizer, LocalizationSchedule
 from freewalk.runtime.outputs import SessionRun, write_outputs
 from freewalk.runtime.recorder import BagRecorderProcess
-from freewalk.runtime.session import Session, SessionConfig, SessionSink
+from freewalk.runtime.session import SessionSink
 from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
+from freewalk.runtime.spec import SessionSpec, build_session
 from freewalk.sim.carrier import simulate_walk
 from freewalk.world.floorplan import FloorPlan
 
 ProgressFn = Callable[[int, int], None]
-SESSION_SCHEMA = "freewalk.session/1"
 
 
 @dataclass(frozen=True)
@@ -72,8 +69,10 @@ class DemoConfig:
     mapping_length_m: float = 60.0
     mapping_every: int = 4
     display_rate_hz: float = 60.0
-    localize_every_n_scans: int | None = None  # None: 8 (absolute controllers), 20 (relative)
-    latency_frames: int = 12
+    localize_every_n_scans: int = 1  # every scan: 40 Hz
+    latency_frames: int = 4
+    localizer: str = "process"  # "process" | "thread" | "inline"
+    walking: str = "stride"  # "stride" (continuous body) | "chv" (the literal Ch. V mapping)
     tf_every: int = 3
     walker: str = "human"
     faults: tuple[Fault, ...] = ()
@@ -85,6 +84,8 @@ class DemoConfig:
             raise ConfigError(f"--minutes must be > 0, got {self.minutes}")
         if self.mapping_every < 1 or self.mapping_length_m <= 0:
             raise ConfigError("the mapping walk needs a positive length and mapping_every >= 1")
+        if self.localize_every_n_scans < 1:
+            raise ConfigError("localize_every_n_scans must be >= 1")
 
 
 def build_room_map(
@@ -111,64 +112,35 @@ def build_room_map(
     )
 
 
-def session_meta(
+def session_spec(
     cfg: DemoConfig, plan: FloorPlan, start: tuple[float, float, float]
-) -> dict[str, Any]:
+) -> SessionSpec:
     """What a replay needs to rebuild the same session (stored in the bag and the folder).
 
-    Localisation: absolute controllers steer on the pose, so they get a fix every 8th
-    scan (5 Hz), from the localiser's own prediction while the user turns; relative
-    ones (potential-field) do not need it during operation (Ch. VI-C) -- it only makes
-    the real path of the report -- so every 20th scan (2 Hz), skipped while turning.
+    Localisation runs at the laser's rate (every scan, 40 Hz) in its own process,
+    whatever the controller: absolute controllers steer on the pose, and the relative
+    potential field's resets and the report's real path want it as much.
     """
-    needs_pose = bool(make_controller(cfg.controller, cfg.limits, room=plan).needs_pose)
-    every = cfg.localize_every_n_scans or (8 if needs_pose else 20)
-    return {
-        "schema": SESSION_SCHEMA,
-        "freewalk_version": __version__,
-        "room": plan.name,
-        "room_plan": json.loads(room_to_json(plan)),
-        "controller": cfg.controller,
-        "limits": cfg.limits,
-        "reset": cfg.reset,
-        "reset_buffer_m": cfg.reset_buffer_m,
-        "seed": cfg.seed,
-        "minutes": cfg.minutes,
-        "display_rate_hz": cfg.display_rate_hz,
-        "start_pose": list(start),
-        "localize_every_n_scans": every,
-        "localize_while_turning": "predict" if needs_pose else "skip",
-        "latency_frames": cfg.latency_frames,
-        "walker": cfg.walker,
-        "tf_every": cfg.tf_every,
-        "faults": [f.to_text() for f in cfg.faults],
-        "map": "map.json",
-    }
-
-
-def build_session(
-    meta: dict[str, Any], plan: FloorPlan | None, line_map: LineMap, sinks: list[SessionSink]
-) -> Session:
-    """The session a meta record describes (the demo and the replay build it alike)."""
-    room = None if plan is None else RoomBoundary.from_plan(plan)
-    controller = make_controller(
-        str(meta["controller"]),
-        str(meta["limits"]),
-        room=plan,
-        reset=str(meta["reset"]),
-        reset_buffer_m=float(meta["reset_buffer_m"]),
+    return SessionSpec(
+        room=plan.name,
+        room_plan=json.loads(room_to_json(plan)),
+        controller=cfg.controller,
+        limits=cfg.limits,
+        reset=cfg.reset,
+        reset_buffer_m=cfg.reset_buffer_m,
+        seed=cfg.seed,
+        minutes=cfg.minutes,
+        display_rate_hz=cfg.display_rate_hz,
+        start_pose=start,
+        localize_every_n_scans=cfg.localize_every_n_scans,
+        latency_frames=cfg.latency_frames,
+        localizer=cfg.localizer,
+        walking=cfg.walking,
+        walker=cfg.walker,
+        tf_every=cfg.tf_every,
+        faults=tuple(f.to_text() for f in cfg.faults),
+        map=RunFolder.MAP,
     )
-    schedule = LocalizationSchedule(
-        every_n_scans=int(meta["localize_every_n_scans"]),
-        latency_frames=int(meta["latency_frames"]),
-        while_turning=str(meta.get("localize_while_turning", "predict")),
-    )
-    start = tuple(float(v) for v in meta["start_pose"])
-    localizer = AmortisedLocalizer(Localizer(line_map, T_init=start), schedule)
-    config = SessionConfig(
-        display_rate_hz=float(meta["display_rate_hz"]), start_pose=(start[0], start[1], start[2])
-    )
-    return Session(controller, config=config, localizer=localizer, room=room, sinks=sinks)
 
 
 def run_demo(
@@ -182,7 +154,7 @@ def run_demo(
 
     ``out_dir`` must be new or empty unless ``force`` (then its recording is replaced).
     """
-    out = claim_output_folder(out_dir, force)
+    run_folder = RunFolder.at(claim_output_folder(out_dir, force))
     plan = load_room(cfg.room)
     start = cfg.start_pose or (float(plan.center[0]), float(plan.center[1]), 0.0)
     if not plan.contains(start[:2])[0]:
@@ -200,14 +172,14 @@ def run_demo(
             on_progress(done, total)
 
     line_map = build_room_map(plan, cfg.mapping_length_m, cfg.mapping_every, cfg.seed, map_progress)
-    out.mkdir(parents=True, exist_ok=True)
-    if force and (out / "session").is_dir():
-        shutil.rmtree(out / "session")  # asked for: the old recording goes
-    write_map(out / "map.json", line_map)
-    line_map = read_map(out / "map.json")  # what a replay will read, to the last bit
-    write_text_atomic(out / "room.json", room_to_json(plan) + "\n")
-    meta = session_meta(cfg, plan, start)
-    write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
+    run_folder.root.mkdir(parents=True, exist_ok=True)
+    if force and run_folder.bag.is_dir():
+        shutil.rmtree(run_folder.bag)  # asked for: the old recording goes
+    write_map(run_folder.map, line_map)
+    line_map = read_map(run_folder.map)  # what a replay will read, to the last bit
+    write_text_atomic(run_folder.room, room_to_json(plan) + "\n")
+    spec = session_spec(cfg, plan, start)
+    write_text_atomic(run_folder.spec, spec.to_json())
     duration_s = cfg.minutes * 60.0
     source = ClosedLoopSource(
         plan, start, duration_s, seed=cfg.seed, config=ClosedLoopConfig(walker=cfg.walker)
@@ -218,10 +190,13 @@ def run_demo(
         sinks.insert(
             0,
             BagRecorderProcess(
-                out / "session", meta, cfg.tf_every, truth=lambda: source.person.T_map_base
+                run_folder.bag,
+                spec.to_dict(),
+                cfg.tf_every,
+                truth=lambda: source.person.T_map_base,
             ),
         )
-    session = build_session(meta, plan, line_map, sinks)
+    session = build_session(spec, plan, line_map, sinks)
 
     def on_frame(pose: VirtualPose) -> None:
         if on_progress is not None and pose.frame % 60 == 0:
@@ -242,7 +217,7 @@ def run_demo(
     }
     run = SessionRun(poses, session, elapsed, truth_t, truth_poses, extra)
     with holding_interrupts():
-        summary = write_outputs(out, run, plan, line_map, meta)
+        summary = write_outputs(run_folder, run, plan, line_map, spec)
     if interrupted:
-        raise Interrupted(f"interrupted; wrote the run so far to {out}", last_signal())
+        raise Interrupted(f"interrupted; wrote the run so far to {run_folder.root}", last_signal())
     return summary

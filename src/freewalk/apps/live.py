@@ -7,19 +7,30 @@ or ``driver.read()`` (the InterSense library, polled), every message stamped up 
 the frame time goes to the loop and later ones wait for the next frame.  A device
 that fails (``DeviceError``: unplugged, stopped answering) is closed and dropped;
 the session notices the silent stream (health.py) and falls back -- no laser:
-baseline rotation; no foot IMU: the virtual body stops.  Run it with the session's
-frame clock on the host clock (``t0_s = time.time()``) and a ``RealtimePacer`` sink.
+baseline rotation; no foot IMU: the virtual body stops.
+
+Time: a live run's clock counts from its own start, like a demo's.  The source takes
+the host clock at the start (``t0_unix_s``, kept in the run's SessionSpec) and hands
+every message to the loop stamped ``t - t0``, so the bag, the trajectories, replay and
+stream all see a run that starts at 0 s.  A replay delivers each event at the first
+frame at or after its stamp; live, an event that arrives late (a loaded machine, a
+slow device) reaches a later frame, so a live run's replay follows the same walk but
+is not bit-identical to it (a simulated run's is).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import Any
 
+from freewalk.core.messages import LaserScan
 from freewalk.core.pose import VirtualPose
 from freewalk.errors import DeviceError
 from freewalk.logsetup import get_logger
 from freewalk.runtime.session import SensorEvent
+from freewalk.runtime.simsource import canonical_imu, canonical_scan
 
 log = get_logger(__name__)
 
@@ -27,8 +38,9 @@ log = get_logger(__name__)
 class DeviceSource:
     """Non-blocking polls of live drivers, by stream ("foot", "head", "laser")."""
 
-    def __init__(self, devices: Mapping[str, Any]) -> None:
+    def __init__(self, devices: Mapping[str, Any], t0_s: float = 0.0) -> None:
         self.devices = dict(devices)
+        self.t0_s = t0_s  # the host clock at the run's start; messages are stamped t - t0
         self._held: list[SensorEvent] = []
         self.lost: dict[str, str] = {}
 
@@ -45,10 +57,19 @@ class DeviceSource:
         sample = driver.read()
         return [] if sample is None else [sample]
 
+    def _rebased(self, msg: Any) -> Any:
+        """On the run's clock, and bag-canonical (ns stamps, float32 laser fields), so the
+        loop sees exactly what the bag will hold."""
+        if self.t0_s != 0.0:
+            msg = replace(msg, t_s=msg.t_s - self.t0_s)
+        return canonical_scan(msg) if isinstance(msg, LaserScan) else canonical_imu(msg)
+
     def poll(self, t_s: float) -> Sequence[SensorEvent]:
         for stream, driver in list(self.devices.items()):
             try:
-                self._held.extend((stream, msg) for msg in self._read(stream, driver))
+                self._held.extend(
+                    (stream, self._rebased(msg)) for msg in self._read(stream, driver)
+                )
             except DeviceError as exc:
                 log.warning("%s device lost: %s", stream, exc)
                 self.lost[stream] = str(exc)
@@ -84,13 +105,11 @@ def run_live(
 ) -> dict[str, Any]:
     """A session on live devices (the ports of ``freewalk record``), written like a demo run.
 
-    The run folder holds the same files as the demo's (no truth), so ``freewalk replay``
-    and ``freewalk view`` work on it.  Ends after ``minutes`` or when every device is lost.
+    The run folder holds the same files as the demo's (no truth), so ``freewalk replay``,
+    ``stream`` and ``view`` work on it.  Ends after ``minutes`` or when every device is lost.
     """
     import json
-    import time
 
-    from freewalk.apps.demo import SESSION_SCHEMA, build_session
     from freewalk.apps.interrupt import (
         Interrupted,
         holding_interrupts,
@@ -102,57 +121,52 @@ def run_live(
     from freewalk.logs.atomic import claim_output_folder, write_text_atomic
     from freewalk.logs.mapfile import read_map, write_map
     from freewalk.logs.rooms import load_room, room_to_json
+    from freewalk.logs.runfolder import RunFolder
     from freewalk.runtime.outputs import SessionRun, write_outputs
     from freewalk.runtime.recorder import BagRecorderProcess
+    from freewalk.runtime.spec import SessionSpec, build_session
     from freewalk.runtime.stream import RealtimePacer
 
-    out = claim_output_folder(out_dir, force)
+    folder = RunFolder.at(claim_output_folder(out_dir, force))
     if not (laser or foot_imu):
         raise ConfigError("a live session needs at least --foot-imu (and --laser to steer)")
     line_map = read_map(map_path)
     plan = load_room(room) if room else None
-    meta: dict[str, Any] = {
-        "schema": SESSION_SCHEMA,
-        "room": plan.name if plan else None,
-        "room_plan": json.loads(room_to_json(plan)) if plan else None,
-        "controller": controller,
-        "limits": limits,
-        "reset": "2:1",
-        "reset_buffer_m": 1.0,
-        "minutes": minutes,
-        "display_rate_hz": 60.0,
-        "start_pose": list(start_pose),
-        "localize_every_n_scans": 8,
-        "localize_while_turning": "predict",
-        "latency_frames": 12,
-        "tf_every": 3,
-        "faults": [],
-        "map": "map.json",
-        "devices": {"laser": laser, "foot_imu": foot_imu, "head_imu": head_imu},
-    }
     sources = _open_sources(
-        RecordConfig(out=out / "session", laser=laser, foot_imu=foot_imu, head_imu=head_imu)
+        RecordConfig(out=folder.bag, laser=laser, foot_imu=foot_imu, head_imu=head_imu)
+    )
+    t0_unix_s = time.time()
+    spec = SessionSpec(
+        room=plan.name if plan else None,
+        room_plan=json.loads(room_to_json(plan)) if plan else None,
+        controller=controller,
+        limits=limits,
+        minutes=minutes,
+        start_pose=start_pose,
+        map=RunFolder.MAP,
+        devices={"laser": laser, "foot_imu": foot_imu, "head_imu": head_imu},
+        t0_unix_s=t0_unix_s,
     )
     stream_of = {"laser": "laser", "foot_imu": "foot", "head_imu": "head"}
-    source = DeviceSource({stream_of[s.name]: s.driver for s in sources})
-    out.mkdir(parents=True, exist_ok=True)
-    if force and (out / "session").is_dir():
+    source = DeviceSource({stream_of[s.name]: s.driver for s in sources}, t0_s=t0_unix_s)
+    folder.root.mkdir(parents=True, exist_ok=True)
+    if force and folder.bag.is_dir():
         import shutil
 
-        shutil.rmtree(out / "session")  # asked for: the old recording goes
-    write_map(out / "map.json", line_map)
-    write_text_atomic(out / "session.json", json.dumps(meta, indent=1) + "\n")
+        shutil.rmtree(folder.bag)  # asked for: the old recording goes
+    write_map(folder.map, line_map)
+    if plan is not None:
+        write_text_atomic(folder.room, room_to_json(plan) + "\n")
+    write_text_atomic(folder.spec, spec.to_json())
     sinks: list[Any] = [
-        BagRecorderProcess(out / "session", meta),
+        BagRecorderProcess(folder.bag, spec.to_dict(), spec.tf_every),
         *(extra_sinks or []),
         RealtimePacer(),
     ]
-    session = build_session(meta, plan, read_map(out / "map.json"), sinks)
+    session = build_session(spec, plan, read_map(folder.map), sinks)
     t0 = time.perf_counter()
     try:
-        poses, interrupted = run_until_interrupted(
-            session, source, minutes * 60.0, t0_s=time.time()
-        )
+        poses, interrupted = run_until_interrupted(session, source, minutes * 60.0)
     finally:
         with holding_interrupts():
             session.close()
@@ -164,7 +178,7 @@ def run_live(
         extra={"devices_lost": source.lost, "interrupted": interrupted},
     )
     with holding_interrupts():
-        summary = write_outputs(out, run, plan, line_map, meta)
+        summary = write_outputs(folder, run, plan, read_map(folder.map), spec)
     if interrupted:
-        raise Interrupted(f"interrupted; wrote the run so far to {out}", last_signal())
+        raise Interrupted(f"interrupted; wrote the run so far to {folder.root}", last_signal())
     return summary

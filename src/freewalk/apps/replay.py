@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from freewalk.apps.demo import build_session
 from freewalk.apps.interrupt import (
     Interrupted,
     holding_interrupts,
@@ -28,18 +27,20 @@ from freewalk.apps.interrupt import (
 from freewalk.core.messages import ImuSample, LaserScan
 from freewalk.core.pose import VirtualPose
 from freewalk.errors import FormatError, InputError
-from freewalk.logs.atomic import claim_output_folder, write_text_atomic
+from freewalk.logs.atomic import claim_output_folder
 from freewalk.logs.mapfile import read_map
 from freewalk.logs.rooms import room_from_json
 from freewalk.logs.rosbag import iter_bag
 from freewalk.logs.rosbag_codec import TfSample
-from freewalk.runtime.outputs import SessionRun, write_outputs
+from freewalk.logs.runfolder import RunFolder
+from freewalk.runtime.outputs import SessionRun, write_outputs, write_summary
 from freewalk.runtime.recorder import SESSION_TOPIC, STREAM_OF_TOPIC
 from freewalk.runtime.session import SensorEvent, SessionSink
+from freewalk.runtime.spec import SessionSpec, build_session
 from freewalk.world.floorplan import FloorPlan
 
 ProgressFn = Callable[[int, int], None]
-COMPARED = ("trajectory_virtual.tum", "trajectory_real.tum")
+HOST_CLOCK_S = 1e6  # stamps beyond this are a host clock (a live run recorded before t0)
 
 
 class RecordingSource:
@@ -67,8 +68,8 @@ class RecordingSource:
 
 def read_session_bag(
     bag: Path,
-) -> tuple[dict[str, Any], list[SensorEvent], tuple[np.ndarray, np.ndarray]]:
-    """(session meta, sensor events, (truth t_s, truth poses)) of a session bag."""
+) -> tuple[SessionSpec, list[SensorEvent], tuple[np.ndarray, np.ndarray]]:
+    """(session spec, sensor events, (truth t_s, truth poses)) of a session bag."""
     if not bag.exists():
         raise InputError("no session bag here (expected the folder RUN/session)", path=bag)
     meta: dict[str, Any] | None = None
@@ -93,13 +94,14 @@ def read_session_bag(
             )
     if meta is None:
         raise FormatError(f"no {SESSION_TOPIC} record: not a freewalk session bag", path=bag)
-    return meta, events, (np.array(truth_t), np.array(truth).reshape(-1, 3))
+    spec = SessionSpec.from_dict(meta, source=f"{bag}: {SESSION_TOPIC}")
+    return spec, events, (np.array(truth_t), np.array(truth).reshape(-1, 3))
 
 
-def _interrupted_at(run: Path, rate_hz: float) -> float | None:
+def _interrupted_at(run: RunFolder, rate_hz: float) -> float | None:
     """The session time of the last frame of an interrupted run (None: it ran to its end)."""
     try:
-        summary = json.loads((run / "summary.json").read_text(encoding="utf-8"))
+        summary = json.loads(run.summary.read_text(encoding="utf-8"))
         if summary.get("interrupted") is True and int(summary["frames"]) > 0:
             return (int(summary["frames"]) - 1) / rate_hz
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
@@ -119,29 +121,37 @@ def replay(
     Returns the replay's summary with ``identical``: for each compared trajectory
     file, whether it equals the original byte for byte.
     """
-    run = Path(run_dir)
-    out = claim_output_folder(out_dir if out_dir is not None else run / "replay", force)
-    meta, events, (truth_t, truth_poses) = read_session_bag(run / "session")
-    line_map = read_map(run / str(meta.get("map", "map.json")))
+    run = RunFolder.at(run_dir)
+    out = RunFolder.at(
+        claim_output_folder(out_dir if out_dir is not None else run.replay.root, force)
+    )
+    spec, events, (truth_t, truth_poses) = read_session_bag(run.bag)
+    line_map = read_map(run.file(spec.map))
     plan: FloorPlan | None = None
-    if meta.get("room_plan") is not None:
-        plan = room_from_json(json.dumps(meta["room_plan"]), source=f"{run}/session")
+    if spec.room_plan is not None:
+        plan = room_from_json(json.dumps(spec.room_plan), source=f"{run.bag}")
     try:
-        session = build_session(meta, plan, line_map, list(sinks or []))
-        duration_s = float(meta.get("minutes", 0.0)) * 60.0
-        total = int(duration_s * float(meta["display_rate_hz"])) + 1
+        session = build_session(spec, plan, line_map, list(sinks or []))
     except (KeyError, TypeError, ValueError, OverflowError) as exc:  # edited or corrupt
         raise FormatError(
             f"the {SESSION_TOPIC} record lacks or garbles a setting ({type(exc).__name__}: {exc})",
-            path=run / "session",
+            path=run.bag,
         ) from None
     source = RecordingSource(events)
+    # A run's time counts from its start (live runs too, since t0_unix_s); a live run
+    # recorded on the host clock replays from its first event.
+    t0_s = 0.0
+    if events and events[0][1].t_s > HOST_CLOCK_S:
+        t0_s = events[0][1].t_s
+    duration_s = spec.minutes * 60.0
     if events:
-        duration_s = max(duration_s, events[-1][1].t_s)
-    stopped_s = _interrupted_at(run, float(meta["display_rate_hz"]))
+        duration_s = (
+            max(duration_s, events[-1][1].t_s - t0_s) if t0_s == 0.0 else (events[-1][1].t_s - t0_s)
+        )
+    stopped_s = _interrupted_at(run, spec.display_rate_hz)
     if stopped_s is not None:  # the original was interrupted: replay as far as it went
         duration_s = stopped_s
-    total = int(duration_s * float(meta["display_rate_hz"])) + 1
+    total = int(duration_s * spec.display_rate_hz) + 1
 
     def on_frame(pose: VirtualPose) -> None:
         if on_progress is not None and pose.frame % 60 == 0:
@@ -149,7 +159,9 @@ def replay(
 
     t0 = time.perf_counter()
     try:
-        poses, interrupted = run_until_interrupted(session, source, duration_s, on_frame=on_frame)
+        poses, interrupted = run_until_interrupted(
+            session, source, duration_s, t0_s=t0_s, on_frame=on_frame
+        )
     finally:
         with holding_interrupts():
             session.close()
@@ -160,7 +172,7 @@ def replay(
         elapsed,
         truth_t if len(truth_t) else None,
         truth_poses if len(truth_t) else None,
-        {"replay_of": str(run), "events": len(events), "interrupted": interrupted},
+        {"replay_of": str(run.root), "events": len(events), "interrupted": interrupted},
     )
     with holding_interrupts():
         summary = write_outputs(
@@ -168,16 +180,16 @@ def replay(
             result,
             plan,
             line_map,
-            meta,
-            title=f"replay of {run.name}: real (blue) and virtual (red) paths",
+            spec,
+            title=f"replay of {run.root.name}: real (blue) and virtual (red) paths",
         )
     identical = {}
-    for name in COMPARED:
-        a, b = run / name, out / name
+    for name in RunFolder.COMPARED:
+        a, b = run.file(name), out.file(name)
         identical[name] = a.exists() and b.exists() and a.read_bytes() == b.read_bytes()
     summary["identical"] = identical
     with holding_interrupts():
-        write_text_atomic(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+        write_summary(out, summary)
     if interrupted:
-        raise Interrupted(f"interrupted; wrote the replay so far to {out}", last_signal())
+        raise Interrupted(f"interrupted; wrote the replay so far to {out.root}", last_signal())
     return summary

@@ -73,11 +73,9 @@ def _stream_sinks(
 
 def _free_folder(folder: Path) -> Path:
     """The default run folder, or the next free one (demo-0-2, ...) so make demo can rerun."""
-    candidate, n = folder, 1
-    while candidate.exists() and (not candidate.is_dir() or any(candidate.iterdir())):
-        n += 1
-        candidate = folder.with_name(f"{folder.name}-{n}")
-    return candidate
+    from freewalk.logs.runfolder import RunFolder
+
+    return RunFolder.at(folder).next_free().root
 
 
 FORCE_HELP = "Write into a non-empty --out folder, replacing what is there."

@@ -113,6 +113,8 @@ class FootState(NamedTuple):
     drift_x: float = 0.0  # learned swing drift (m/s^2, user frame), optional
     drift_y: float = 0.0
     t_swing_s: float = 0.0
+    xr_m: float = 0.0  # the real foot's dead reckoning in the foot IMU's level frame
+    yr_m: float = 0.0
 
 
 def quat_yaw(q: Quat) -> float:
@@ -179,6 +181,8 @@ def foot_step(
             bx,
             by,
             0.0,
+            s.xr_m,
+            s.yr_m,
         )
     if math.isnan(s.yaw_ref_rad):
         return s  # no stance seen yet: a walk starts standing
@@ -216,6 +220,8 @@ def foot_step(
             s.drift_x,
             s.drift_y,
             0.0,
+            s.xr_m,
+            s.yr_m,
         )
     if s.direction == 0 and math.hypot(gyro[0], gyro[1]) >= cfg.sign_min_rate_rad_s:
         # the first clearly rotating swing sample: signs from the gyro (Fig. 60)
@@ -233,7 +239,8 @@ def foot_step(
             dx = 0.0
         if s.sign_y * dy < 0.0:
             dy = 0.0
-    # into the virtual world by the virtual body's facing D
+    # into the virtual world by the virtual body's facing D (and into the real one by the
+    # foot's own yaw, the frame the increment was integrated in: the real dead reckoning)
     cd, sd = math.cos(s.body_yaw_rad), math.sin(s.body_yaw_rad)
     return FootState(
         s.body_yaw_rad,
@@ -253,4 +260,6 @@ def foot_step(
         s.drift_x,
         s.drift_y,
         s.t_swing_s + dt,
+        s.xr_m + ca * dx - sa * dy,
+        s.yr_m + sa * dx + ca * dy,
     )

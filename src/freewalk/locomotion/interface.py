@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.errors import InputError
+from freewalk.geometry.angles import wrap_angle
 from freewalk.inertial.complementary import (
     ComplementaryConfig,
     ComplementaryFilter,
@@ -32,7 +33,8 @@ from freewalk.inertial.complementary import (
 )
 from freewalk.inertial.gait import GaitConfig, GaitPhaseDetector, detect_stance
 from freewalk.locomotion.foot import DIRECTIONS, FootConfig, FootState, foot_step, quat_yaw
-from freewalk.locomotion.head import HeadConfig, HeadState, head_step
+from freewalk.locomotion.head import HeadConfig, HeadState, head_step, quat_euler
+from freewalk.locomotion.smooth import SmoothConfig, StrideSmoother
 
 Quat = tuple[float, float, float, float]
 
@@ -57,6 +59,7 @@ class LocomotionConfig:
         default_factory=lambda: ComplementaryConfig(gain_stance_per_s=0.5, gain_swing_per_s=0.5)
     )
     foot_mount_yaw_deg: float = 0.0
+    smooth: SmoothConfig = field(default_factory=SmoothConfig)
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,14 @@ class LocomotionFrame:
     body_yaw_delta_rad: its change since the previous frame;
     head_*: the virtual head relative to the body (pitch > 0 nose down, REP 103);
     step_direction: the current or last swing's direction (forward/backward/left/right,
-    "none" before the first step); n_steps: swings so far.
+    "none" before the first step); n_steps: swings so far;
+    position_xy_m: the virtual body (smoothed unless ``smooth.mode="chv"``);
+    step_position_xy_m: the literal Ch. V foot-driven position;
+    real_position_xy_m / real_heading_rad: the user's REAL dead reckoning in the same
+    frame (0 = the start facing): each swing's increment turned by the foot's own yaw
+    (not by D, which the head's discrepancy correction moves by design), smoothed the
+    same way, and the heading from the head's orientation (continuous; the foot's yaw
+    while no head sample has come) -- what redirection and localisation need.
     """
 
     t_s: float
@@ -84,6 +94,9 @@ class LocomotionFrame:
     step_direction: str
     n_steps: int
     position_xy_m: tuple[float, float]
+    step_position_xy_m: tuple[float, float] = (0.0, 0.0)
+    real_position_xy_m: tuple[float, float] = (0.0, 0.0)
+    real_heading_rad: float = 0.0
 
 
 class LocomotionInterface:
@@ -108,6 +121,12 @@ class LocomotionInterface:
         self._t_head = math.nan
         self._yaw_at_head = 0.0  # D when the head was last updated
         self._last = (0.0, 0.0, 0.0)  # x, y, D at the previous frame
+        self._smooth_virtual = StrideSmoother(self.config.smooth)
+        self._smooth_real = StrideSmoother(self.config.smooth)
+        self._yaw0: float | None = None  # the foot's yaw at the first stance (real frame)
+        self._head_yaw_prev = math.nan
+        self._head_heading = 0.0  # the real head's yaw, unwrapped, from 0 at its first sample
+        self._head_rate = 0.0  # its rate over the last head interval (rad/s)
         self.counts = {"foot": 0, "head": 0, "foot_dropped": 0, "head_dropped": 0, "frames": 0}
 
     # ---- samples -------------------------------------------------------------------------
@@ -149,9 +168,60 @@ class LocomotionInterface:
             self.counts["foot_dropped"] += 1
             return
         self._t_foot = t
+        was_stance = self._in_stance
         self._in_stance = in_stance
         self._foot_yaw = quat_yaw(q)
-        self.foot_state = foot_step(self.foot_state, q, gyro, accel, dt, in_stance, self._fcfg)
+        fs = self.foot_state = foot_step(self.foot_state, q, gyro, accel, dt, in_stance, self._fcfg)
+        if self._yaw0 is None and not math.isnan(fs.yaw_ref_rad):
+            self._yaw0 = fs.yaw_ref_rad
+        # gait events for the continuous body track
+        if in_stance and not was_stance:
+            self._smooth_virtual.heel_strike(t, (fs.x_m, fs.y_m), self._virtual_heading())
+            self._smooth_real.heel_strike(t, self._real_foot_xy(), self.real_heading())
+        elif was_stance and not in_stance:
+            self._smooth_virtual.toe_off(t, (fs.x_m, fs.y_m))
+            self._smooth_real.toe_off(t, self._real_foot_xy())
+
+    def _real_foot_xy(self) -> tuple[float, float]:
+        """The real foot's dead reckoning turned into the start facing's frame."""
+        fs, a0 = self.foot_state, self._yaw0 or 0.0
+        c, s = math.cos(a0), math.sin(a0)
+        return (c * fs.xr_m + s * fs.yr_m, -s * fs.xr_m + c * fs.yr_m)
+
+    def _virtual_heading(self) -> float:
+        """The virtual head's yaw D + Y: continuous (the discrepancy correction moves D and Y
+        by opposite amounts), so the virtual track turns smoothly with the user.  Without a
+        head: D plus the foot's turn not yet applied to it (its yaw minus the reference)."""
+        fs = self.foot_state
+        if not math.isnan(self._head_yaw_prev):
+            return fs.body_yaw_rad + self._head_yaw_rel()
+        if self._foot_yaw is None or math.isnan(fs.yaw_ref_rad):
+            return fs.body_yaw_rad
+        return fs.body_yaw_rad + wrap_angle(self._foot_yaw - fs.yaw_ref_rad)
+
+    def _head_yaw_rel(self) -> float:
+        """Y as of now: the head's yaw relative to the body, less the body's turn since the
+        last head sample (eq. 5.15 applies it at the next one), so D + Y does not move
+        with the foot's samples in between; 0 without a head."""
+        if math.isnan(self._head_yaw_prev):
+            return 0.0
+        return self.head_state.yaw_rel_rad - (self.foot_state.body_yaw_rad - self._yaw_at_head)
+
+    def real_heading(self, t_s: float | None = None) -> float:
+        """The user's real heading (rad, unwrapped, 0 = the start facing): the head's yaw
+        change since its first sample, or the foot's yaw while there is no head.  At a
+        frame time t_s it is carried on from the last head sample at the head's last rate
+        (for at most two head intervals): frames and head samples come at different rates,
+        and a per-frame difference of the samples alone would alias (54 / 108 deg/s for a
+        steady 90 deg/s at 60 Hz frames and 100 Hz samples)."""
+        if not math.isnan(self._head_yaw_prev):
+            if t_s is None or math.isnan(self._t_head):
+                return self._head_heading
+            ahead = min(max(t_s - self._t_head, 0.0), 0.05)
+            return self._head_heading + self._head_rate * ahead
+        if self._foot_yaw is None or self._yaw0 is None:
+            return 0.0
+        return wrap_angle(self._foot_yaw - self._yaw0)
 
     def feed_head(self, sample: ImuSample) -> None:
         """One head-IMU sample; uses ``sample.quaternion`` when the device provides one."""
@@ -173,6 +243,12 @@ class LocomotionInterface:
             self.counts["head_dropped"] += 1
             return
         self._t_head = t
+        yaw = quat_euler(q)[2]
+        if not math.isnan(self._head_yaw_prev):
+            d = wrap_angle(yaw - self._head_yaw_prev)
+            self._head_heading += d
+            self._head_rate = d / dt if dt > 0 else 0.0
+        self._head_yaw_prev = yaw
         fs = self.foot_state
         d_body = fs.body_yaw_rad - self._yaw_at_head
         self.head_state, corr = head_step(
@@ -188,10 +264,13 @@ class LocomotionInterface:
         """The state after every sample fed so far, stamped t_s; deltas since the last frame."""
         fs, hs = self.foot_state, self.head_state
         x0, y0, d0 = self._last
-        dx, dy = fs.x_m - x0, fs.y_m - y0
         d = fs.body_yaw_rad
+        heading = self.real_heading(t_s)
+        x, y = self._smooth_virtual.update(t_s, (fs.x_m, fs.y_m), self._virtual_heading())
+        real = self._smooth_real.update(t_s, self._real_foot_xy(), heading)
+        dx, dy = x - x0, y - y0
         c, s = math.cos(d), math.sin(d)
-        self._last = (fs.x_m, fs.y_m, d)
+        self._last = (x, y, d)
         self.counts["frames"] += 1
         return LocomotionFrame(
             t_s=float(t_s),
@@ -201,11 +280,14 @@ class LocomotionInterface:
             body_yaw_delta_rad=d - d0,
             head_roll_rad=hs.roll_rad,
             head_pitch_rad=hs.pitch_rad,
-            head_yaw_rel_body_rad=hs.yaw_rel_rad,
+            head_yaw_rel_body_rad=self._head_yaw_rel() + heading - self.real_heading(),
             in_stance=self._in_stance,
             step_direction=DIRECTIONS[fs.direction],
             n_steps=fs.n_steps,
-            position_xy_m=(fs.x_m, fs.y_m),
+            position_xy_m=(x, y),
+            step_position_xy_m=(fs.x_m, fs.y_m),
+            real_position_xy_m=real,
+            real_heading_rad=heading,
         )
 
 

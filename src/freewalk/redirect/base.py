@@ -30,6 +30,7 @@ import numpy as np
 from freewalk.core.messages import LaserScan
 from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_compose, se2_inverse
+from freewalk.redirect.limits import Limits
 from freewalk.world.floorplan import FloorPlan, polygon_edges
 
 
@@ -176,13 +177,46 @@ class Steering:
     translation_gain: float = 1.0  # virtual / real distance walked
 
 
+class ResetChecker(Protocol):
+    """The reset trigger a controller carries (``freewalk.redirect.resets.Resetter``)."""
+
+    def check_scan(self, scan: LaserScan) -> ResetRequest | None: ...
+
+    def check_pose(
+        self, xy: FloatArray, heading_rad: float, room: RoomBoundary
+    ) -> ResetRequest | None: ...
+
+
 @runtime_checkable
 class Controller(Protocol):
-    """A redirection controller: ``step`` once per frame, ``reset_state`` between runs."""
+    """What the session (``freewalk.runtime.session``) asks of a redirection controller.
+
+    - ``name``; ``needs_scan`` (a relative controller: reads ``Observation.scan``, the laser
+      frame being the body frame) or ``needs_pose`` (an absolute one: reads
+      ``Observation.T_map_base`` and its room); a controller that does not read the scan
+      still gets the session's scan safety reset from ``resetter``.
+    - ``limits``: the perceptual limits it draws its rates from.  The session clamps
+      every frame's world rotation to ``max(baseline, walking term, turning term)`` of
+      these limits for that frame's real motion (``runtime.session.allowed_rate_rad_s``),
+      whatever ``step`` returns, and counts the frames it had to clamp.
+    - ``resetter``: the reset trigger (walls ahead in the scan, or the pose in the room
+      while the laser is out).
+    - ``step(motion, obs)`` once per display frame, with ``UserMotion`` from the user's
+      real, continuous motion (the head's yaw rate, the real track's speed, the real
+      heading in the map) -- never the stepwise body yaw of Ch. V.  It returns a
+      ``Steering``: the injected rate (rad/s, + = the world turns CCW), or a reset request.
+    - ``reset_state()`` between runs.
+    """
 
     name: str
     needs_scan: bool
     needs_pose: bool
+
+    @property
+    def limits(self) -> Limits: ...
+
+    @property
+    def resetter(self) -> ResetChecker: ...
 
     def step(self, motion: UserMotion, obs: Observation) -> Steering: ...
 

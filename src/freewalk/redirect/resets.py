@@ -144,6 +144,11 @@ class ResetExecution:
         self._ratio = _TWO_PI / max(abs(request.turn_rad), 1e-6)  # virtual / real turn
 
     @property
+    def ratio(self) -> float:
+        """The virtual turn over the real turn (2 for the 2:1 reset)."""
+        return self._ratio
+
+    @property
     def done(self) -> bool:
         return self.remaining_rad <= 1e-9
 
@@ -153,7 +158,8 @@ class ResetExecution:
 
     def step(self, real_yaw_change_rad: float) -> float:
         """World rotation (rad, + = CCW) for this frame's real turn; advances the reset."""
-        self.remaining_rad = max(0.0, self.remaining_rad - abs(real_yaw_change_rad))
+        # progress is the turn made in the asked direction (a turn the other way undoes it)
+        self.remaining_rad = max(0.0, self.remaining_rad - self.direction * real_yaw_change_rad)
         return real_yaw_change_rad * (1.0 - self._ratio)
 
 

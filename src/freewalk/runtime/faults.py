@@ -93,7 +93,9 @@ def _corrupt(msg: LaserScan | ImuSample, nan: bool) -> LaserScan | ImuSample:
     bad = np.nan if nan else 1e6
     if isinstance(msg, LaserScan):
         return replace(msg, ranges_m=np.full_like(msg.ranges_m, bad))
-    return replace(msg, accel_m_s2=np.full(3, bad), gyro_rad_s=np.full(3, bad))
+    # (the orientation too: NaN rate and acceleration alone is an orientation-only tracker)
+    q = None if msg.quaternion is None else np.full(4, bad)
+    return replace(msg, accel_m_s2=np.full(3, bad), gyro_rad_s=np.full(3, bad), quaternion=q)
 
 
 class FaultInjectingSource:

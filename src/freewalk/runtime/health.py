@@ -8,6 +8,9 @@ and the stream goes on.  A stream whose last good sample is older than its
 timeout is *out*: the outage is counted once (``<stream>_outage``), logged once as a
 warning, and its duration summed (``<stream>_outage_s``) until samples come back.
 
+An orientation-only head tracker (the InterSense library gives no rate or acceleration:
+NaN there) is accepted when its quaternion is good.
+
 Ranges (a choice, parameters): 20 g and 50 rad/s cover the 3DM-GX3-25 (+-5 g,
 +-300 deg/s standard; +-18 g, +-1200 deg/s options) and the InertiaCube2+; a
 laser range below -0 or above 1000 m is corrupt (REP 117 keeps +-inf and nan).
@@ -52,6 +55,7 @@ class StreamHealth:
             "laser": c.laser_timeout_s,
         }
         self.last_t: dict[str, float] = {}
+        self.accepted: dict[str, int] = {}  # good samples per stream
         self.out = {s: False for s in STREAMS}
         self._out_since: dict[str, float] = {}
         self.faults: dict[str, float] = {}
@@ -78,6 +82,7 @@ class StreamHealth:
             self._count(f"{stream}_out_of_order")
             return False
         self.last_t[stream] = t
+        self.accepted[stream] = self.accepted.get(stream, 0) + 1
         return True
 
     def _imu_ok(self, s: ImuSample) -> bool:
@@ -87,10 +92,15 @@ class StreamHealth:
         if a.shape != (3,) or g.shape != (3,):
             return False
         a_lim, g_lim = c.accel_limit_m_s2, c.gyro_limit_rad_s
-        for v in a.tolist():
+        al, gl = a.tolist(), g.tolist()
+        if s.quaternion is not None and _all_nan(al) and _all_nan(gl):
+            # an orientation-only tracker (the InterSense library): rate and acceleration
+            # "not measured"; the quaternion below is what counts
+            al = gl = []
+        for v in al:
             if not -a_lim <= v <= a_lim:  # also False for nan
                 return False
-        for v in g.tolist():
+        for v in gl:
             if not -g_lim <= v <= g_lim:
                 return False
         if s.mag_t is not None:
@@ -145,6 +155,10 @@ class StreamHealth:
         for stream in STREAMS:
             if self.out[stream] and self.faults.get(f"{stream}_outage"):
                 self._count(f"{stream}_outage_s", t_s - self._out_since[stream])
+
+
+def _all_nan(values: list[float]) -> bool:
+    return all(v != v for v in values)
 
 
 _FALLBACK = {

@@ -1,18 +1,11 @@
 """A session's results and the run folder's files: trajectories, paths plot, summary.
 
-The run folder (``freewalk demo`` writes it, ``freewalk replay`` reads it)::
-
-    RUN/session/                 ROS 2 bag (MCAP), see recorder.py
-    RUN/map.json                 the line map the session localised in (logs/mapfile.py)
-    RUN/room.json                the floor plan (simulation only: the truth's walls)
-    RUN/trajectory_virtual.tum   base_link in virtual_world, every frame
-    RUN/trajectory_real.tum      base_link in map as the system estimates it, every frame
-    RUN/trajectory_truth.tum     base_link in map, the simulator's truth (simulation only)
-    RUN/virtual_poses.jsonl      VirtualPose JSON (pose.py schema) every tf_every frames
-    RUN/paths.png                real path blue, virtual path red, over the line map (Fig. 75)
-    RUN/summary.json             the figures below
-
-Every file is written atomically (``freewalk.logs.atomic``).
+The folder's layout is :class:`freewalk.logs.runfolder.RunFolder`'s; the session's
+settings :class:`freewalk.runtime.spec.SessionSpec`.  Every file is written atomically
+(``freewalk.logs.atomic``).  The summary holds the same figures for every run (demo,
+replay, live): distances, resets, wall distances (truth, or the estimate against the
+room or the map), the chain as the walker feels it (``motion_figures``), frame times and
+localisation.
 """
 
 from __future__ import annotations
@@ -20,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,9 +21,11 @@ from freewalk.core.pose import VirtualPose
 from freewalk.core.types import FloatArray
 from freewalk.geometry.trajectory import Trajectory2D
 from freewalk.logs.atomic import write_text_atomic
+from freewalk.logs.runfolder import RunFolder
 from freewalk.logs.tum import write_tum_2d
 from freewalk.mapping.linemap import LineMap
 from freewalk.runtime.session import Session
+from freewalk.runtime.spec import SessionSpec
 from freewalk.world.floorplan import FloorPlan
 from freewalk.world.raycast import point_segment_distances
 
@@ -88,17 +82,99 @@ def _percentile_ms(values_s: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values_s) * 1e3, q)) if values_s else float("nan")
 
 
-def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> dict[str, Any]:
+def _pct(values: FloatArray, q: float) -> float:
+    return float(np.percentile(values, q)) if len(values) else float("nan")
+
+
+def motion_figures(run: SessionRun) -> dict[str, Any]:
+    """The chain as the walker feels it, from the session's per-frame trace (and the truth
+    when there is one): the world rotation per frame against the limit, the camera's yaw
+    rate against the head's, the virtual walk against the true one."""
+    s, tr = run.session, run.session.trace
+    t = np.asarray(tr.t_s)
+    out: dict[str, Any] = {
+        "limit_violations": int(s.counts["limit_violations"]),
+        "frames_clamped": int(s.counts["frames_clamped"]),
+    }
+    if len(t) < 3:
+        return out
+    dt = np.diff(t)
+    world = np.abs(np.asarray(tr.world_rad))
+    allowed = np.asarray(tr.allowed_rad)
+    out["world_rotation_deg_per_frame_max"] = float(np.degrees(world.max()))
+    out["world_rotation_deg_per_frame_p99"] = float(np.degrees(_pct(world, 99)))
+    ratio = np.where(
+        allowed > 0, world / np.maximum(allowed, 1e-300), np.where(world > 0, np.inf, 0)
+    )
+    out["world_rotation_over_limit_max"] = float(ratio.max())  # <= 1: within the limit
+    steering = ~np.asarray(tr.resetting)[1:]
+    steer_rate = world[1:][steering] / dt[steering]
+    out["steering_rate_deg_s_max"] = float(np.degrees(steer_rate.max())) if steering.any() else 0.0
+    out["steering_rate_deg_s_p99"] = float(np.degrees(_pct(steer_rate, 99)))
+    cam_rate = np.abs(np.diff(np.asarray(tr.camera_yaw_rad))) / dt
+    out["camera_yaw_rate_deg_s_max"] = float(np.degrees(cam_rate.max()))
+    out["camera_yaw_rate_deg_s_p99"] = float(np.degrees(_pct(cam_rate, 99)))
+    ctrl = np.abs(np.asarray(tr.yaw_rate_rad_s))
+    out["controller_yaw_rate_deg_s_max"] = float(np.degrees(ctrl.max()))
+    out["controller_yaw_rate_deg_s_p99"] = float(np.degrees(_pct(ctrl, 99)))
+    out["controller_speed_m_s_max"] = float(np.max(tr.speed_m_s))
+    virt_v = np.asarray(tr.virtual_step_m)[1:] / dt
+    resetting = np.asarray(tr.resetting)[1:]
+    truth = run.truth()
+    if truth is not None and len(truth) > 2:
+        tx = np.interp(t, truth.t_s, truth.poses[:, 0])
+        ty = np.interp(t, truth.t_s, truth.poses[:, 1])
+        yaw = np.interp(t, truth.t_s, np.unwrap(truth.poses[:, 2]))
+        true_v = np.hypot(np.diff(tx), np.diff(ty)) / dt
+        head_rate = np.abs(np.diff(yaw)) / dt
+        out["motion_reference"] = "truth"
+    else:
+        true_v = np.asarray(tr.speed_m_s)[1:]
+        head_rate = ctrl[1:]
+        out["motion_reference"] = "the real estimate (no truth)"
+    out["true_head_yaw_rate_deg_s_max"] = float(np.degrees(head_rate.max()))
+    out["true_head_yaw_rate_deg_s_p99"] = float(np.degrees(_pct(head_rate, 99)))
+    # the camera may turn as fast as the head plus what the limits allow to be injected
+    excess = cam_rate - (head_rate + allowed[1:] / dt)
+    out["camera_rate_over_head_plus_limit_frames"] = int(np.sum(excess > np.radians(5.0)))
+    walking = (true_v > 0.2) & ~resetting
+    still = walking & (virt_v < 0.05)
+    out["walking_frames"] = int(walking.sum())
+    out["walking_frames_without_virtual_motion"] = float(still.sum() / max(1, walking.sum()))
+    out["virtual_speed_m_s_p99"] = _pct(virt_v, 99)
+    out["true_speed_m_s_p99"] = _pct(true_v, 99)
+    out["virtual_walk_latency_s"] = _latency_s(true_v, virt_v, float(np.median(dt)))
+    return out
+
+
+def _latency_s(true_v: FloatArray, virt_v: FloatArray, dt: float, max_s: float = 2.0) -> float:
+    """How late the virtual walk is (s): the time shift of the true distance-walked curve
+    that best matches the virtual one (the virtual curve scaled to the same total, so a
+    gain or a length error is not read as a delay)."""
+    n = len(true_v)
+    k_max = min(int(max_s / dt), n // 2)
+    d_true, d_virt = np.cumsum(true_v) * dt, np.cumsum(virt_v) * dt
+    if n < 10 or k_max < 1 or d_true[-1] <= 0 or d_virt[-1] <= 0:
+        return float("nan")
+    d_virt = d_virt * (d_true[-1] / d_virt[-1])
+    scores = [float(np.mean((d_virt[k:] - d_true[: n - k]) ** 2)) for k in range(k_max + 1)]
+    return float(np.argmin(scores) * dt)
+
+
+def summarize(
+    run: SessionRun, plan: FloorPlan | None, spec: SessionSpec, line_map: LineMap | None = None
+) -> dict[str, Any]:
     """The summary figures (summary.json; printed as a table by the CLI)."""
     s = run.session
     virtual, real, truth = run.virtual(), run.real(), run.truth()
     duration = float(virtual.t_s[-1] - virtual.t_s[0]) if len(virtual) > 1 else 0.0
     out: dict[str, Any] = {
         "schema": SUMMARY_SCHEMA,
-        "room": meta.get("room"),
-        "controller": meta.get("controller"),
-        "limits": meta.get("limits"),
-        "seed": meta.get("seed"),
+        "room": spec.room,
+        "controller": spec.controller,
+        "limits": spec.limits,
+        "seed": spec.seed,
+        "walking": spec.walking,
         "duration_s": duration,
         "frames": len(run.poses),
         "virtual_distance_m": virtual.path_length_m(),
@@ -115,9 +191,13 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
     elif plan is not None:
         out["min_wall_distance_m"] = float(wall_distances(plan, real.positions_xy).min())
         out["min_wall_distance_source"] = "estimate"
+    elif line_map is not None and len(line_map.segments) and len(real):
+        d = point_segment_distances(real.positions_xy, line_map.segments)
+        out["min_wall_distance_m"] = float(d.min())
+        out["min_wall_distance_source"] = "estimate, to the map's lines (no room)"
     else:
         out["min_wall_distance_m"] = None
-        out["min_wall_distance_source"] = "unknown (no room)"
+        out["min_wall_distance_source"] = "unknown (no room, no map)"
     out["injected_rotation_deg"] = math.degrees(s.injected_abs_rad)
     out["reset_rotation_deg"] = math.degrees(s.reset_abs_rad)
     out["frame_ms_p50"] = _percentile_ms(s.frame_s, 50)
@@ -125,6 +205,14 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
     out["frame_ms_max"] = _percentile_ms(s.frame_s, 100)
     out["frame_cpu_ms_p50"] = _percentile_ms(s.frame_cpu_s, 50)
     out["frame_cpu_ms_p99"] = _percentile_ms(s.frame_cpu_s, 99)
+    out["frame_cpu_ms_max"] = _percentile_ms(s.frame_cpu_s, 100)
+    out.update(motion_figures(run))
+    loco = s.locomotion.counts
+    out["samples"] = {
+        **{k: int(v) for k, v in sorted(s.health.accepted.items())},
+        "foot_dropped_by_locomotion": int(loco["foot_dropped"]),
+        "head_dropped_by_locomotion": int(loco["head_dropped"]),
+    }
     out["faults"] = {k: (round(v, 3) if k.endswith("_s") else int(v)) for k, v in s.faults.items()}
     if truth is not None:
         # The truth at the estimate's times (a replay has it at the TF rate only).
@@ -140,9 +228,17 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
         out["virtual_share_outside_room"] = float(np.mean(outside))
     if s.localizer is not None:
         loc = s.localizer
-        out["localization"] = {**loc.counts, "cpu_s": loc.work_cpu_s, "wall_s": loc.work_s}
+        out["localization"] = {
+            **loc.counts,
+            "rate_hz": loc.counts["ok"] / duration if duration > 0 else 0.0,
+            "worker": loc.schedule.worker,
+            "cpu_s": loc.cpu_s,
+            "wall_s": loc.wall_s,
+            "frame_wait_s": loc.wait_s,
+            "dead_reckoning_share": loc.counts["dead_reckoning_frames"] / max(1, len(run.poses)),
+        }
         # Amortised: the fixes' CPU time spread over the frames, on top of each frame's own.
-        per_frame_ms = 1e3 * loc.work_cpu_s / max(1, len(s.frame_cpu_s))
+        per_frame_ms = 1e3 * loc.cpu_s / max(1, len(s.frame_cpu_s))
         out["localization_cpu_ms_per_frame"] = per_frame_ms
         out["frame_amortised_cpu_ms_p99"] = out["frame_cpu_ms_p99"] + per_frame_ms
     for sink in s.sinks:
@@ -156,36 +252,40 @@ def summarize(run: SessionRun, plan: FloorPlan | None, meta: dict[str, Any]) -> 
 
 
 def write_outputs(
-    out_dir: Path,
+    folder: RunFolder,
     run: SessionRun,
     plan: FloorPlan | None,
     line_map: LineMap,
-    meta: dict[str, Any],
+    spec: SessionSpec,
     title: str = "",
 ) -> dict[str, Any]:
     """Write the trajectories, paths.png and summary.json; returns the summary."""
     from freewalk.viz.paths import plot_paths
 
-    out_dir.mkdir(parents=True, exist_ok=True)
+    folder.root.mkdir(parents=True, exist_ok=True)
     virtual, real, truth = run.virtual(), run.real(), run.truth()
-    write_tum_2d(out_dir / "trajectory_virtual.tum", virtual)
-    write_tum_2d(out_dir / "trajectory_real.tum", real)
+    write_tum_2d(folder.trajectory_virtual, virtual)
+    write_tum_2d(folder.trajectory_real, real)
     if truth is not None:
-        write_tum_2d(out_dir / "trajectory_truth.tum", truth)
-    every = max(1, int(meta.get("tf_every", 3)))
+        write_tum_2d(folder.trajectory_truth, truth)
+    every = max(1, spec.tf_every)
     lines = [p.to_json() for p in run.poses[::every]]
-    write_text_atomic(out_dir / "virtual_poses.jsonl", "\n".join(lines) + "\n")
-    summary = summarize(run, plan, meta)
+    write_text_atomic(folder.virtual_poses, "\n".join(lines) + "\n")
+    summary = summarize(run, plan, spec, line_map)
     plot_paths(
         real.positions_xy,
         virtual.positions_xy,
         line_map.segments,
-        out_dir / "paths.png",
+        folder.paths_png,
         title=title
         or (
-            f"{meta.get('controller')} in {meta.get('room')}: real (blue) "
+            f"{spec.controller} in {spec.room or 'the map'}: real (blue) "
             f"and virtual (red) paths over the line map"
         ),
     )
-    write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=1) + "\n")
+    write_summary(folder, summary)
     return summary
+
+
+def write_summary(folder: RunFolder, summary: dict[str, Any]) -> None:
+    write_text_atomic(folder.summary, json.dumps(summary, indent=1) + "\n")

@@ -36,7 +36,6 @@ from __future__ import annotations
 import json
 import math
 import struct
-import subprocess
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -49,6 +48,7 @@ from freewalk.core.pose import VirtualPose
 from freewalk.core.types import FloatArray
 from freewalk.errors import DeviceError, InputError
 from freewalk.logsetup import get_logger
+from freewalk.runtime.child import spawn_ignoring_signals
 from freewalk.runtime.session import SensorEvent
 
 log = get_logger(__name__)
@@ -208,26 +208,6 @@ def writer_main(path: str) -> int:
     return 0
 
 
-def _spawn_ignoring_signals(argv: list[str]) -> subprocess.Popen[bytes]:
-    """Start the writer with SIGINT and SIGTERM ignored from its first instruction.
-
-    An ignored disposition survives exec and Python keeps it, so even a Ctrl-C while the
-    child is still importing cannot interrupt it; the parent's handlers are put back at once.
-    """
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        return subprocess.Popen(argv, stdin=subprocess.PIPE)
-    sigs = (signal.SIGINT, signal.SIGTERM)
-    old = {s: signal.signal(s, signal.SIG_IGN) for s in sigs}
-    try:
-        return subprocess.Popen(argv, stdin=subprocess.PIPE)
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, handler)
-
-
 class BagRecorderProcess:
     """A session sink that records through a writer subprocess (see the module docstring)."""
 
@@ -243,7 +223,7 @@ class BagRecorderProcess:
             raise InputError("exists already; give a new output folder", path=self.path)
         self.tf_every = max(1, tf_every)
         self.truth = truth
-        self._proc = _spawn_ignoring_signals(
+        self._proc = spawn_ignoring_signals(
             [sys.executable, "-m", "freewalk.runtime.recorder", str(self.path)]
         )
         self._buf = bytearray(pack_json(SESSION_TOPIC, 0.0, meta))

@@ -363,8 +363,9 @@ def load_run_poses(run_dir: str | Path) -> list[VirtualPose]:
     """The VirtualPoses a run folder recorded (RUN/virtual_poses.jsonl)."""
     from freewalk.core.pose import pose_from_json
     from freewalk.errors import InputError
+    from freewalk.logs.runfolder import RunFolder
 
-    path = Path(run_dir) / "virtual_poses.jsonl"
+    path = RunFolder.at(run_dir).virtual_poses
     if not path.is_file():
         raise InputError("no virtual_poses.jsonl: not a freewalk run folder", path=run_dir)
     lines = path.read_text(encoding="utf-8").splitlines()
@@ -389,7 +390,9 @@ def view_run(
     poses = load_run_poses(run)
     if not poses:
         raise InputError("virtual_poses.jsonl holds no poses", path=run)
-    line_map = read_map(run / "map.json")
+    from freewalk.logs.runfolder import RunFolder
+
+    line_map = read_map(RunFolder.at(run).map)
     first = poses[0].position_m
     real = np.array([p.T_map_base[:2] for p in poses if p.T_map_base is not None]).reshape(-1, 2)
     if screenshot is not None:

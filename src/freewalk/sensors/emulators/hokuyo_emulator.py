@@ -5,7 +5,9 @@ every 60 / SCAN s) with the UTM-30LX's PP values.  The scanner walks a circle of
 ``walk_radius_m`` around the room's centre at ``walk_speed_m_s`` (the ranges come from
 :class:`freewalk.sim.laser.SimulatedLaser`).  Its 24-bit millisecond clock starts at
 ``clock_start_ms`` (set it near 2**24 to exercise the wrap).  Faults (checksum, truncate,
-garbage) corrupt whole scans, as a noisy cable would.
+garbage) corrupt whole scans, as a noisy cable would.  A beam with no return is sent as the
+device sends it, an error code below DMIN that the driver decodes as NaN
+(``no_return="error-code"``, the default), or as DMAX (+inf, ``"dmax"``).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from freewalk.errors import ConfigError
 from freewalk.logs.rooms import load_room
 from freewalk.sensors import scip
 from freewalk.sensors.emulators.pty_device import Faults, PtyDevice
@@ -52,6 +55,10 @@ def _status(code: bytes) -> bytes:
     return scip.with_checksum(code) + b"\n"
 
 
+NO_RETURN = ("error-code", "dmax")
+NO_ECHO_CODE = 1  # an error code below DMIN: no object in range
+
+
 class HokuyoEmulator(PtyDevice):
     """The device side of SCIP 2.0 over a pty."""
 
@@ -66,7 +73,11 @@ class HokuyoEmulator(PtyDevice):
         walk_radius_m: float = 1.5,
         walk_speed_m_s: float = 1.0,
         rate_hz: float = 40.0,
+        no_return: str = "error-code",
     ) -> None:
+        if no_return not in NO_RETURN:
+            raise ConfigError(f"no_return must be one of {NO_RETURN}, got {no_return!r}")
+        self.no_return = no_return
         self.geometry = scip.ScanGeometry(scan_rpm=round(rate_hz * 60.0))
         self.pp = {**PP, "SCAN": str(self.geometry.scan_rpm)}
         self.plan = load_room(room)
@@ -180,7 +191,12 @@ class HokuyoEmulator(PtyDevice):
             n = len(r) // cluster * cluster
             r = np.min(r[:n].reshape(-1, cluster), axis=1)
         ts = scip.with_checksum(scip.encode(self.device_ms(now), 4)) + b"\n"
-        return ts + scip.encode_array(self.geometry.codes(r), 3)
+        codes = self.geometry.codes(r)
+        if self.no_return == "error-code":
+            # as the UTM-30LX does: a beam with no echo reports an error code (below DMIN),
+            # which the driver decodes as NaN
+            codes = np.where(np.isposinf(r), NO_ECHO_CODE, codes)
+        return ts + scip.encode_array(codes, 3)
 
     def tick(self, now: float) -> None:
         if self._md is None or now < self._next_scan:

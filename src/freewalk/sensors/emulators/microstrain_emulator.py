@@ -9,9 +9,11 @@ The walk (our own, simple and smooth): the walker heads along a circle of radius
 ``turn_radius_m`` at ``step_length_m`` per ``stride_s``; each stride is a stance (foot flat
 and still) and a swing of ``swing_fraction`` of the stride, in which the foot advances one
 stride length along x(tau) = L (tau - sin(2 pi tau) / (2 pi)) and pitches by
-theta(tau) = -A sin(2 pi tau) (toe off, then heel strike).  Truth is built in ENU/FLU and
-converted to the device's NED/FRD once; the accelerometer reports specific force
-R^T (a + g e_z), the magnetometer a fixed earth field (0, 20, -44) uT (ENU) in the body.
+theta(tau) = +A sin(2 pi tau) (FLU pitch, nose down first: toe off, then heel strike; an
+earlier version had the sign the other way, which the live chain read as backward steps).
+Truth is built in ENU/FLU and converted to the device's NED/FRD once; the accelerometer
+reports specific force R^T (a + g e_z), the magnetometer a fixed earth field (0, 20, -44) uT
+(ENU) in the body.
 
 ``walker="sim"`` feeds the 0xCB stream from the project's closed-loop walker instead
 (:class:`freewalk.sim.gait.WalkingPerson`, walking 1.2 m/s on a 10 m circle, with its
@@ -60,8 +62,10 @@ class FootWalk:
         tau = np.clip(phase / Ts, 0.0, 1.0)
         in_swing = (phase > 0).astype(float)
         k = 2 * math.pi
-        theta = -self.A * np.sin(k * tau) * in_swing
-        theta_dot = -self.A * k / Ts * np.cos(k * tau) * in_swing
+        # pitch > 0 is nose (toe) down in FLU: the toe goes down first (toe off), then up
+        # (heel strike) -- the sign the foot mechanism reads a forward step by (Fig. 60)
+        theta = self.A * np.sin(k * tau) * in_swing
+        theta_dot = self.A * k / Ts * np.cos(k * tau) * in_swing
         acc_fwd = self.L * k / Ts**2 * np.sin(k * tau) * in_swing
         psi = self.yaw_rate * t
         cy, sy, cp, sp = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta)

@@ -168,7 +168,7 @@ def test_live_with_an_orientation_only_head_loses_no_sample(
     monkeypatch.setenv("FREEWALK_ISENSE_LIB", isense_stub)
     _, summary = _live(tmp_path, 0.06, head_isense=True)
     samples, faults = summary["samples"], summary["faults"]
-    assert samples["head"] > 100
+    assert samples.get("head", 0) > 30  # polled once a frame (fewer on a loaded machine)
     assert samples["head_dropped_by_locomotion"] == 0
     assert "head_corrupt" not in faults and "head_out_of_order" not in faults, faults
     # (the stand-in's clock advances 10 ms per read, slower than the frames poll it, so

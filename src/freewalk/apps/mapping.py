@@ -435,22 +435,13 @@ def write_outputs(
         g = report.graph
         scans = [report.log.scans[int(i)] for i in g.keyframe_scans]
         written += write_map_server(grid, occupancy_grid(scans, g.keyframe_poses))
-    if plot is not None and report.graph is not None:
-        from freewalk.viz.graph import plot_graph_map
-
-        written.append(
-            plot_graph_map(
-                plot,
-                report.line_map,
-                report.graph,
-                report.ground_truth,
-                title
-                or f"{report.log.source}: graph SLAM, {len(report.graph.loops)} loop closures",
-            )
-        )
-    elif plot is not None:
+    if plot is not None:
         from freewalk.viz.maps import plot_map
 
+        loops = None
+        if report.graph is not None:
+            K = report.graph.keyframe_poses
+            loops = np.array([[K[lp.j, :2], K[lp.k, :2]] for lp in report.graph.loops])
         written.append(
             plot_map(
                 plot,
@@ -458,6 +449,7 @@ def write_outputs(
                 report.trajectory,
                 report.ground_truth,
                 title or _plot_title(report),
+                loops_xy=loops,
             )
         )
     return written
@@ -472,4 +464,6 @@ def _plot_title(report: MappingReport) -> str:
     )
     if "ATE rmse (aligned) m" in s:
         title += f", ATE {float(s['ATE rmse (aligned) m']):.2f} m"  # type: ignore[arg-type]
+    if report.graph is not None:
+        title += f", graph SLAM, {len(report.graph.loops)} loop closures"
     return title

@@ -34,8 +34,12 @@ def plot_map(
     trajectory: Trajectory2D | None = None,
     ground_truth: Trajectory2D | None = None,
     title: str = "",
+    loops_xy: np.ndarray | None = None,
 ) -> Path:
-    """Write the map figure (format by extension: PNG, PDF, SVG); returns the path."""
+    """Write the map figure (format by extension: PNG, PDF, SVG); returns the path.
+
+    ``loops_xy`` (K, 2, 2): the graph SLAM's loop-closure edges, drawn between the two
+    keyframes each one joins (orange)."""
     from matplotlib.collections import LineCollection
 
     truth = ground_truth if _comparable(trajectory, ground_truth) else None
@@ -60,6 +64,15 @@ def plot_map(
         t = trajectory.positions_xy
         ax.plot(t[:, 0], t[:, 1], **STYLE["real"], label=f"estimate ({len(t)} scans)")
         ax.plot(t[:1, 0], t[:1, 1], **STYLE["start"], label="start")
+    if loops_xy is not None and len(loops_xy):
+        ax.add_collection(
+            LineCollection(
+                list(loops_xy),
+                colors=STYLE["resets"]["color"],
+                linewidths=0.9,
+                label=f"loop closures ({len(loops_xy)})",
+            )
+        )
     ax.autoscale()
     units, frame = line_map.units, line_map.frame
     finish_plan_axes(ax, title or "Laser scan map", f"x ({units}, frame {frame})", f"y ({units})")

@@ -35,6 +35,15 @@ LENGTH = number(gt=0, le=100_000, unit="m")
 SEED = number(ge=0, le=2**32 - 1)
 PLOT = figure_file()
 PLOT_HELP = "Write the figure: map, trajectory against the truth, error per scan (.png/.pdf/.svg)."
+# Options that map and localize share (one definition each).
+SEED_OPTION = typer.Option("--seed", help="Seed of a simulated walk.", callback=SEED)
+WALK_OPTION = typer.Option(
+    "--walk", help="sim: the walk's shape.", metavar=metavar_of(WALKS), callback=choice(*WALKS)
+)
+LENGTH_OPTION = typer.Option("--length", help="sim: walk length (m).", callback=LENGTH)
+LASER_TOPIC_OPTION = typer.Option(
+    "--laser-topic", help="LaserScan topic in a bag.", metavar="TOPIC"
+)
 
 
 def _pose(text: str | None, option: str) -> list[float] | None:
@@ -107,25 +116,10 @@ def map_cmd(
             callback=choice(*MERGE_RULES),
         ),
     ] = None,
-    seed: Annotated[
-        int, typer.Option("--seed", help="Seed of a simulated walk.", callback=SEED)
-    ] = 0,
-    walk: Annotated[
-        str,
-        typer.Option(
-            "--walk",
-            help="sim: the walk's shape.",
-            metavar=metavar_of(WALKS),
-            callback=choice(*WALKS),
-        ),
-    ] = "loop",
-    length_m: Annotated[
-        float, typer.Option("--length", help="sim: walk length (m).", callback=LENGTH)
-    ] = 60.0,
-    laser_topic: Annotated[
-        str | None,
-        typer.Option("--laser-topic", help="LaserScan topic in a bag.", metavar="TOPIC"),
-    ] = None,
+    seed: Annotated[int, SEED_OPTION] = 0,
+    walk: Annotated[str, WALK_OPTION] = "loop",
+    length_m: Annotated[float, LENGTH_OPTION] = 60.0,
+    laser_topic: Annotated[str | None, LASER_TOPIC_OPTION] = None,
 ) -> None:
     """Map a room from laser scans: line map, trajectory, errors against ground truth."""
     from freewalk.apps.mapping import map_source, write_outputs
@@ -184,25 +178,10 @@ def localize_cmd(
     search: Annotated[
         bool, typer.Option("--search", help="Find the first pose by a global grid search.")
     ] = False,
-    seed: Annotated[
-        int, typer.Option("--seed", help="Seed of a simulated walk.", callback=SEED)
-    ] = 1,
-    walk: Annotated[
-        str,
-        typer.Option(
-            "--walk",
-            help="sim: the walk's shape.",
-            metavar=metavar_of(WALKS),
-            callback=choice(*WALKS),
-        ),
-    ] = "random",
-    length_m: Annotated[
-        float, typer.Option("--length", help="sim: walk length (m).", callback=LENGTH)
-    ] = 60.0,
-    laser_topic: Annotated[
-        str | None,
-        typer.Option("--laser-topic", help="LaserScan topic in a bag.", metavar="TOPIC"),
-    ] = None,
+    seed: Annotated[int, SEED_OPTION] = 1,
+    walk: Annotated[str, WALK_OPTION] = "random",
+    length_m: Annotated[float, LENGTH_OPTION] = 60.0,
+    laser_topic: Annotated[str | None, LASER_TOPIC_OPTION] = None,
 ) -> None:
     """Localise every scan of a source against a fixed map (Ch. IV-C)."""
     from freewalk.apps.mapping import localize_source, write_outputs

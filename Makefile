@@ -26,8 +26,10 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(PY) -m mypy
 
+# The suite on every core (pytest-xdist); --dist loadfile keeps each test file on one
+# worker, so a docs page's commands run in order. PYTEST_ARGS adds options (-x, -k ...).
 test: $(STAMP) lint typecheck
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto --dist loadfile $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[$(EXTRAS),peers]'

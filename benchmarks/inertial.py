@@ -65,6 +65,7 @@ from freewalk.logs.imu_sensorconnect import Q_ENU_NED, Q_FRD_FLU  # noqa: E402
 from freewalk.logs.sources import load_imu_log  # noqa: E402
 from inertial_real import load_walks, locomotion_on_mocap  # noqa: E402
 from inertial_real import run as run_real  # noqa: E402
+from mdtable import md_table  # noqa: E402
 
 DATA = REPO.parent / "shared" / "data" / "imu"
 OUT = REPO / "benchmarks" / "results" / "inertial.json"
@@ -271,6 +272,34 @@ def _json(x: Any) -> Any:
 
 def _f(v: Any, nd: int = 3) -> str:
     return f"{v:.{nd}f}" if isinstance(v, float) else str(v)
+
+
+def markdown_tables(doc: dict[str, Any]) -> str:
+    """Every estimator x detector on the real walks, in-sample beside out-of-sample (Markdown)."""
+    cols = [
+        ("sc_footprint_pct_max", 2),
+        ("sc_strides_exact", 0),
+        ("ps_armse_median_m", 3),
+        ("ps_ratio_max", 1),
+        ("ps_over_3x", 0),
+        ("xio_loop_pct", 2),
+        ("gmean_ratio", 2),
+    ]
+    rows = [
+        [m["method"], which.replace("_", "-"), *[_f(m[which].get(k, ""), nd) for k, nd in cols]]
+        for m in doc["real_walks"]["methods"]
+        for which in ("in_sample", "out_of_sample")
+    ]
+    head = ["method", "figures", "SC footprint % (max)", "SC strides exact"]
+    head += ["PyShoe median ARMSE m", "PyShoe worst × authors' best", "PyShoe walks > 3×"]
+    sp = doc["speed"]
+    return (
+        md_table([*head, "xio loop %", "geo-mean ratio to target"], rows)
+        + "\n\nstreaming cost: "
+        + ", ".join(f"{k} {_f(v, 2)}" for k, v in sp.items() if k.endswith("us_per_sample"))
+        + f"; load average {_f(doc['machine'].get('load_avg_1min'), 1)} -> "
+        + f"{_f(doc['machine'].get('load_avg_1min_end'), 1)}"
+    )
 
 
 def print_real(real: dict[str, Any]) -> None:

@@ -435,7 +435,8 @@ def _f(v: object, spec: str) -> str:
     return format(v, spec) if isinstance(v, int | float) else "-"
 
 
-def markdown(doc: dict[str, Any]) -> str:
+def markdown_tables(doc: dict[str, Any]) -> str:
+    """The Freiburg-benchmark table and the other data's table, in Markdown."""
     out = [
         "| log | method | rel. trans m (mean ± std) | rot deg (mean ± std) | max m | > 1 m "
         "| in-sample m | held-out m | CPU ms/scan mean | p99 | front ms mean | back ms/scan "
@@ -514,7 +515,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     doc = collect(args.quick)
     out = RESULTS / ("mapping_quick.json" if args.quick else "mapping.json")
     write_text_atomic(out, json.dumps(doc, indent=1, default=float))
-    print(markdown(doc))
+    print(markdown_tables(doc))
     print(f"wrote {out}")
     return 0
 

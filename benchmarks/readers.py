@@ -38,6 +38,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from freewalk.core.messages import ImuSample, LaserScan  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from mdtable import md_table  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results"
 XIO_HEADER = (
@@ -272,6 +273,24 @@ def best_time(fn: Callable[[], Any], repeat: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def markdown_tables(doc: dict[str, Any]) -> str:
+    """Time for the 1x and the 10x input of every reader, in Markdown."""
+    rows = [
+        [
+            r["reader"],
+            f"{r['n_1x']} -> {r['n_10x']} {r['unit']}",
+            f"{r['t_1x_ms']:.1f}",
+            f"{r['t_10x_ms']:.1f}",
+            f"{r['ratio']:.1f}",
+        ]
+        for r in doc["rows"]
+    ]
+    head = ["reader", "input 1x -> 10x", "1x (ms)", "10x (ms)", "10x / 1x"]
+    return (
+        md_table(head, rows) + f"\n\nload average {doc['loadavg'][0]:.1f}, best of {doc['repeat']}"
+    )
 
 
 def main() -> None:

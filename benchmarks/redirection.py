@@ -63,6 +63,7 @@ from freewalk.sim.paths import make_path  # noqa: E402
 from freewalk.sim.rdw import SimConfig, ci95, simulate_run  # noqa: E402
 from freewalk.sim.srl_net import load_srl_policy  # noqa: E402
 from freewalk.sim.virtual_worlds import make_virtual_world, random_walk_inside  # noqa: E402
+from mdtable import md_table  # noqa: E402
 
 ROOMS = ("square-5", "square-10", "square-20", "ballroom", "court", "l-shaped")
 UNSEEN_ROOMS = ("rect-8x12", "square-15", "rect-30x12")
@@ -571,14 +572,14 @@ def _pct(t: dict[str, Any]) -> str:
     return f"{100 * t['reduction']:.0f} % [{100 * t['ci95_lo']:.0f}, {100 * t['ci95_hi']:.0f}]"
 
 
-def _md(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def report(res: dict[str, Any], markdown: bool) -> None:
     """Print every table (Markdown, for benchmarks/README.md, or plain)."""
+    text = markdown_tables(res)
+    print(text if markdown else text.replace("**", ""))
+
+
+def markdown_tables(res: dict[str, Any]) -> str:
+    """Every table of a result, in Markdown (benchmarks/report.py puts it in the README)."""
     table = res["table"]
     rooms = tuple(table)
     out: list[str] = []
@@ -592,7 +593,7 @@ def report(res: dict[str, Any], markdown: bool) -> None:
         rows.append(
             ["**lookahead vs the best peer**", *[_red(res["targets"][r][lim]) for r in rooms]]
         )
-        out.append(_md(["controller", *rooms], rows))
+        out.append(md_table(["controller", *rooms], rows))
     for section, title in (
         (
             "train",
@@ -610,13 +611,13 @@ def report(res: dict[str, Any], markdown: bool) -> None:
         )
         rows = [[c, *[_cell(ex[r]["cells"].get(c)) for r in erooms]] for c in names]
         rows.append(["**lookahead vs the best peer**", *[_red(ex[r]) for r in erooms]])
-        out.append(_md(["controller", *erooms], rows))
+        out.append(md_table(["controller", *erooms], rows))
     if res.get("worlds"):
         out.append("\n**virtual worlds with walls** (paths inside them), imperceptible limits\n")
         cols = [(room, w) for room in res["worlds"] for w in res["worlds"][room]]
         names = list(WORLD_CONTROLLERS)
         rows = [[c, *[_cell(res["worlds"][room][w].get(c)) for room, w in cols]] for c in names]
-        out.append(_md(["controller", *[f"{room} / {w}" for room, w in cols]], rows))
+        out.append(md_table(["controller", *[f"{room} / {w}" for room, w in cols]], rows))
     if res.get("multi"):
         out.append(
             "\n**several walkers in square-10**, imperceptible limits: per walker, and "
@@ -654,7 +655,7 @@ def report(res: dict[str, Any], markdown: bool) -> None:
                     ]
                 )
         out.append(
-            _md(
+            md_table(
                 [
                     "walkers",
                     "controller",
@@ -688,7 +689,7 @@ def report(res: dict[str, Any], markdown: bool) -> None:
     if ring_rows:
         out.append("\n**the ultrasonic ring against the laser** (potential-field, same paths)\n")
         out.append(
-            _md(
+            md_table(
                 [
                     "room",
                     "limits",
@@ -707,7 +708,7 @@ def report(res: dict[str, Any], markdown: bool) -> None:
             "with a 1081-beam scan)\n"
         )
         out.append(
-            _md(
+            md_table(
                 ["controller", "square-10", "court"],
                 [[c, f"{v['square-10']:.1f}", f"{v['court']:.1f}"] for c, v in timing.items()],
             )
@@ -717,10 +718,7 @@ def report(res: dict[str, Any], markdown: bool) -> None:
         "\nper-frame limit check, frames over the limits in all runs: "
         + ", ".join(f"{c} {v}" for c, v in viol.items())
     )
-    text = "\n".join(out)
-    if not markdown:
-        text = text.replace("**", "")
-    print(text)
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

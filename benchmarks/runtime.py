@@ -51,6 +51,7 @@ from freewalk.runtime.spec import SessionSpec, build_session
 from freewalk.sim.paths import random_turns
 from freewalk.sim.rdw import SimConfig, simulate_run
 from freewalk.sim.walkers import HumanWalker
+from mdtable import md_table
 
 RESULTS = Path(__file__).resolve().parent / "results"
 KEYS = (
@@ -222,40 +223,58 @@ def _f(v: Any, digits: int = 3) -> str:
     return str(v)
 
 
-def print_table(doc: dict[str, Any]) -> None:
-    head = (
-        "| room | controller | limits | walking | resets/100 m closed / ideal "
-        "| real err RMS / max m | world deg/frame max / p99 (over limit) "
-        "| camera yaw deg/s max / p99 (head) "
-        "| walking, no motion | v p99 virt / true m/s | latency s | frame wall ms p50/p99/max "
-        "| frame CPU ms p50/p99/max | fixes Hz, waits | load |"
-    )
-    print(head)
-    print("|" + "---|" * (head.count("|") - 1))
-    rows = [*doc["runs"], doc["default_demo"]]
-    for r in rows:
+def markdown_tables(doc: dict[str, Any]) -> str:
+    """One row per closed-loop run (and the default demo), in Markdown."""
+    head = [
+        "room",
+        "controller",
+        "limits",
+        "walking",
+        "resets/100 m closed / ideal",
+        "real err RMS / max m",
+        "world deg/frame max / p99 (over limit)",
+        "camera yaw deg/s max / p99 (head)",
+        "walking, no motion",
+        "v p99 virt / true m/s",
+        "latency s",
+        "frame wall ms p50/p99/max",
+        "frame CPU ms p50/p99/max",
+        "fixes Hz, waits",
+        "load",
+    ]
+    rows = []
+    for r in [*doc["runs"], doc["default_demo"]]:
         ideal = r.get("ideal") or {}
         loc = r.get("localization") or {}
-        print(
-            f"| {r['room']} | {r['controller']} | {r['limits']} | {r['walking']} "
-            f"| {_f(r['resets_per_100m'])} / {_f(ideal.get('resets_per_100m'))} "
-            f"| {_f(r['real_estimate_rmse_m'])} / {_f(r['real_estimate_max_error_m'])} "
-            f"| {_f(r['world_rotation_deg_per_frame_max'])} / "
-            f"{_f(r['world_rotation_deg_per_frame_p99'])} "
-            f"({r['limit_violations']} viol., {r['frames_clamped']} clamped) "
-            f"| {_f(r['camera_yaw_rate_deg_s_max'])} / {_f(r['camera_yaw_rate_deg_s_p99'])} "
-            f"({_f(r['true_head_yaw_rate_deg_s_max'])}) "
-            f"| {_f(100 * r['walking_frames_without_virtual_motion'])} % "
-            f"| {_f(r['virtual_speed_m_s_p99'])} / {_f(r['true_speed_m_s_p99'])} "
-            f"| {_f(r['virtual_walk_latency_s'])} "
-            f"| {_f(r['frame_ms_p50'])} / {_f(r['frame_ms_p99'])} / {_f(r['frame_ms_max'])} "
-            f"| {_f(r['frame_cpu_ms_p50'])} / {_f(r['frame_cpu_ms_p99'])} / "
-            f"{_f(r['frame_cpu_ms_max'])} "
-            f"| {_f(loc.get('rate_hz'))}, {loc.get('waits')} "
-            f"| {_f((r.get('load_average') or [None])[0], 2)} |"
+        rows.append(
+            [
+                r["room"],
+                r["controller"],
+                r["limits"],
+                r["walking"],
+                f"{_f(r['resets_per_100m'])} / {_f(ideal.get('resets_per_100m'))}",
+                f"{_f(r['real_estimate_rmse_m'])} / {_f(r['real_estimate_max_error_m'])}",
+                f"{_f(r['world_rotation_deg_per_frame_max'])} / "
+                f"{_f(r['world_rotation_deg_per_frame_p99'])} "
+                f"({r['limit_violations']} viol., {r['frames_clamped']} clamped)",
+                f"{_f(r['camera_yaw_rate_deg_s_max'])} / {_f(r['camera_yaw_rate_deg_s_p99'])} "
+                f"({_f(r['true_head_yaw_rate_deg_s_max'])})",
+                f"{_f(100 * r['walking_frames_without_virtual_motion'])} %",
+                f"{_f(r['virtual_speed_m_s_p99'])} / {_f(r['true_speed_m_s_p99'])}",
+                _f(r["virtual_walk_latency_s"]),
+                f"{_f(r['frame_ms_p50'])} / {_f(r['frame_ms_p99'])} / {_f(r['frame_ms_max'])}",
+                f"{_f(r['frame_cpu_ms_p50'])} / {_f(r['frame_cpu_ms_p99'])} / "
+                f"{_f(r['frame_cpu_ms_max'])}",
+                f"{_f(loc.get('rate_hz'))}, {loc.get('waits')}",
+                _f((r.get("load_average") or [None])[0], 2),
+            ]
         )
     m = doc["machine"]
-    print(f"load average before / after: {m['load_average_before']} / {m['load_average_after']}")
+    return (
+        md_table(head, rows)
+        + f"\n\nload average before / after: {m['load_average_before']} / "
+        + f"{m['load_average_after']}"
+    )
 
 
 def main() -> None:
@@ -263,7 +282,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a short smoke run")
     args = parser.parse_args()
     doc = run(quick=args.quick)
-    print_table(doc)
+    print(markdown_tables(doc))
     out = RESULTS / ("runtime_quick.json" if args.quick else "runtime.json")
     write_text_atomic(out, json.dumps(doc, indent=1, default=float) + "\n")
     print(f"wrote {out}")

@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from freewalk.apps.sweep import SweepConfig, run_sweep  # noqa: E402
 from freewalk.apps.sweep_spec import SweepSpec, load_spec  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from mdtable import md_table  # noqa: E402
 
 SPEC = ROOT / "benchmarks/sweeps/redirection.toml"
 QUICK_ROOMS = ("square-10", "ballroom", "l-shaped")
@@ -72,6 +73,28 @@ def one_run(spec: SweepSpec, workers: int, folder: Path) -> dict[str, Any]:
     }
 
 
+def markdown_tables(*docs: dict[str, Any]) -> str:
+    """One row per scaling run (the quick one and the full one), in Markdown."""
+    rows = []
+    for d in docs:
+        one, two = d["runs"][0], d["runs"][1]
+        rows.append(
+            [
+                "`--quick`" if d.get("quick") else "full",
+                d["walks"],
+                f"{one['elapsed_s']:.1f} s",
+                f"{two['elapsed_s']:.1f} s",
+                f"{d['ratio_2_over_1']:.2f}",
+                f"{one['loadavg_before'][0]:.1f} -> {one['loadavg_after'][0]:.1f}",
+                f"{two['loadavg_before'][0]:.1f} -> {two['loadavg_after'][0]:.1f}",
+                "yes" if d["tables_identical_bytes"] else "no",
+            ]
+        )
+    head = ["run", "walks", "1 worker", "2 workers", "ratio (target <= 0.6)"]
+    head += ["load 1 worker", "load 2 workers", "tables identical"]
+    return md_table(head, rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -106,14 +129,7 @@ def main() -> None:
     }
     name = "sweep_scaling_quick.json" if args.quick else "sweep_scaling.json"
     write_text_atomic(ROOT / "benchmarks/results" / name, json.dumps(result, indent=1) + "\n")
-    print(
-        f"| walks | 1 worker s | 2 workers s | ratio | load 1w | load 2w | identical |\n"
-        f"|---|---|---|---|---|---|---|\n"
-        f"| {len(spec.tasks)} | {runs[0]['elapsed_s']:.0f} | {runs[1]['elapsed_s']:.0f} | "
-        f"{ratio:.2f} | {runs[0]['loadavg_before'][0]:.1f}-{runs[0]['loadavg_after'][0]:.1f} | "
-        f"{runs[1]['loadavg_before'][0]:.1f}-{runs[1]['loadavg_after'][0]:.1f} | "
-        f"{result['tables_identical_bytes']} |"
-    )
+    print(markdown_tables(result))
     if not args.keep:
         shutil.rmtree(base, ignore_errors=True)
 

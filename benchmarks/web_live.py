@@ -36,6 +36,7 @@ from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.logs.rooms import load_room  # noqa: E402
 from freewalk.runtime.stream import RealtimePacer  # noqa: E402
 from freewalk.viz.web import web_sink_for  # noqa: E402
+from mdtable import md_table  # noqa: E402
 
 CHROMIUM_ARGS = [
     "--no-sandbox",
@@ -136,6 +137,26 @@ def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
     return row
 
 
+def markdown_tables(doc: dict[str, Any]) -> str:
+    """The session without and with the page, in Markdown."""
+    rows = []
+    for r in doc["rows"]:
+        ws = r.get("web_stats", {})
+        rows.append(
+            [
+                "yes" if r["page"] else "no",
+                f"{r['frame_ms_p50']:.2f} / {r['frame_ms_p99']:.2f} / {r['frame_ms_max']:.1f}",
+                f"{r['frame_cpu_ms_p99']:.2f}",
+                f"{r['frame_ms_p99'] + r['extra_sinks_ms_p99']:.2f}",
+                f"{r.get('page_updates_per_s', float('nan')):.1f}",
+                ws.get("web_updates_dropped", "-"),
+                f"{r['loadavg_before'][0]:.1f}-{r['loadavg_after'][0]:.1f}",
+            ]
+        )
+    head = ["page", "frame wall p50 / p99 / max ms", "CPU p99 ms", "+ sinks p99 ms"]
+    return md_table([*head, "updates/s", "dropped", "load"], rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -161,21 +182,7 @@ def main() -> None:
     }
     name = "web_live_quick.json" if args.quick else "web_live.json"
     write_text_atomic(ROOT / "benchmarks/results" / name, json.dumps(result, indent=1) + "\n")
-    print(
-        "| page | frame wall p50 / p99 / max ms | CPU p99 ms | + sinks p99 ms | updates/s |"
-        " dropped | load |"
-    )
-    print("|---|---|---|---|---|---|---|")
-    for r in rows:
-        ws = r.get("web_stats", {})
-        print(
-            f"| {'yes' if r['page'] else 'no'} | {r['frame_ms_p50']:.2f} / "
-            f"{r['frame_ms_p99']:.2f} / {r['frame_ms_max']:.1f} | {r['frame_cpu_ms_p99']:.2f} | "
-            f"{r['frame_ms_p99'] + r['extra_sinks_ms_p99']:.2f} | "
-            f"{r.get('page_updates_per_s', float('nan')):.1f} | "
-            f"{ws.get('web_updates_dropped', '-')} | "
-            f"{r['loadavg_before'][0]:.1f}-{r['loadavg_after'][0]:.1f} |"
-        )
+    print(markdown_tables(result))
 
 
 if __name__ == "__main__":

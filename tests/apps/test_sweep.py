@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("distributed", reason="needs the [sweep] extra")
 pq = pytest.importorskip("pyarrow.parquet", reason="needs the [sweep] extra")
 
-from freewalk.apps.simulate import simulate  # noqa: E402
+from freewalk.apps.simulate import SimulateRequest, simulate  # noqa: E402
 from freewalk.apps.sweep import SweepConfig, run_sweep  # noqa: E402
 from freewalk.apps.sweep_spec import load_spec, parse_spec  # noqa: E402
 from freewalk.cli import main  # noqa: E402
@@ -94,7 +94,11 @@ def test_rows_are_the_per_walk_function_and_identical_for_1_and_2_workers(tmp_pa
     assert [r["walk_id"] for r in table] == [t.walk_id for t in spec.tasks]
     # A row holds exactly what apps/simulate.py's per-walk function gives for that seed.
     r = table[3]
-    ref = simulate(r["room"], r["controller"], r["limits"], "random", 1, 30.0, r["seed"], beams=61)
+    ref = simulate(
+        SimulateRequest(
+            r["room"], r["controller"], r["limits"], "random", 1, 30.0, r["seed"], beams=61
+        )
+    )
     m = ref.report["runs"][0]
     assert r["reset_count"] == m["resets"]
     assert r["sum_virtual_distance_travelled"] == m["virtual_distance_m"]

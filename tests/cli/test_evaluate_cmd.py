@@ -47,11 +47,11 @@ def test_laser_trajectory_with_offset_scores_zero(tmp_path: Path) -> None:
         app, ["evaluate", str(tum), "--relations", str(rp), "--laser-offset", "0.2,0,0"]
     )
     assert res.exit_code == 0, res.output
-    assert _value(res.output, "trans error mean m") < 1e-5
-    assert _value(res.output, "relations scored") == 35
+    assert _value(res.output, "trans_error_mean_m") < 1e-5
+    assert _value(res.output, "relations_scored") == 35
     # without the mounting the turning laser shows an error
     res = CliRunner().invoke(app, ["evaluate", str(tum), "--relations", str(rp)])
-    assert res.exit_code == 0 and _value(res.output, "trans error mean m") > 1e-3
+    assert res.exit_code == 0 and _value(res.output, "trans_error_mean_m") > 1e-3
 
 
 def test_offset_from_the_bags_tf_static(tmp_path: Path) -> None:
@@ -65,7 +65,7 @@ def test_offset_from_the_bags_tf_static(tmp_path: Path) -> None:
     bag = write_ros1_bag(tmp_path / "r.bag", [("/tf_static", mount), *scans])  # type: ignore[list-item]
     res = CliRunner().invoke(app, ["evaluate", str(tum), "--relations", str(rp), "--bag", str(bag)])
     assert res.exit_code == 0, res.output
-    assert _value(res.output, "trans error mean m") < 1e-5
+    assert _value(res.output, "trans_error_mean_m") < 1e-5
     assert "tf_static" in res.output
 
 

@@ -55,7 +55,7 @@ def test_bag_with_odometry_gives_map_grid_plot(
     _ok(main_args)
     text = capsys.readouterr().out
     assert "odometry" in text and "/odom, 0 jumps skipped" in text
-    assert "point-to-line on" in text and "loop closures" in text
+    assert "point-to-line on" in text and "loop_closures" in text
     traj = read_tum_2d(tmp_path / "t.tum")
     assert len(traj) > 200 and traj.path_length_m() == pytest.approx(8.0, rel=0.15)
     img, meta = read_map_server(tmp_path / "g.yaml")

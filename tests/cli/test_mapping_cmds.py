@@ -52,7 +52,7 @@ def test_map_and_localize_sim_square(tmp_path: Path) -> None:
         ],
     )
     assert res.exit_code == 0, res.output
-    assert "position error rms m" in res.output and "ms per scan p50" in res.output
+    assert "position_error_rms_m" in res.output and "wall_ms_per_scan_p50" in res.output
     line_map = read_map(m)
     assert len(line_map) >= 4 and line_map.provenance["builder"] == "separated"
     est, ref = read_tum_2d(tum), read_tum_2d(gt)
@@ -65,7 +65,7 @@ def test_map_and_localize_sim_square(tmp_path: Path) -> None:
         ["localize", "sim:square-10", "--map", str(m), "--length", "8", "--trajectory", str(loc)],
     )
     assert res.exit_code == 0, res.output
-    assert "escape restarts" in res.output and len(read_tum_2d(loc)) > 100
+    assert "escape_restarts" in res.output and len(read_tum_2d(loc)) > 100
 
 
 def test_map_point_mode_and_anchor_merge(tmp_path: Path) -> None:
@@ -84,7 +84,7 @@ def test_map_line_mode_on_a_real_log_slice(shared_data: Path, tmp_path: Path) ->
     res = CliRunner().invoke(app, ["map", str(log), "--out", str(m), "--trajectory", str(tum)])
     assert res.exit_code == 0, res.output
     assert len(read_tum_2d(tum)) == 60
-    assert "relative error per step m" in res.output
+    assert "relative_error_per_step_m" in res.output
     res = CliRunner().invoke(app, ["localize", str(log), "--map", str(m)])
     assert res.exit_code == 0, res.output
 

@@ -1,5 +1,6 @@
-"""The bad inputs of issue 13, one by one: each gives the project's error naming the file
-(and line), or is repaired with a counted warning -- never a traceback, never a NaN."""
+"""The bad inputs the project promises to survive, one by one: each gives the project's
+error naming the file (and line), or is repaired with a counted warning -- never a
+traceback, never a NaN."""
 
 from __future__ import annotations
 

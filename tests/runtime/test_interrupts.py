@@ -138,15 +138,18 @@ def test_sigkilled_record_keeps_all_but_the_last_second(tmp_path: Path) -> None:
 
 
 def test_interrupted_simulate_reports_the_paths_walked() -> None:
-    from freewalk.apps.simulate import simulate
+    from freewalk.apps.simulate import SimulateRequest, simulate
 
     def progress(done: int, total: int) -> None:
         if done == 2:
             raise KeyboardInterrupt
 
-    rep = simulate("square-10", "none", paths=5, length_m=20.0, on_progress=progress).report
+    rep = simulate(SimulateRequest("square-10", "none", paths=5, length_m=20.0), progress).report
     assert rep["interrupted"] is True and len(rep["runs"]) == 2
-    assert simulate("square-10", "none", paths=1, length_m=20.0).report["interrupted"] is False
+    assert (
+        simulate(SimulateRequest("square-10", "none", paths=1, length_m=20.0)).report["interrupted"]
+        is False
+    )
 
 
 class _InterruptAt:

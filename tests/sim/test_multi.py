@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from freewalk.apps.simulate import simulate
+from freewalk.apps.simulate import SimulateRequest, simulate
 from freewalk.errors import ConfigError
 from freewalk.logs.rooms import load_room
 from freewalk.redirect.registry import make_controller
@@ -69,7 +69,11 @@ def test_each_walker_needs_its_own_controller() -> None:
 
 
 def test_simulate_job_with_walkers_reports_contacts_per_walker() -> None:
-    out = simulate("square-10", "apf-bachmann", "imperceptible", length_m=40.0, walkers=3, beams=61)
+    out = simulate(
+        SimulateRequest(
+            "square-10", "apf-bachmann", "imperceptible", length_m=40.0, walkers=3, beams=61
+        )
+    )
     s = out.report["summary"]
     assert out.report["walkers"] == 3 and s["runs"] == 3
     assert s["contacts"] == 0 and s["limit_violations"] == 0

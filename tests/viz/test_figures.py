@@ -76,9 +76,11 @@ def room_share(fig: Any, room_box: tuple[float, float, float, float]) -> float:
 
 @pytest.fixture(scope="module")
 def sim_run() -> Any:
-    from freewalk.apps.simulate import simulate
+    from freewalk.apps.simulate import SimulateRequest, simulate
 
-    return simulate("square-10", "potential-field", "imperceptible", length_m=120.0).results[0]
+    return simulate(
+        SimulateRequest("square-10", "potential-field", "imperceptible", length_m=120.0)
+    ).results[0]
 
 
 @pytest.mark.parametrize("fmt", FIGURE_FORMATS)
@@ -117,9 +119,9 @@ def test_paths_plot_one_panel_when_the_paths_fit(tmp_path: Path, kept_figures: l
 def test_map_plot_shows_the_estimate_against_the_truth(
     fmt: str, tmp_path: Path, kept_figures: list[Any]
 ) -> None:
-    from freewalk.apps.mapping import map_source, write_outputs
+    from freewalk.apps.mapping import MapRequest, map_source, write_outputs
 
-    report = map_source("sim:square-10", length_m=12.0)
+    report = map_source(MapRequest("sim:square-10", length_m=12.0))
     (out,) = write_outputs(report, plot=tmp_path / f"m.{fmt}")
     assert is_format(out, fmt)
     fig = kept_figures[-1]
@@ -130,9 +132,9 @@ def test_map_plot_shows_the_estimate_against_the_truth(
 
 @pytest.mark.parametrize("fmt", FIGURE_FORMATS)
 def test_track_plot(fmt: str, shared_data: Path, tmp_path: Path, kept_figures: list[Any]) -> None:
-    from freewalk.apps.tracking import track_file, write_outputs
+    from freewalk.apps.tracking import TrackRequest, track_file, write_outputs
 
-    report = track_file(shared_data / "imu/gait-driven/SensorConnectData_31.csv.gz")
+    report = track_file(TrackRequest(shared_data / "imu/gait-driven/SensorConnectData_31.csv.gz"))
     (out,) = write_outputs(report, plot=tmp_path / f"t.{fmt}")
     assert is_format(out, fmt)
     fig = kept_figures[-1]

@@ -110,11 +110,11 @@ def evaluate_trajectory(req: EvaluateRequest) -> EvaluateReport:
         "trajectory": str(req.trajectory),
         "relations": str(req.relations),
         "poses": len(traj),
-        "child frame": child,
-        "laser offset x,y m, yaw deg": (
+        "child_frame": child,
+        "laser_offset_x_m_y_m_yaw_deg": (
             f"{T_base_sensor[0]:.3f}, {T_base_sensor[1]:.3f}, {np.degrees(T_base_sensor[2]):.2f}"
         ),
-        "offset from": where,
+        "offset_from": where,
         **errors.summary(),
     }
     return EvaluateReport(errors, child, T_base_sensor, where, summary)

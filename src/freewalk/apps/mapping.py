@@ -124,21 +124,21 @@ def _summary(
     out: dict[str, object] = {
         "source": log.source,
         "scans": len(traj),
-        "flagged scans": int(len(ok) - sum(ok)),
-        "ms per scan p50": float(np.median(ms)) if ms else float("nan"),
-        "ms per scan p95": float(np.percentile(ms, 95)) if ms else float("nan"),
-        "path length m": traj.path_length_m(),
+        "flagged_scans": int(len(ok) - sum(ok)),
+        "wall_ms_per_scan_p50": float(np.median(ms)) if ms else float("nan"),
+        "wall_ms_per_scan_p95": float(np.percentile(ms, 95)) if ms else float("nan"),
+        "path_length_m": traj.path_length_m(),
     }
     if gt is not None and len(gt) == len(traj) and len(traj) > 1:
         err = np.hypot(*(traj.positions_xy - gt.positions_xy).T)
         e = evaluate(traj.poses, gt.poses)
         out.update(
             {
-                "position error rms m": float(np.sqrt(np.mean(err**2))),
-                "position error p99 m": float(np.percentile(err, 99)),
-                "end-point error m": float(err[-1]),
-                "ATE rmse (aligned) m": e.ate_m.rmse,
-                "relative error per step m": e.rel_step_m.mean,
+                "position_error_rms_m": float(np.sqrt(np.mean(err**2))),
+                "position_error_p99_m": float(np.percentile(err, 99)),
+                "end_point_error_m": float(err[-1]),
+                "ate_rmse_aligned_m": e.ate_m.rmse,
+                "relative_error_per_step_m": e.rel_step_m.mean,
             }
         )
     return out
@@ -184,12 +184,12 @@ def _stage_figures(traj: Trajectory2D, ms: list[float]) -> dict[str, object]:
     if ok:
         figures["flagged"] = sum(not bool(v) for v in ok)
     if ms:
-        figures["ms per scan p50"] = float(np.median(ms))
+        figures["wall_ms_per_scan_p50"] = float(np.median(ms))
     return figures
 
 
 def _log_errors(summary: dict[str, object]) -> None:
-    keys = ("position error rms m", "end-point error m", "ATE rmse (aligned) m")
+    keys = ("position_error_rms_m", "end_point_error_m", "ate_rmse_aligned_m")
     if any(k in summary for k in keys):
         shown = ", ".join(f"{k} {float(summary[k]):.3g}" for k in keys if k in summary)  # type: ignore[arg-type]
         logger.info("against the truth: %s", shown)
@@ -274,62 +274,98 @@ def _graph_mode(
         ),
         "matching": f"point-to-line on {100 * lines:.0f} % of pairs, point-to-point on the rest",
         "keyframes": len(res.keyframe_poses),
-        "loop closures": len(res.loops),
-        "front end CPU ms/scan mean": 1e3 * float(front.mean()) if len(front) else 0.0,
-        "front end CPU ms/scan p99": 1e3 * float(np.percentile(front, 99)) if len(front) else 0.0,
-        "back end CPU ms/scan": 1e3 * float(back.sum() / max(len(back), 1)),
-        "optimisation s": res.optimize_s,
+        "loop_closures": len(res.loops),
+        "front_end_cpu_ms_per_scan_mean": 1e3 * float(front.mean()) if len(front) else 0.0,
+        "front_end_cpu_ms_per_scan_p99": 1e3 * float(np.percentile(front, 99))
+        if len(front)
+        else 0.0,
+        "back_end_cpu_ms_per_scan": 1e3 * float(back.sum() / max(len(back), 1)),
+        "optimisation_s": res.optimize_s,
     }
     return line_map, res.trajectory, res, info
 
 
-def map_source(
-    source: str,
-    mode: str | None = None,
-    separated: bool = False,
-    seed: int = 0,
-    laser_topic: str | None = None,
-    walk: str = "loop",
-    length_m: float = 60.0,
-    on_progress: ProgressFn | None = None,
-    merge_rule: str | None = None,
-    odometry: Trajectory2D | None = None,
-    use_odometry: bool = True,
-) -> MappingReport:
-    """Build a map from a source: graph SLAM (default), line SLAM, separated, or point SLAM.
+@dataclass(frozen=True, eq=False)
+class MapRequest:
+    """What ``freewalk map`` builds: a source and how to map it.
 
     ``mode`` None: graph, or line when ``separated`` or ``merge_rule`` is given.
     ``merge_rule`` (line mode): view | replace | anchor; default view for SLAM (the
     dissertation's real-time rule), replace for the separated building (Ch. IV-B).
     ``odometry`` (graph mode): T_odom_base over time from what the user has (a walker's
     foot-IMU dead reckoning); default: the source's own (a bag's /odom), if any.
+    ``seed``, ``walk``, ``length_m``: the simulated walk of a ``sim:ROOM`` source.
     """
+
+    source: str
+    mode: str | None = None
+    separated: bool = False
+    merge_rule: str | None = None
+    seed: int = 0
+    laser_topic: str | None = None
+    walk: str = "loop"
+    length_m: float = 60.0
+    odometry: Trajectory2D | None = None
+    use_odometry: bool = True
+
+
+@dataclass(frozen=True)
+class LocalizeRequest:
+    """What ``freewalk localize`` does: a source localised against a map file.
+
+    The first pose: ``initial`` [x, y, yaw_rad] when given; else a global search when
+    ``search``; else, when the source has ground truth and the map knows its place in
+    that world (``T_world_map``), the true first pose (the dissertation's runs started
+    at a known origin); else the map's origin.
+    """
+
+    source: str
+    map_path: Path
+    seed: int = 1
+    laser_topic: str | None = None
+    walk: str = "random"
+    length_m: float = 60.0
+    initial: tuple[float, float, float] | None = None
+    search: bool = False
+
+
+def _mode_of(req: MapRequest) -> str:
+    """The mapping mode, checked against the line-mode options."""
+    mode = req.mode
     if mode is None:  # the default: graph SLAM, unless a line-mode option asks for line SLAM
-        mode = "line" if separated or merge_rule is not None else "graph"
+        mode = "line" if req.separated or req.merge_rule is not None else "graph"
     if mode not in MODES:
         raise ConfigError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
-    if merge_rule is not None and merge_rule not in MERGE_RULES:
-        raise ConfigError(f"--merge must be one of {', '.join(MERGE_RULES)}, got {merge_rule!r}")
-    if mode != "line" and separated:
+    if req.merge_rule is not None and req.merge_rule not in MERGE_RULES:
+        raise ConfigError(
+            f"--merge must be one of {', '.join(MERGE_RULES)}, got {req.merge_rule!r}"
+        )
+    if mode != "line" and req.separated:
         raise ConfigError(f"--separated builds a line map; it needs --mode line, not {mode}")
-    if mode != "line" and merge_rule is not None:
+    if mode != "line" and req.merge_rule is not None:
         raise ConfigError(f"--merge is a rule of the line mode; it needs --mode line, not {mode}")
-    log = load_source(source, seed, laser_topic, walk, length_m)
+    return mode
+
+
+def map_source(req: MapRequest, on_progress: ProgressFn | None = None) -> MappingReport:
+    """Build a map from a source: graph SLAM (default), line SLAM, separated, or point SLAM."""
+    mode = _mode_of(req)
+    log = load_source(req.source, req.seed, req.laser_topic, req.walk, req.length_m)
     timer = _Timer(on_progress)
     graph: GraphSlamResult | None = None
     info: dict[str, object] = {}
     what = {"graph": "graph SLAM", "point": "point SLAM"}.get(mode) or (
-        "separated map building" if separated else "line SLAM"
+        "separated map building" if req.separated else "line SLAM"
     )
     with stage(logger, what) as figures:
         if mode == "graph":
-            line_map, traj, graph, info = _graph_mode(log, timer, odometry, use_odometry)
+            line_map, traj, graph, info = _graph_mode(log, timer, req.odometry, req.use_odometry)
         else:
-            line_map, traj = _build(log, mode, separated, merge_rule, timer)
+            line_map, traj = _build(log, mode, req.separated, req.merge_rule, timer)
         figures.update(_stage_figures(traj, timer.ms))
-        figures["map segments"] = len(line_map)
+        figures["map_segments"] = len(line_map)
     prov = dict(line_map.provenance)
-    prov.update({"source": log.source, "mode": mode, "separated": separated, "seed": seed})
+    prov.update({"source": log.source, "mode": mode, "separated": req.separated, "seed": req.seed})
     gt = None
     if log.ground_truth is not None and len(log.ground_truth) == len(traj):
         prov["T_world_map"] = [float(v) for v in log.ground_truth.poses[0]]
@@ -337,46 +373,30 @@ def map_source(
     line_map = LineMap(line_map.segments, line_map.points, provenance=prov)
     ok = [bool(v) for v in traj.meta.get("ok", [True] * len(traj))]  # type: ignore[attr-defined]
     summary = _summary(log, traj, gt, timer.ms, ok)
-    summary["map segments"] = len(line_map)
+    summary["map_segments"] = len(line_map)
     summary.update(info)
     _log_errors(summary)
     return MappingReport(log, line_map, traj, gt, summary, graph)
 
 
-def localize_source(
-    source: str,
-    map_path: str | Path,
-    seed: int = 1,
-    laser_topic: str | None = None,
-    walk: str = "random",
-    length_m: float = 60.0,
-    initial: ArrayLike | None = None,
-    search: bool = False,
-    on_progress: ProgressFn | None = None,
-) -> MappingReport:
-    """Localise every scan of a source against a map file.
-
-    The first pose: ``initial`` when given; else a global search when ``search``;
-    else, when the source has ground truth and the map knows its place in that
-    world (``T_world_map``), the true first pose (the dissertation's runs started
-    at a known origin); else the map's origin.
-    """
+def localize_source(req: LocalizeRequest, on_progress: ProgressFn | None = None) -> MappingReport:
+    """Localise every scan of a source against a map file (Ch. IV-C)."""
     from freewalk.logs.mapfile import read_map
 
-    with stage(logger, f"read map {map_path}") as figures:
-        line_map = read_map(map_path)
+    with stage(logger, f"read map {req.map_path}") as figures:
+        line_map = read_map(req.map_path)
         figures["segments"] = len(line_map)
     if len(line_map) == 0:
-        raise MapError("the map holds no line segments to localise against", path=map_path)
-    log = load_source(source, seed, laser_topic, walk, length_m)
+        raise MapError("the map holds no line segments to localise against", path=req.map_path)
+    log = load_source(req.source, req.seed, req.laser_topic, req.walk, req.length_m)
     T_world_map = line_map.provenance.get("T_world_map")
     gt = None
     if log.ground_truth is not None and T_world_map is not None:
         gt = _in_frame(np.asarray(T_world_map, dtype=float), log.ground_truth, line_map.frame)
     config = LocalizerConfig()
-    if initial is not None:
-        T0 = np.asarray(initial, dtype=float)
-    elif search:
+    if req.initial is not None:
+        T0 = np.asarray(req.initial, dtype=float)
+    elif req.search:
         T0 = global_localize(line_map, log.scans[0], config).T_map_laser
     elif gt is not None:
         T0 = gt.poses[0]
@@ -388,8 +408,8 @@ def localize_source(
         figures.update(_stage_figures(traj, timer.ms))
         figures["not matched"] = sum(not r.ok for r in results)
     summary = _summary(log, traj, gt, timer.ms, [r.ok for r in results])
-    summary["map segments"] = len(line_map)
-    summary["escape restarts"] = int(sum(r.restarts for r in results))
+    summary["map_segments"] = len(line_map)
+    summary["escape_restarts"] = int(sum(r.restarts for r in results))
     _log_errors(summary)
     return MappingReport(log, line_map, traj, gt, summary)
 
@@ -462,8 +482,8 @@ def _plot_title(report: MappingReport) -> str:
         f"{Path(report.log.source).name}: {len(report.line_map)} lines, "
         f"{len(report.trajectory)} scans, {report.trajectory.path_length_m():.0f} m"
     )
-    if "ATE rmse (aligned) m" in s:
-        title += f", ATE {float(s['ATE rmse (aligned) m']):.2f} m"  # type: ignore[arg-type]
+    if "ate_rmse_aligned_m" in s:
+        title += f", ATE {float(s['ate_rmse_aligned_m']):.2f} m"  # type: ignore[arg-type]
     if report.graph is not None:
         title += f", graph SLAM, {len(report.graph.loops)} loop closures"
     return title

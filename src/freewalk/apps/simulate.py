@@ -1,6 +1,6 @@
 """Batches of redirected-walking runs: one room, one controller, N seeded paths.
 
-``simulate`` is the library function behind ``freewalk simulate``; the
+``simulate(SimulateRequest(...))`` is the library function behind ``freewalk simulate``; the
 benchmark calls it per (room, controller, limits) with the same seeds, so every
 controller walks the same virtual paths.
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -52,34 +52,45 @@ def parse_start(text: str | None) -> np.ndarray | None:
     return np.array([x, y, math.radians(h)])
 
 
-def simulate(
-    room: str,
-    controller: str,
-    limits: str = "dissertation",
-    path: str = "random",
-    paths: int = 1,
-    length_m: float | None = None,
-    seed: int = 0,
-    walker: str = "toolkit",
-    reset: str = "2:1",
-    beams: int = 1081,
-    start: np.ndarray | None = None,
-    reset_buffer_m: float = 0.5,
-    on_progress: Callable[[int, int], None] | None = None,
-    walkers: int = 1,
-    range_sensor: str = "laser",
-    srl_models: str | None = None,
-    virtual_world: str = "open",
-) -> SimulationReport:
-    """Run ``paths`` seeded virtual paths (seed, seed + 1, ...) and summarise them.
+@dataclass(frozen=True, eq=False)
+class SimulateRequest:
+    """What ``freewalk simulate`` runs: ``paths`` seeded virtual paths (seed, seed + 1, ...).
 
     ``walkers`` > 1 puts that many people in the room at once (sim/multi.py), each
     with their own controller and path (walker k of trial i walks seed + i + 1000 k);
     ``range_sensor`` is what laser controllers see (``laser`` | ``ultrasonic``);
     ``srl_models`` the folder of OpenRDW's SRL networks (or $FREEWALK_SRL_MODELS);
     ``virtual_world`` a virtual environment with walls (sim/virtual_worlds.py) whose
-    paths stay inside it, or ``open``.
+    paths stay inside it, or ``open``; ``start`` the first real pose [x, y, theta_rad]
+    (default: the room's centre).
     """
+
+    room: str
+    controller: str
+    limits: str = "dissertation"
+    path: str = "random"
+    paths: int = 1
+    length_m: float | None = None
+    seed: int = 0
+    walker: str = "toolkit"
+    reset: str = "2:1"
+    beams: int = 1081
+    start: np.ndarray | None = field(default=None)
+    reset_buffer_m: float = 0.5
+    walkers: int = 1
+    range_sensor: str = "laser"
+    srl_models: str | None = None
+    virtual_world: str = "open"
+
+
+def simulate(
+    req: SimulateRequest, on_progress: Callable[[int, int], None] | None = None
+) -> SimulationReport:
+    """Run the request's seeded virtual paths and summarise them."""
+    room, controller, limits, path = req.room, req.controller, req.limits, req.path
+    paths, length_m, seed, walker, reset = req.paths, req.length_m, req.seed, req.walker, req.reset
+    beams, start, reset_buffer_m, walkers = req.beams, req.start, req.reset_buffer_m, req.walkers
+    range_sensor, srl_models, virtual_world = req.range_sensor, req.srl_models, req.virtual_world
     if paths < 1:
         raise ConfigError(f"--paths must be at least 1, got {paths}")
     if not 1 <= walkers <= 8:

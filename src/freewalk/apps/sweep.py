@@ -14,7 +14,7 @@ The sweep:
 1. the spec is parsed and checked (``apps/sweep_spec.py``) before anything runs;
 2. walks already in ``OUT/parts`` (a previous, interrupted run) are skipped;
 3. the others are submitted, one Dask task each, keyed by ``walk_id``; each runs
-   the per-walk function of ``apps/simulate.py`` (``simulate(..., paths=1)``) or
+   the per-walk function of ``apps/simulate.py`` (``simulate(SimulateRequest(..., paths=1))``) or
    ``apps/replay.py`` (``replay``) in a worker process;
 4. rows are written as they arrive (a Parquet part every ``flush_every`` rows or
    ``flush_s`` seconds); the scheduler's count of worker deaths a task lived
@@ -115,9 +115,9 @@ def _base_row(task: WalkTask) -> dict[str, Any]:
 
 
 def _simulate_row(task: WalkTask) -> dict[str, Any]:
-    from freewalk.apps.simulate import simulate
+    from freewalk.apps.simulate import SimulateRequest, simulate
 
-    rep = simulate(
+    req = SimulateRequest(
         task.room,
         task.controller,
         limits=task.limits,
@@ -130,6 +130,7 @@ def _simulate_row(task: WalkTask) -> dict[str, Any]:
         beams=task.beams,
         reset_buffer_m=task.reset_buffer_m,
     )
+    rep = simulate(req)
     metrics = dict(rep.report["runs"][0])
     metrics.pop("path", None)
     metrics.pop("seed", None)

@@ -1,6 +1,6 @@
 """The ``track`` job: read a foot-IMU recording, run the foot pipeline, evaluate, write.
 
-``track_file(path, ...)`` is the one library call behind ``freewalk track``: it
+``track_file(TrackRequest(path, ...))`` is the one library call behind ``freewalk track``: it
 loads the file (format from the header unless given), runs
 :func:`freewalk.inertial.pipeline.track_foot`, and evaluates against whatever
 ground truth the file has (SensorConnect footprints; loop closure when the
@@ -35,6 +35,21 @@ from freewalk.logs.sources import ImuLog, load_imu_log
 from freewalk.logsetup import get_logger, stage
 
 logger = get_logger(__name__)
+
+
+@dataclass(frozen=True)
+class TrackRequest:
+    """What ``freewalk track`` runs: a recording, how to read it, the pipeline's config.
+
+    ``fmt`` None: the format is detected from the header; ``topic``: the IMU topic of
+    a bag; ``loop``: the walk ends where it began (report the loop-closure error).
+    """
+
+    path: Path
+    fmt: str | None = None
+    topic: str | None = None
+    config: FootTrackConfig = field(default_factory=FootTrackConfig)
+    loop: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,16 +168,10 @@ def track_log(
     return TrackReport(log, tr, trajectory_of(tr), summary, fp, lp, gt)
 
 
-def track_file(
-    path: str | Path,
-    fmt: str | None = None,
-    topic: str | None = None,
-    config: FootTrackConfig | None = None,
-    loop: bool = False,
-) -> TrackReport:
+def track_file(req: TrackRequest) -> TrackReport:
     """Load an IMU recording (format detected from its header) and track the foot."""
-    with stage(logger, f"read {path}") as figures:
-        log = load_imu_log(path, fmt, topic)
+    with stage(logger, f"read {req.path}") as figures:
+        log = load_imu_log(req.path, req.fmt, req.topic)
         figures.update({"format": log.format, "samples": len(log.imu), "rate Hz": log.imu.rate_hz})
         counts = log.meta.get("counts", {})
         if isinstance(counts, dict):
@@ -170,7 +179,7 @@ def track_file(
             problems = {k.replace("_", " "): v for k, v in counts.items() if k != "rows" and v}
             figures["rejected or repaired"] = problems or "none"
         figures["ground truth"] = "footprints" if "footprints_m" in log.meta else "none"
-    return track_log(log, config, loop)
+    return track_log(log, req.config, req.loop)
 
 
 def write_outputs(

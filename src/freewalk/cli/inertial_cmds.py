@@ -84,11 +84,11 @@ def track(
     ] = False,
 ) -> None:
     """Dead-reckon a foot-mounted IMU: distance walked, strides, error against ground truth."""
-    from freewalk.apps.tracking import track_file, write_outputs
+    from freewalk.apps.tracking import TrackRequest, track_file, write_outputs
 
     base = FootTrackConfig(detector=detector, estimator=estimator)
     config = replace(base, filter=replace(base.filter, use_mag=use_mag))
-    report = track_file(imufile, fmt, imu_topic, config, loop)
+    report = track_file(TrackRequest(imufile, fmt, imu_topic, config, loop))
     print_summary(f"track {imufile.name}", report.summary)
     for out in write_outputs(report, trajectory, plot):
         console.print(f"wrote {out}")

@@ -122,21 +122,21 @@ def map_cmd(
     laser_topic: Annotated[str | None, LASER_TOPIC_OPTION] = None,
 ) -> None:
     """Map a room from laser scans: line map, trajectory, errors against ground truth."""
-    from freewalk.apps.mapping import map_source, write_outputs
+    from freewalk.apps.mapping import MapRequest, map_source, write_outputs
 
+    req = MapRequest(
+        source,
+        mode,
+        separated,
+        merge,
+        seed,
+        laser_topic,
+        walk,
+        length_m,
+        use_odometry=not no_odometry,
+    )
     with progress("mapping") as update:
-        report = map_source(
-            source,
-            mode,
-            separated,
-            seed,
-            laser_topic,
-            walk,
-            length_m,
-            update,
-            merge,
-            use_odometry=not no_odometry,
-        )
+        report = map_source(req, update)
     print_summary(f"map {source}", report.summary)
     for path in write_outputs(report, out, trajectory, ground_truth, plot, grid=grid):
         console.print(f"wrote {path}")
@@ -184,20 +184,21 @@ def localize_cmd(
     laser_topic: Annotated[str | None, LASER_TOPIC_OPTION] = None,
 ) -> None:
     """Localise every scan of a source against a fixed map (Ch. IV-C)."""
-    from freewalk.apps.mapping import localize_source, write_outputs
+    from freewalk.apps.mapping import LocalizeRequest, localize_source, write_outputs
 
+    T0 = _pose(initial, "--initial")
+    req = LocalizeRequest(
+        source,
+        map_file,
+        seed,
+        laser_topic,
+        walk,
+        length_m,
+        None if T0 is None else (T0[0], T0[1], T0[2]),
+        search,
+    )
     with progress("localising") as update:
-        report = localize_source(
-            source,
-            map_file,
-            seed,
-            laser_topic,
-            walk,
-            length_m,
-            _pose(initial, "--initial"),
-            search,
-            update,
-        )
+        report = localize_source(req, update)
     print_summary(f"localize {source}", report.summary)
     for path in write_outputs(report, None, trajectory, ground_truth, plot):
         console.print(f"wrote {path}")

@@ -187,28 +187,27 @@ def simulate_cmd(
     ] = None,
 ) -> None:
     """Walk virtual paths under a redirection controller; print the metrics."""
-    from freewalk.apps.simulate import parse_start, simulate
+    from freewalk.apps.simulate import SimulateRequest, parse_start, simulate
 
-    start_pose = parse_start(start)  # checked finite by its callback
+    req = SimulateRequest(
+        room,
+        controller,
+        limits,
+        path,
+        paths,
+        length_m,
+        seed,
+        walker,
+        reset,
+        beams,
+        parse_start(start),  # checked finite by its callback
+        walkers=walkers,
+        range_sensor=range_sensor,
+        srl_models=srl_models,
+        virtual_world=virtual_world,
+    )
     with progress("simulating") as update:
-        out = simulate(
-            room,
-            controller,
-            limits,
-            path,
-            paths,
-            length_m,
-            seed,
-            walker,
-            reset,
-            beams,
-            start_pose,
-            on_progress=update,
-            walkers=walkers,
-            range_sensor=range_sensor,
-            srl_models=srl_models,
-            virtual_world=virtual_world,
-        )
+        out = simulate(req, update)
     rep = out.report
     s = rep["summary"]
     n = len(rep["runs"])

@@ -72,14 +72,14 @@ class RelationErrors:
 
     def summary(self) -> dict[str, float | int]:
         return {
-            "relations scored": self.scored,
-            "relations unmatched": self.unmatched,
-            "trans error mean m": self.trans_mean_m,
-            "trans error std m": self.trans_std_m,
-            "rot error mean deg": self.rot_mean_deg,
-            "rot error std deg": self.rot_std_deg,
-            "trans error max m": self.trans_max_m,
-            "relations over 1 m": self.over(1.0),
+            "relations_scored": self.scored,
+            "relations_unmatched": self.unmatched,
+            "trans_error_mean_m": self.trans_mean_m,
+            "trans_error_std_m": self.trans_std_m,
+            "rot_error_mean_deg": self.rot_mean_deg,
+            "rot_error_std_deg": self.rot_std_deg,
+            "trans_error_max_m": self.trans_max_m,
+            "relations_over_1_m": self.over(1.0),
         }
 
 

@@ -26,7 +26,11 @@ def freewalk(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 CASES = {
     "map": (
         ["map", "sim:square-10", "--length", "5", "--out", "m.json"],
-        ["read sim:square-10: scans", "graph SLAM: poses", "against the truth: position_error_rms_m"],
+        [
+            "read sim:square-10: scans",
+            "graph SLAM: poses",
+            "against the truth: position_error_rms_m",
+        ],
     ),
     "simulate": (
         ["simulate", "--room", "square-10", "--controller", "s2c", "--length-m", "30"],

@@ -11,10 +11,14 @@ benchmarks/readers.py, not asserted here.
 from __future__ import annotations
 
 import gzip
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given
+from hypothesis import strategies as st
 
 from freewalk.errors import FreewalkError
 from freewalk.logs.carmen import read_carmen
@@ -126,42 +130,64 @@ def write(tmp: Path, name: str, data: bytes) -> Path:
 # ---------------------------------------------------------------------------------- tests
 
 
-@FUZZ
-@given(m=mutations())
-def test_fuzz_carmen(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    tmp = tmp_path_factory.mktemp("carmen")  # type: ignore[attr-defined]
-    path = write(tmp, "run.log", mutate(carmen_text(), *m))
-    try:
-        log = read_carmen(path)
-    except FreewalkError:
-        return
-    check_laser_log(log)
-
-
-@FUZZ
-@given(m=mutations(text=False))
-def test_fuzz_carmen_gz(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    """Corrupt gzip streams: bad CRC, cut short, garbage in the deflate data."""
-    tmp = tmp_path_factory.mktemp("carmengz")  # type: ignore[attr-defined]
-    path = write(tmp, "run.log.gz", mutate(gzip.compress(carmen_text()), *m, text=False))
-    try:
-        log = read_carmen(path)
-    except FreewalkError:
-        return
-    check_laser_log(log)
-
-
-@FUZZ
-@given(m=mutations())
-def test_fuzz_tum(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    tmp = tmp_path_factory.mktemp("tum")  # type: ignore[attr-defined]
-    path = write(tmp, "traj.tum", mutate(tum_text(), *m))
-    try:
-        t, xyz, q = read_tum(path)
-    except FreewalkError:
-        return
+def check_tum(path: Path) -> None:
+    t, xyz, q = read_tum(path)
     assert all_finite(t, xyz, q) and strictly_increasing(t)
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-9)
+
+
+def check_room_file(path: Path) -> None:
+    """The file path way in, with undecodable bytes left as they are (Latin-1 and worse)."""
+    from freewalk.logs.rooms import load_room
+
+    plan = load_room(str(path))
+    assert all_finite(plan.walls, *plan.obstacles)
+
+
+@dataclass(frozen=True)
+class FileCase:
+    """A reader fed a mutated file: its name, the valid seed, and what a result must hold."""
+
+    name: str
+    seed: Callable[[], bytes]
+    check: Callable[[Path], None]
+    text: bool = True  # mutate as text (lines, numbers) or as bytes (compressed streams)
+
+
+FILE_CASES = {
+    "carmen": FileCase("run.log", carmen_text, lambda p: check_laser_log(read_carmen(p))),
+    # corrupt gzip streams: bad CRC, cut short, garbage in the deflate data
+    "carmen-gz": FileCase(
+        "run.log.gz",
+        lambda: gzip.compress(carmen_text()),
+        lambda p: check_laser_log(read_carmen(p)),
+        text=False,
+    ),
+    "tum": FileCase("traj.tum", tum_text, check_tum),
+    "room-file": FileCase("room.json", room_text, check_room_file),
+    "xio": FileCase("walk.csv", xio_text, lambda p: check_imu_log(read_xio(p))),
+    "sensorconnect": FileCase("walk.csv", sc_text, lambda p: check_imu_log(read_sensorconnect(p))),
+    "xio-gz": FileCase(
+        "walk.csv.gz",
+        lambda: gzip.compress(xio_text()),
+        lambda p: check_imu_log(read_xio(p)),
+        text=False,
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(FILE_CASES))
+@FUZZ
+@given(data=st.data())
+def test_fuzz_file_readers(tmp_path_factory: object, kind: str, data: st.DataObject) -> None:
+    case = FILE_CASES[kind]
+    m = data.draw(mutations(text=case.text))
+    tmp = tmp_path_factory.mktemp(kind)  # type: ignore[attr-defined]
+    path = write(tmp, case.name, mutate(case.seed(), *m, text=case.text))
+    try:
+        case.check(path)
+    except FreewalkError:
+        return
 
 
 @FUZZ
@@ -187,57 +213,6 @@ def test_fuzz_room_json(m: tuple[int, int]) -> None:
         return
     assert all_finite(plan.walls, plan.area, *plan.obstacles, plan.segments)
     assert all_finite(plan.center)
-
-
-@FUZZ
-@given(m=mutations())
-def test_fuzz_room_file_bytes(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    """The file path way in, with undecodable bytes left as they are (Latin-1 and worse)."""
-    from freewalk.logs.rooms import load_room
-
-    tmp = tmp_path_factory.mktemp("room")  # type: ignore[attr-defined]
-    path = write(tmp, "room.json", mutate(room_text(), *m))
-    try:
-        plan = load_room(str(path))
-    except FreewalkError:
-        return
-    assert all_finite(plan.walls, *plan.obstacles)
-
-
-@FUZZ
-@given(m=mutations())
-def test_fuzz_xio_csv(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    tmp = tmp_path_factory.mktemp("xio")  # type: ignore[attr-defined]
-    path = write(tmp, "walk.csv", mutate(xio_text(), *m))
-    try:
-        log = read_xio(path)
-    except FreewalkError:
-        return
-    check_imu_log(log)
-
-
-@FUZZ
-@given(m=mutations())
-def test_fuzz_sensorconnect_csv(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    tmp = tmp_path_factory.mktemp("sc")  # type: ignore[attr-defined]
-    path = write(tmp, "walk.csv", mutate(sc_text(), *m))
-    try:
-        log = read_sensorconnect(path)
-    except FreewalkError:
-        return
-    check_imu_log(log)
-
-
-@FUZZ
-@given(m=mutations(text=False))
-def test_fuzz_imu_csv_gz(tmp_path_factory: object, m: tuple[int, int]) -> None:
-    tmp = tmp_path_factory.mktemp("xiogz")  # type: ignore[attr-defined]
-    path = write(tmp, "walk.csv.gz", mutate(gzip.compress(xio_text()), *m, text=False))
-    try:
-        log = read_xio(path)
-    except FreewalkError:
-        return
-    check_imu_log(log)
 
 
 def test_seeds_are_valid(tmp_path: Path) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -44,6 +44,27 @@ LENGTH_OPTION = typer.Option("--length", help="sim: walk length (m).", callback=
 LASER_TOPIC_OPTION = typer.Option(
     "--laser-topic", help="LaserScan topic in a bag.", metavar="TOPIC"
 )
+PLOT_OPTION = typer.Option("--plot", help=PLOT_HELP, callback=PLOT)
+
+
+def _tum_options(frame: str) -> tuple[Any, Any]:
+    """--trajectory and --ground-truth, whose poses are in ``frame``."""
+    return (
+        typer.Option(
+            "--trajectory",
+            help=f"Write one pose per scan (TUM), frame: {frame}.",
+            callback=output_file(),
+        ),
+        typer.Option(
+            "--ground-truth",
+            help=f"Write the true poses (TUM) in {frame} frame.",
+            callback=output_file(),
+        ),
+    )
+
+
+MAP_TUM = _tum_options("the first scan's")
+LOCALIZE_TUM = _tum_options("the map's")
 
 
 def _pose(text: str | None, option: str) -> list[float] | None:
@@ -60,23 +81,9 @@ def map_cmd(
     out: Annotated[
         Path, typer.Option("--out", help="Write the map here (JSON).", callback=output_file())
     ],
-    trajectory: Annotated[
-        Path | None,
-        typer.Option(
-            "--trajectory",
-            help="Write one pose per scan (TUM), frame: the first scan's.",
-            callback=output_file(),
-        ),
-    ] = None,
-    ground_truth: Annotated[
-        Path | None,
-        typer.Option(
-            "--ground-truth",
-            help="Write the true poses (TUM) in the same frame.",
-            callback=output_file(),
-        ),
-    ] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help=PLOT_HELP, callback=PLOT)] = None,
+    trajectory: Annotated[Path | None, MAP_TUM[0]] = None,
+    ground_truth: Annotated[Path | None, MAP_TUM[1]] = None,
+    plot: Annotated[Path | None, PLOT_OPTION] = None,
     grid: Annotated[
         Path | None,
         typer.Option(
@@ -148,23 +155,9 @@ def localize_cmd(
     map_file: Annotated[
         Path, typer.Option("--map", help="A map from `freewalk map`.", callback=existing())
     ],
-    trajectory: Annotated[
-        Path | None,
-        typer.Option(
-            "--trajectory",
-            help="Write one pose per scan (TUM), frame: the map's.",
-            callback=output_file(),
-        ),
-    ] = None,
-    ground_truth: Annotated[
-        Path | None,
-        typer.Option(
-            "--ground-truth",
-            help="Write the true poses (TUM) in the map's frame.",
-            callback=output_file(),
-        ),
-    ] = None,
-    plot: Annotated[Path | None, typer.Option("--plot", help=PLOT_HELP, callback=PLOT)] = None,
+    trajectory: Annotated[Path | None, LOCALIZE_TUM[0]] = None,
+    ground_truth: Annotated[Path | None, LOCALIZE_TUM[1]] = None,
+    plot: Annotated[Path | None, PLOT_OPTION] = None,
     initial: Annotated[
         str | None,
         typer.Option(

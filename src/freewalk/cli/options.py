@@ -254,6 +254,9 @@ def check_choice(option: str, value: str, choices: Sequence[str]) -> str:
     return value
 
 
+ROOM_HELP = "Built-in room, square-N, rect-WxH or a floor-plan .json."
+
+
 def choice(*choices: str) -> Callback[str | None]:
     """A callback: the option is one of ``choices`` (show them with ``metavar=metavar_of``)."""
 

@@ -12,6 +12,7 @@ from rich.table import Table
 from freewalk.cli.app import app
 from freewalk.cli.common import console, progress
 from freewalk.cli.options import (
+    ROOM_HELP,
     choice,
     figure_file,
     metavar_of,
@@ -82,7 +83,7 @@ def simulate_cmd(
     room: str = typer.Option(
         ...,
         "--room",
-        help="Built-in room, square-N, rect-WxH or a floor-plan .json.",
+        help=ROOM_HELP,
         metavar="ROOM",
         callback=room_text,
     ),

@@ -10,6 +10,7 @@ import typer
 from freewalk.cli.app import app
 from freewalk.cli.common import console, print_summary, progress
 from freewalk.cli.options import (
+    ROOM_HELP,
     check_faults_in_session,
     choice,
     endpoint_text,
@@ -107,6 +108,12 @@ WS_OPTION = typer.Option("--websocket", help=WS_HELP, metavar="HOST:PORT", callb
 LIMITS_OPTION = typer.Option(
     "--limits", help="Gain limits preset.", metavar=metavar_of(LIMITS), callback=choice(*LIMITS)
 )
+CONTROLLER_OPTION = typer.Option(
+    "--controller",
+    help=f"Redirection controller: {', '.join(CONTROLLERS)}.",
+    metavar="NAME",
+    callback=choice(*CONTROLLERS),
+)
 MINUTES_OPTION = typer.Option("--minutes", help="Session length (minutes).", callback=MINUTES)
 RUN_ARGUMENT = typer.Argument(
     help="A run folder written by freewalk demo or live.", callback=existing("folder")
@@ -137,20 +144,12 @@ def demo_cmd(
         str,
         typer.Option(
             "--room",
-            help="Built-in room, square-N, rect-WxH or a floor-plan .json.",
+            help=ROOM_HELP,
             metavar="ROOM",
             callback=room_text,
         ),
     ] = "court",
-    controller: Annotated[
-        str,
-        typer.Option(
-            "--controller",
-            help=f"Redirection controller: {', '.join(CONTROLLERS)}.",
-            metavar="NAME",
-            callback=choice(*CONTROLLERS),
-        ),
-    ] = "potential-field",
+    controller: Annotated[str, CONTROLLER_OPTION] = "potential-field",
     limits: Annotated[str, LIMITS_OPTION] = "dissertation",
     minutes: Annotated[float, MINUTES_OPTION] = 10.0,
     seed: Annotated[
@@ -400,15 +399,7 @@ def live_cmd(
             callback=pose_text(),
         ),
     ] = "0,0,0",
-    controller: Annotated[
-        str,
-        typer.Option(
-            "--controller",
-            help=f"Redirection controller: {', '.join(CONTROLLERS)}.",
-            metavar="NAME",
-            callback=choice(*CONTROLLERS),
-        ),
-    ] = "potential-field",
+    controller: Annotated[str, CONTROLLER_OPTION] = "potential-field",
     limits: Annotated[str, LIMITS_OPTION] = "dissertation",
     minutes: Annotated[float, MINUTES_OPTION] = 10.0,
     room: Annotated[

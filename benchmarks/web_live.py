@@ -35,18 +35,9 @@ from freewalk.core.pose import VirtualPose  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
 from freewalk.logs.rooms import load_room  # noqa: E402
 from freewalk.runtime.stream import RealtimePacer  # noqa: E402
+from freewalk.viz.headless import CHROMIUM, CHROMIUM_ARGS  # noqa: E402
 from freewalk.viz.web import web_sink_for  # noqa: E402
 from mdtable import md_table  # noqa: E402
-
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
 
 
 class Probe:
@@ -100,7 +91,7 @@ def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
         )
         middle.append(web)
         pw = sync_playwright().start()
-        browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=list(CHROMIUM_ARGS))
         page = browser.new_page(viewport={"width": 1280, "height": 800})
         page.goto(web.url)
         page.wait_for_function("window.freewalkPage && window.freewalkPage.connected")

@@ -22,7 +22,12 @@ import pytest
 
 distributed = pytest.importorskip("distributed", reason="needs the [sweep] extra")
 
-from freewalk.apps.sweep import SweepConfig, run_sweep  # noqa: E402
+from freewalk.apps.sweep import (  # noqa: E402
+    SweepConfig,
+    loopback_scheduler_args,
+    loopback_worker_args,
+    run_sweep,
+)
 from freewalk.apps.sweep_spec import parse_spec  # noqa: E402
 from freewalk.cli import main  # noqa: E402
 
@@ -69,17 +74,7 @@ def cluster(tmp_path: Path) -> Iterator[tuple[str, dict[str, subprocess.Popen[by
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
         procs["scheduler"] = _start(
-            [
-                "scheduler",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                "0",
-                "--dashboard-address",
-                "127.0.0.1:0",
-                "--scheduler-file",
-                str(sched_file),
-            ],
+            loopback_scheduler_args(sched_file),
             tmp_path / "scheduler.log",
         )
         deadline = time.monotonic() + 30
@@ -89,17 +84,7 @@ def cluster(tmp_path: Path) -> Iterator[tuple[str, dict[str, subprocess.Popen[by
         address = json.loads(sched_file.read_text())["address"]
         for name in ("worker-a", "worker-b"):
             procs[name] = _start(
-                [
-                    "worker",
-                    address,
-                    "--name",
-                    name,
-                    "--nthreads",
-                    "1",
-                    "--host",
-                    "127.0.0.1",
-                    "--no-dashboard",
-                ],
+                loopback_worker_args(address, name),
                 tmp_path / f"{name}.log",
             )
         with distributed.Client(address, timeout=30) as client:

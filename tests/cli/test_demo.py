@@ -140,3 +140,34 @@ def test_bad_input_exits_2_with_one_line(args: list[str], tmp_path: Path) -> Non
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("freewalk: error:"), proc.stderr
+
+
+def test_demo_with_pose_stream_and_live_page_keeps_both_counts(tmp_path: Path) -> None:
+    """The pose stream, the live page and the recorder each report under their own key."""
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app,
+        [
+            "demo",
+            "--room",
+            "square-8",
+            "--minutes",
+            "0.05",
+            "--mapping-m",
+            "10",
+            "--out",
+            str(out),
+            "--websocket",
+            "127.0.0.1:0",
+            "--web",
+            "127.0.0.1:0",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    frames = summary["frames"]
+    assert summary["stream"]["websocket_connections"] == 0  # no client: nothing to send
+    assert "websocket_sent" in summary["stream"] and "web_updates_queued" not in summary["stream"]
+    assert 0 < summary["web"]["web_updates_queued"] <= frames
+    assert "websocket_sent" not in summary["web"]
+    assert summary["recorder"] == {"recorder_lost": 0}

@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import json
 import os
-import re
-import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -23,17 +22,12 @@ from websockets.sync.client import connect
 from freewalk.core.messages import LaserScan
 from freewalk.core.pose import ResetState, VirtualPose
 from freewalk.viz.web import WebConfig, WebSink, page_html, parse_web
+from tests.browser import (
+    assert_map_paths_and_warning,
+    wait_for_paths,
+    watch_live_page,
+)
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-]
 SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "runtime-web.png"
 
 
@@ -122,88 +116,64 @@ def test_server_serves_the_page_and_updates_then_says_the_session_ended() -> Non
         sink.close()
 
 
-def _browser():  # type: ignore[no-untyped-def]
-    """Playwright driving the system's Chromium; fails (not skips) saying what to install."""
-    if not Path(CHROMIUM).exists():
-        pytest.fail(
-            f"{CHROMIUM} is missing: install Debian's Chromium (as root: apt-get update && "
-            "apt-get install -y chromium; .ci/run does this). Never 'playwright install'."
-        )
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        pytest.fail("the Python package playwright is missing: pip install -e '.[dev]'")
-    return sync_playwright()
-
-
-def _red_blue_black(png: bytes) -> tuple[int, int, int]:
-    """Counts of path-red, path-blue and map-black pixels in a screenshot."""
-    import io
-
-    from matplotlib import image
-
-    img = (image.imread(io.BytesIO(png), format="png")[..., :3] * 255).astype(int)
-    r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    red = int(np.sum((r > 200) & (g < 60) & (b < 60)))
-    blue = int(np.sum((b > 200) & (r < 80) & (g < 100)))
-    black = int(np.sum((r < 40) & (g < 40) & (b < 40)))
-    return red, blue, black
+@pytest.mark.slow
+def test_a_real_browser_shows_map_paths_and_the_warning_during_a_demo(tmp_path: Path) -> None:
+    args = ["demo", "--minutes", "0.4", "--mapping-m", "20", "--out", str(tmp_path / "run")]
+    args += ["--web", "127.0.0.1:0", "--fault", "laser-unplug@4+30"]  # unplugged at 4 s
+    update = SCREENSHOT if os.environ.get("FREEWALK_UPDATE_DOC_IMAGES") else None
+    check = watch_live_page(args, tmp_path, "LASER LOST", copy_screenshot_to=update)
+    assert_map_paths_and_warning(check, "LASER LOST")
 
 
 @pytest.mark.slow
-def test_a_real_browser_shows_map_paths_and_the_warning_during_a_demo(tmp_path: Path) -> None:
-    manager = _browser()
-    env = dict(os.environ, PYTHONUNBUFFERED="1", COLUMNS="200")
-    cmd = [
-        sys.executable,
-        "-c",
-        "from freewalk.cli import main; main()",
-        "demo",
-        "--minutes",
-        "0.4",
-        "--mapping-m",
-        "20",
-        "--out",
-        str(tmp_path / "run"),
-        "--web",
-        "127.0.0.1:0",
-        "--fault",
-        "laser-unplug@4+30",
-    ]
-    demo = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
-    )
-    try:
-        url = None
-        assert demo.stdout is not None
-        for line in demo.stdout:
-            m = re.search(r"live page: (http://\S+)", line)
-            if m:
-                url = m.group(1)
-                break
-        assert url is not None, "the demo printed no live page address"
-        with manager as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(url)
-            page.wait_for_selector("#warnings div", timeout=60_000)  # the laser is unplugged at 4 s
-            page.wait_for_function("Number(document.getElementById('rate').dataset.rate) >= 5")
-            time.sleep(2.0)  # a few metres of both paths
-            png = page.screenshot(path=str(tmp_path / "web.png"))
-            text = page.inner_text("body")
-            assert "LASER LOST" in text
-            assert "NO SESSION" not in page.inner_text("#plan") or not page.is_visible("#nosession")
-            red, blue, black = _red_blue_black(png)
-            assert black > 2000, "no room map drawn"
-            assert red > 80 and blue > 80, f"paths missing: red {red}, blue {blue} pixels"
-            demo.wait(timeout=120)
-            page.wait_for_selector("#nosession", state="visible", timeout=10_000)
-            assert "session has ended" in page.inner_text("#nosession")
-            browser.close()
-        if os.environ.get("FREEWALK_UPDATE_DOC_IMAGES"):
-            shutil.copy(tmp_path / "web.png", SCREENSHOT)
-    finally:
-        if demo.poll() is None:
-            demo.kill()
-        demo.wait(timeout=10)
-    assert demo.returncode == 0
+def test_a_real_browser_shows_a_recorded_run_with_view_web(tmp_path: Path) -> None:
+    """`freewalk view RUN --web`: a recorded demo (the laser unplugged 4 s in) played on the
+    page at wall-clock pace, its map, both paths, the scans from its bag and the warning."""
+    run = tmp_path / "run"
+    demo = [sys.executable, "-c", "from freewalk.cli import main; main()", "demo"]
+    demo += ["--minutes", "0.3", "--mapping-m", "20", "--out", str(run)]
+    demo += ["--fault", "laser-unplug@4+30"]
+    done = subprocess.run(demo, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    check = watch_live_page(["view", str(run), "--web", "127.0.0.1:0"], tmp_path, "LASER LOST")
+    assert_map_paths_and_warning(check, "LASER LOST")
+
+
+@pytest.mark.slow
+def test_a_real_browser_shows_a_live_session_on_the_emulators(tmp_path: Path) -> None:
+    """`freewalk live --web` on the Hokuyo and MicroStrain emulators (ptys): no head IMU
+    (its warning from the start), then the laser is unplugged mid-session (the emulator's
+    pty closed) and the page says so."""
+    from freewalk.logs.mapfile import write_map
+    from freewalk.logs.rooms import load_room
+
+    LIVE_POINTS = 40  # the hive is smaller than the demo's court: 2 m are 80 px
+    from freewalk.mapping.linemap import LineMap
+    from freewalk.sensors.emulators.hokuyo_emulator import HokuyoEmulator
+    from freewalk.sensors.emulators.microstrain_emulator import MicrostrainEmulator
+    from freewalk.world.floorplan import polygon_edges
+
+    write_map(tmp_path / "map.json", LineMap(segments=polygon_edges(load_room("hive").walls)))
+    with HokuyoEmulator() as hok, MicrostrainEmulator() as ms:
+        args = ["live", "--laser", hok.path, "--foot-imu", ms.path, "--map"]
+        args += [str(tmp_path / "map.json"), "--room", "hive", "--start", "10,7,0"]
+        args += ["--minutes", "0.25", "--out", str(tmp_path / "run"), "--web", "127.0.0.1:0"]
+
+        def unplug_the_laser(page: Any) -> None:
+            wait_for_paths(page, LIVE_POINTS, timeout_ms=300_000)  # 2 m of both paths first
+            hok.stop()  # the pty closed: the device is gone
+
+        # (the session keeps the devices' clock: on a loaded machine it runs slower than
+        # wall-clock time, hence the long timeout)
+        check = watch_live_page(
+            args,
+            tmp_path,
+            "LASER LOST",
+            during=unplug_the_laser,
+            timeout_s=600.0,
+            min_path_points=LIVE_POINTS,
+        )
+    assert_map_paths_and_warning(check, "LASER LOST")
+    assert "HEAD IMU DROPOUT" in check.text  # no head IMU given
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["web"]["web_connections"] >= 1 and summary["faults"]["laser_outage"] >= 1

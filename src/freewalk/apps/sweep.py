@@ -209,6 +209,38 @@ def _suspicious(keys: list[str], dask_scheduler: Any = None) -> dict[str, int]:
     return {k: int(tasks[k].suspicious) for k in keys if k in tasks}
 
 
+def loopback_scheduler_args(scheduler_file: str | Path) -> list[str]:
+    """``dask scheduler`` arguments for a cluster on this machine's loopback (a free port,
+    its address written to ``scheduler_file``), as the tests and benchmarks start it."""
+    return [
+        "scheduler",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        "0",
+        "--dashboard-address",
+        "127.0.0.1:0",
+        "--scheduler-file",
+        str(scheduler_file),
+    ]
+
+
+def loopback_worker_args(address: str, name: str) -> list[str]:
+    """``dask worker`` arguments: one single-threaded worker (the walks are CPU-bound
+    Python) on loopback, joining the scheduler at ``address``."""
+    return [
+        "worker",
+        address,
+        "--name",
+        name,
+        "--nthreads",
+        "1",
+        "--host",
+        "127.0.0.1",
+        "--no-dashboard",
+    ]
+
+
 @contextmanager
 def dask_client(config: SweepConfig) -> Iterator[Any]:
     """A Dask client on ``config.scheduler`` or on a new LocalCluster of worker processes."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -161,6 +162,23 @@ def _latency_s(true_v: FloatArray, virt_v: FloatArray, dt: float, max_s: float =
     return float(np.argmin(scores) * dt)
 
 
+def sink_stats(sinks: Sequence[object]) -> dict[str, dict[str, int]]:
+    """Each sink's counts under its own key (``stats_key``: "recorder", "stream", "web"),
+    so the pose stream and the live page in one run do not overwrite each other."""
+    out: dict[str, dict[str, int]] = {}
+    for sink in sinks:
+        stats = getattr(sink, "stats", None)
+        if not callable(stats):
+            continue
+        key = base = str(getattr(sink, "stats_key", type(sink).__name__))
+        n = 1
+        while key in out:  # a second sink of the same kind: "stream_2"
+            n += 1
+            key = f"{base}_{n}"
+        out[key] = stats()
+    return out
+
+
 def summarize(
     run: SessionRun, plan: FloorPlan | None, spec: SessionSpec, line_map: LineMap | None = None
 ) -> dict[str, Any]:
@@ -241,10 +259,7 @@ def summarize(
         per_frame_ms = 1e3 * loc.cpu_s / max(1, len(s.frame_cpu_s))
         out["localization_cpu_ms_per_frame"] = per_frame_ms
         out["frame_amortised_cpu_ms_p99"] = out["frame_cpu_ms_p99"] + per_frame_ms
-    for sink in s.sinks:
-        stats = getattr(sink, "stats", None)
-        if callable(stats):
-            out["stream"] = stats()
+    out.update(sink_stats(s.sinks))
     out["elapsed_s"] = run.elapsed_s
     out["realtime_factor"] = duration / run.elapsed_s if run.elapsed_s > 0 else None
     out.update(run.extra)

@@ -211,6 +211,8 @@ def writer_main(path: str) -> int:
 class BagRecorderProcess:
     """A session sink that records through a writer subprocess (see the module docstring)."""
 
+    stats_key = "recorder"  # its counts in summary.json
+
     def __init__(
         self,
         path: str | Path,

@@ -277,6 +277,8 @@ class _WebSocketServer:
 class PoseStream:
     """A session sink that streams every VirtualPose without ever blocking the loop."""
 
+    stats_key = "stream"  # its counts in summary.json
+
     def __init__(self, config: StreamConfig) -> None:
         self.config = config
         self._osc = None if config.osc is None else _OscSender(*config.osc, config.queue_size)

@@ -120,6 +120,8 @@ def scan_points_map(scan: LaserScan, T_map_base: FloatArray, max_points: int) ->
 class WebSink:
     """A session sink serving the live page (``on_events`` / ``on_frame`` / ``close``)."""
 
+    stats_key = "web"  # its counts in summary.json
+
     def __init__(
         self,
         config: WebConfig | None = None,

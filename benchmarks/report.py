@@ -35,6 +35,7 @@ SECTIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "inertial": ("inertial", ("inertial.json",)),
     "redirection": ("redirection", ("redirection.json",)),
     "sweep": ("sweep_scaling", ("sweep_scaling_quick.json", "sweep_scaling.json")),
+    "sweep_cluster": ("sweep_cluster", ("sweep_cluster_quick.json", "sweep_cluster.json")),
     "web_live": ("web_live", ("web_live.json",)),
     "mapping": ("mapping", ("mapping.json",)),
     "runtime": ("runtime", ("runtime_quick.json",)),

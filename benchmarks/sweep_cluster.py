@@ -49,6 +49,7 @@ from freewalk.apps.sweep import (  # noqa: E402
 )
 from freewalk.apps.sweep_spec import SweepSpec, load_spec  # noqa: E402
 from freewalk.logs.atomic import write_text_atomic  # noqa: E402
+from mdtable import md_table  # noqa: E402
 
 SPEC = ROOT / "benchmarks/sweeps/field-10k.toml"
 DASK = Path(sys.executable).parent / "dask"
@@ -239,6 +240,35 @@ def spot_check(spec: SweepSpec, out: Path, n: int, seed: int = 0) -> dict[str, A
     return {"rows_checked": len(sample), "rows_differing": differing}
 
 
+def markdown_tables(*docs: dict[str, Any]) -> str:
+    """One row per run of the benchmark (the quick one and the full one), in Markdown."""
+    rows = []
+    for d in docs:
+        first, second, load = d["runs"][0], d["runs"][1], d["loadavg"]
+        spot = d["determinism_spot_check"]
+        rows.append(
+            [
+                "`--quick`" if d.get("quick") else "full",
+                d["walks"],
+                "/".join(f"{v:g}" for v in d["path_length_m"]),
+                f"{first['rows_in_parts_after']} rows, {first['wall_s']:.0f} s",
+                f"{second.get('run')} run + {second.get('skipped_already_done')} skipped, "
+                f"{second['wall_s']:.0f} s",
+                f"{d['wall_s_total']:.0f} s",
+                f"{d['cpu_s_all_walks']:.0f} s",
+                d["rows_in_table"],
+                "yes" if d["resume"]["skipped_equals_written"] else "no",
+                d["walks_rerun_after_worker_loss"],
+                f"{spot['rows_checked'] - len(spot['rows_differing'])} of {spot['rows_checked']}",
+                f"{load['min']:.1f} / {load['mean']:.1f} / {load['max']:.1f}",
+            ]
+        )
+    head = ["run", "walks", "path m", "run 1 (interrupted)", "run 2 (resumed)", "wall total"]
+    head += ["CPU s of the walks", "rows", "skipped = written before", "worker-loss reruns"]
+    head += ["rows recomputed equal", "load min / mean / max"]
+    return md_table(head, rows)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 paths per cell (160 walks)")
@@ -303,18 +333,7 @@ def main() -> None:
     result["determinism_spot_check"] = spot_check(spec, out, args.spot)
     name = "sweep_cluster_quick.json" if args.quick else "sweep_cluster.json"
     write_text_atomic(ROOT / "benchmarks/results" / name, json.dumps(result, indent=1) + "\n")
-    print(
-        "| walks | path m | run 1 (interrupted) | run 2 (resumed) | total wall s | rows |"
-        " skipped = written before | worker-loss reruns | load min/mean/max |\n"
-        "|---|---|---|---|---|---|---|---|---|\n"
-        f"| {len(spec.tasks)} | {result['path_length_m']} | "
-        f"{first['rows_in_parts_after']} rows written, {first['wall_s']:.0f} s | "
-        f"{second.get('run')} run + {second.get('skipped_already_done')} skipped, "
-        f"{second['wall_s']:.0f} s | {result['wall_s_total']:.0f} | {rows} | "
-        f"{result['resume']['skipped_equals_written']} | "
-        f"{result['walks_rerun_after_worker_loss']} | "
-        f"{load['min']:.1f}/{load['mean']:.1f}/{load['max']:.1f} |"
-    )
+    print(markdown_tables(result))
     if not args.keep:
         shutil.rmtree(base, ignore_errors=True)
 

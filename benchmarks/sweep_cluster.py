@@ -53,6 +53,7 @@ from mdtable import md_table  # noqa: E402
 
 SPEC = ROOT / "benchmarks/sweeps/field-10k.toml"
 DASK = Path(sys.executable).parent / "dask"
+FINISH_FILES = ("run-1.json", "run-2.json", "load.json")
 SUMMARY = re.compile(
     r"(\d+) walks: (\d+) run, (\d+) already done, (\d+) errors, (\d+) rerun after a worker died"
 )
@@ -277,6 +278,12 @@ def main() -> None:
     )
     ap.add_argument("--keep", default=None, help="keep the output and logs under this folder")
     ap.add_argument("--spot", type=int, default=40, help="rows recomputed for the spot check")
+    ap.add_argument(
+        "--finish",
+        action="store_true",
+        help="with --keep: the runs are done (KEEP/run-1.json, run-2.json, load.json); "
+        "only check the table and write the result",
+    )
     args = ap.parse_args()
     base = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="sweep-cluster-"))
     base.mkdir(parents=True, exist_ok=True)
@@ -287,11 +294,17 @@ def main() -> None:
     spec = load_spec(spec_path)
     out = base / "out"
     interrupt_at = max(1, int(args.interrupt_at * len(spec.tasks)))
-    sampler = LoadSampler()
-    with cluster(base) as address:
-        first = one_run(spec_path, address, out, base / "sweep-1.log", interrupt_at)
-        second = one_run(spec_path, address, out, base / "sweep-2.log", None)
-    load = sampler.close()
+    if args.finish:  # the two runs done (their rows saved): only the table checks
+        first, second, load = (json.loads((base / f).read_text()) for f in FINISH_FILES)
+    else:
+        sampler = LoadSampler()
+        with cluster(base) as address:
+            first = one_run(spec_path, address, out, base / "sweep-1.log", interrupt_at)
+            write_text_atomic(base / FINISH_FILES[0], json.dumps(first) + "\n")
+            second = one_run(spec_path, address, out, base / "sweep-2.log", None)
+            write_text_atomic(base / FINISH_FILES[1], json.dumps(second) + "\n")
+        load = sampler.close()
+        write_text_atomic(base / FINISH_FILES[2], json.dumps(load) + "\n")
     import pyarrow.parquet as pq
 
     ids = pq.read_table(out / "walks.parquet", columns=["walk_id", "status"]).to_pylist()

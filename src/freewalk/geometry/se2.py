@@ -62,3 +62,10 @@ def se2_from_matrix(M: ArrayLike) -> FloatArray:
     """A pose from a 3x3 homogeneous (or 2x3) matrix."""
     m = np.asarray(M, dtype=float)
     return np.array([m[0, 2], m[1, 2], np.arctan2(m[1, 0], m[0, 0])])
+
+
+def se2_adjoint(T: ArrayLike) -> FloatArray:
+    """Ad(T) for [x, y, theta] perturbations on the right: T exp(d) = exp(Ad d) T."""
+    x, y, th = (float(v) for v in np.asarray(T, dtype=float).reshape(3))
+    c, s = np.cos(th), np.sin(th)
+    return np.array([[c, -s, y], [s, c, -x], [0.0, 0.0, 1.0]])

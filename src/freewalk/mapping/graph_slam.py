@@ -40,6 +40,7 @@ from freewalk.core.messages import LaserScan
 from freewalk.core.types import FloatArray, IntArray
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.mapping.loopcheck import ConsistencyConfig, LoopFilter, LoopStats
 from freewalk.mapping.loops import LoopConfig, LoopEdge, close_loop
 from freewalk.mapping.odometry import OdometryPrior
 from freewalk.mapping.pointmap import PointMap, voxel_filter
@@ -79,7 +80,9 @@ class GraphSlamConfig:
         )
     )
     loops: LoopConfig = field(default_factory=LoopConfig)
+    consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
     loop_closure: bool = True
+    gnc_final: bool = True  # the last optimisation by GNC (TLS): drops loops that disagree
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,7 @@ class GraphSlamResult:
     records: list[ScanRecord]
     optimize_s: float
     odometry_jumps: int
+    loop_stats: LoopStats = field(default_factory=LoopStats)
 
     def point_map(self, voxel_m: float = 0.05) -> FloatArray:
         """All keyframe points at the optimised poses, thinned."""
@@ -157,6 +161,11 @@ class GraphSlam:
     _t_last: float | None = None
     _local: PointMap | None = None
     clock: Callable[[], float] | None = None  # e.g. time.process_time: per-scan CPU figures
+    loop_filter: LoopFilter | None = None
+
+    def __post_init__(self) -> None:
+        if self.loop_filter is None:
+            self.loop_filter = LoopFilter(self.config.consistency, self.config.loops.sigmas)
 
     def _now(self) -> float:
         return self.clock() if self.clock is not None else 0.0
@@ -261,9 +270,16 @@ class GraphSlam:
         self.kf_scans.append(scan_index)
         if cfg.loop_closure:
             loop = close_loop(self.graph.poses, self.kf_points, k, cfg.loops)
-            if loop is not None:
-                self.loops.append(loop)
-                self.graph.add_edge(loop.j, loop.k, loop.T_j_k, cfg.loops.sigmas, loop=True)
+            assert self.loop_filter is not None
+            added = (
+                self.loop_filter.offer(loop, self.graph.poses, self.graph.relative_covariance)
+                if loop is not None
+                else []
+            )
+            for lp in added:
+                self.loops.append(lp)
+                self.graph.add_edge(lp.j, lp.k, lp.T_j_k, cfg.loops.sigmas, loop=True)
+            if added:
                 o0 = self._now()
                 self.graph.optimize()
                 self.optimize_s += self._now() - o0
@@ -298,10 +314,15 @@ class GraphSlam:
 
     def result(self) -> GraphSlamResult:
         """The trajectory from the optimised keyframe poses (one final optimisation)."""
+        stats = self.loop_filter.stats if self.loop_filter is not None else LoopStats()
         if self.graph.poses and self.graph.n_loops:
             o0 = self._now()
-            self.graph.optimize()
+            n_before = len(self.graph.dropped)
+            self.graph.optimize(gnc=self.config.gnc_final)
             self.optimize_s += self._now() - o0
+            gone = {(e.i, e.j) for e in self.graph.dropped[n_before:]}
+            stats.dropped_by_gnc += len(gone)
+            self.loops = [lp for lp in self.loops if (lp.j, lp.k) not in gone]
         P = np.asarray(self.graph.poses, dtype=float).reshape(-1, 3)
         recs = self.records
         if len(P):
@@ -326,6 +347,7 @@ class GraphSlam:
             records=list(recs),
             optimize_s=self.optimize_s,
             odometry_jumps=self.odometry.jumps if self.odometry is not None else 0,
+            loop_stats=stats,
         )
 
 

@@ -46,7 +46,7 @@ from freewalk.mapping.odometry import OdometryPrior
 from freewalk.mapping.pointmap import PointMap, voxel_filter
 from freewalk.mapping.posegraph import PoseGraph
 from freewalk.mapping.register import RegisterConfig, Registration, register
-from freewalk.mapping.search import CoarseSearchConfig, coarse_search
+from freewalk.mapping.search import CoarseSearchConfig, coarse_search_about_sensor
 
 ProgressFn = Callable[[int, int], None]
 
@@ -78,6 +78,13 @@ class GraphSlamConfig:
         default_factory=lambda: CoarseSearchConfig(
             x_window_m=0.5, y_window_m=0.5, yaw_window_rad=np.deg2rad(20.0), free_penalty=0.0
         )
+    )
+    # a step beyond ICP's basin (scans 1 m / 35 deg apart: keyframe logs) gets a wide
+    # search about the last pose (the windows cover 99 % of those logs' steps)
+    search_above_m: float = 0.3
+    search_above_rad: float = np.deg2rad(10.0)
+    wide_search: CoarseSearchConfig = field(
+        default_factory=lambda: CoarseSearchConfig(free_penalty=0.0)
     )
     loops: LoopConfig = field(default_factory=LoopConfig)
     consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
@@ -232,13 +239,20 @@ class GraphSlam:
             reg = register(pts, self._local, guess, cfg.register, guesses[0], sigma)
             if reg.ok and (best is None or _better(reg, best)):
                 best = reg
-        if best is not None and best.inlier_fraction >= cfg.good_fraction:
+        large = any(
+            _differs(self._T, T, cfg.search_above_m, cfg.search_above_rad)
+            for T in [guesses[0]] + ([best.T_map_laser] if best is not None else [])
+        )
+        if best is not None and best.inlier_fraction >= cfg.good_fraction and not large:
             return best, False
-        # a poor match: correlative search around the prediction, re-match from its best
-        for T_guess, _ in coarse_search(pts, self._local.points, guesses[0], cfg.search):
-            trial = register(pts, self._local, T_guess, cfg.register)
-            if trial.ok and (best is None or _better(trial, best)):
-                best = trial
+        # a poor match: correlative search around the prediction, re-match from its best;
+        # a large step (a keyframe log): a wide search about the last pose too
+        searches = [(guesses[0], cfg.search)] + ([(self._T, cfg.wide_search)] if large else [])
+        for center, scfg in searches:
+            for T_guess, _ in coarse_search_about_sensor(pts, self._local.points, center, scfg):
+                trial = register(pts, self._local, T_guess, cfg.register)
+                if trial.ok and (best is None or _better(trial, best)):
+                    best = trial
         return best, True
 
     def _advance(self, T_new: FloatArray, t_s: float, dt: float, ok: bool) -> None:

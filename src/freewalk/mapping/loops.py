@@ -28,7 +28,7 @@ from freewalk.core.types import FloatArray
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse, se2_relative
 from freewalk.mapping.pointmap import PointMap
 from freewalk.mapping.register import RegisterConfig, register
-from freewalk.mapping.search import CoarseSearchConfig, coarse_search
+from freewalk.mapping.search import CoarseSearchConfig, coarse_search_about_sensor
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,7 @@ def close_loop(
         tgt = _cloud(poses, points, ids, j)
         pmap = PointMap.build(tgt)
         guess = se2_relative(poses[j], poses[k])  # T_j_k, drifted
-        found = coarse_search(src, pmap.points, guess, config.search)
+        found = coarse_search_about_sensor(src, pmap.points, guess, config.search)
         if len(found) > 1 and found[1][1] >= config.ambiguity * found[0][1]:
             if np.hypot(*(found[1][0][:2] - found[0][0][:2])) > config.ambiguity_m:
                 continue  # two places fit as well: not a verified place

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 from scipy.ndimage import distance_transform_edt
 
 from freewalk.core.types import FloatArray, IntArray
-from freewalk.geometry.se2 import se2_apply, se2_compose
+from freewalk.geometry.se2 import se2_apply, se2_compose, se2_inverse
 from freewalk.mapping.downsample import downsample_every
 from freewalk.mapping.outliers import in_viewing_range
 from freewalk.mapping.quality import FreeSpace
@@ -260,3 +260,23 @@ def coarse_search(
             continue
         out.append((T, sc))
     return out[: config.n_best]
+
+
+def coarse_search_about_sensor(
+    source_xy: ArrayLike,
+    target_xy: ArrayLike,
+    T_center: ArrayLike,
+    config: CoarseSearchConfig = CoarseSearchConfig(),
+) -> list[tuple[FloatArray, float]]:
+    """``coarse_search`` for a target in any frame, the yaw turning about the source's origin.
+
+    ``coarse_search`` turns the source about the target's origin, right when the target
+    is the new scan (the point SLAM); against a map whose origin is far away (a scan
+    T_map_laser 30 m from the map's origin) a 20 deg turn about it would move the sensor
+    10 m, out of the window.  Here the target is moved into T_center's frame first, so
+    the windows are about the sensor's predicted pose.
+    """
+    T0 = np.asarray(T_center, dtype=float).reshape(3)
+    local = se2_apply(se2_inverse(T0), target_xy)
+    found = coarse_search(source_xy, local, np.zeros(3), config)
+    return [(se2_compose(T0, T), score) for T, score in found]

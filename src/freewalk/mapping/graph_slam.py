@@ -79,8 +79,8 @@ class GraphSlamConfig:
             x_window_m=0.5, y_window_m=0.5, yaw_window_rad=np.deg2rad(20.0), free_penalty=0.0
         )
     )
-    # a step beyond ICP's basin (scans 1 m / 35 deg apart: keyframe logs) gets a wide
-    # search about the last pose (the windows cover 99 % of those logs' steps)
+    # without odometry, a step beyond ICP's basin (scans 1 m / 35 deg apart: keyframe
+    # logs) gets a wide search about the last pose (windows: 99 % of those logs' steps)
     search_above_m: float = 0.3
     search_above_rad: float = np.deg2rad(10.0)
     wide_search: CoarseSearchConfig = field(
@@ -200,7 +200,7 @@ class GraphSlam:
             sigma = cfg.odometry_sigma
         pred = guesses[0]
         # match the scan with the local map; search around the prediction if poor
-        reg, searched = self._match(pts, guesses, sigma)
+        reg, searched = self._match(pts, guesses, sigma, odo is not None)
         ok = reg is not None and reg.inlier_fraction >= cfg.fail_fraction
         T_new = reg.T_map_laser if ok and reg is not None else pred
         self._advance(T_new, scan.t_s, dt, ok)
@@ -226,9 +226,14 @@ class GraphSlam:
         return self._record(scan, True, False, None, c0, 0.0)
 
     def _match(
-        self, pts: FloatArray, guesses: list[FloatArray], sigma: ArrayLike
+        self, pts: FloatArray, guesses: list[FloatArray], sigma: ArrayLike, predicted: bool
     ) -> tuple[Registration | None, bool]:
-        """The best match from the predictions (odometry first); a search when all are poor."""
+        """The best match from the predictions (odometry first); a search when all are poor.
+
+        Without odometry (``predicted`` False) a step beyond ICP's basin also gets a wide
+        search about the last pose: the last velocity does not predict a keyframe log's
+        0.7-1 m, 20-35 deg steps; odometry does (the bags' 0.2 m, 20 deg steps at 5 Hz).
+        """
         cfg = self.config
         if len(pts) < cfg.min_points or self._local is None:
             return None, False
@@ -239,7 +244,7 @@ class GraphSlam:
             reg = register(pts, self._local, guess, cfg.register, guesses[0], sigma)
             if reg.ok and (best is None or _better(reg, best)):
                 best = reg
-        large = any(
+        large = not predicted and any(
             _differs(self._T, T, cfg.search_above_m, cfg.search_above_rad)
             for T in [guesses[0]] + ([best.T_map_laser] if best is not None else [])
         )

@@ -61,34 +61,43 @@ class Registration:
     iterations: int = 0
 
 
-def _perp(p: FloatArray) -> FloatArray:
-    return np.column_stack([-p[:, 1], p[:, 0]])
+def _median(v: FloatArray) -> float:
+    """np.median of a 1-d array by one partition (the matcher's inner loop)."""
+    m, h = len(v), len(v) // 2
+    if m % 2:
+        return float(np.partition(v, h)[h])
+    part = np.partition(v, [h - 1, h])
+    return 0.5 * float(part[h - 1] + part[h])
 
 
 def _rows(
     p: FloatArray, q: FloatArray, n: FloatArray, linear: np.ndarray, T: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """(J (m, 3), r (m,)): point-to-line rows for linear pairs, two point rows for the rest."""
-    c, s = np.cos(T[2]), np.sin(T[2])
-    R = np.array([[c, -s], [s, c]])
-    moved = p @ R.T + T[:2]
-    Rp = _perp(p) @ R.T  # d(moved)/d(theta) for the laser-frame update
-    e = moved - q
-    li, pi = linear, ~linear
-    J_line = np.column_stack([n[li] @ R, (n[li] * Rp[li]).sum(axis=1)])
-    r_line = (n[li] * e[li]).sum(axis=1)
-    Rx, Ry = (
-        np.broadcast_to(R[:, 0], (int(pi.sum()), 2)),
-        np.broadcast_to(R[:, 1], (int(pi.sum()), 2)),
-    )
-    J_pt = np.concatenate(
-        [
-            np.column_stack([Rx[:, 0], Ry[:, 0], Rp[pi, 0]]),
-            np.column_stack([Rx[:, 1], Ry[:, 1], Rp[pi, 1]]),
-        ]
-    )
-    r_pt = np.concatenate([e[pi, 0], e[pi, 1]])
-    return np.vstack([J_line, J_pt]), np.concatenate([r_line, r_pt])
+    """(J (m, 3), r (m,)): point-to-line rows for linear pairs, two point rows for the rest.
+
+    Filled into one preallocated array (the scan matcher's inner loop: few numpy calls).
+    """
+    c, s = float(np.cos(T[2])), float(np.sin(T[2]))
+    px, py = p[:, 0], p[:, 1]
+    # the moved point and d(moved)/d(theta) for the laser-frame update
+    rx, ry = c * px - s * py, s * px + c * py
+    ex, ey = rx + T[0] - q[:, 0], ry + T[1] - q[:, 1]
+    dthx, dthy = -ry, rx
+    li = np.flatnonzero(linear)
+    pi = np.flatnonzero(~linear)
+    nl, npt = len(li), len(pi)
+    J = np.empty((nl + 2 * npt, 3))
+    r = np.empty(nl + 2 * npt)
+    nx, ny = n[li, 0], n[li, 1]
+    J[:nl, 0] = nx * c + ny * s
+    J[:nl, 1] = -nx * s + ny * c
+    J[:nl, 2] = nx * dthx[li] + ny * dthy[li]
+    r[:nl] = nx * ex[li] + ny * ey[li]
+    a, b = nl, nl + npt
+    J[a:b, 0], J[a:b, 1], J[a:b, 2] = c, -s, dthx[pi]
+    J[b:, 0], J[b:, 1], J[b:, 2] = s, c, dthy[pi]
+    r[a:b], r[b:] = ex[pi], ey[pi]
+    return J, r
 
 
 def register(
@@ -133,7 +142,7 @@ def register(
         except np.linalg.LinAlgError:
             return Registration(T, False, "singular normal equations", iterations=it)
         T = se2_compose(T, step)
-        gate = min(cfg.max_gate_m, max(cfg.min_gate_m, cfg.gate_factor * float(np.median(d[keep]))))
+        gate = min(cfg.max_gate_m, max(cfg.min_gate_m, cfg.gate_factor * _median(d[keep])))
         if np.hypot(step[0], step[1]) < cfg.tolerance_m and abs(step[2]) < cfg.tolerance_rad:
             break
     # how well the scan fits the map at the result

@@ -121,7 +121,7 @@ def max_clique(n: int, adjacent: np.ndarray, must: int) -> list[int]:
             best = list(clique)
             return
         v, rest = cand[0], cand[1:]
-        grow(clique + [v], [u for u in rest if adjacent[v, u]])
+        grow([*clique, v], [u for u in rest if adjacent[v, u]])
         grow(clique, rest)
 
     grow([must], [u for u in range(n) if u != must and adjacent[must, u]])

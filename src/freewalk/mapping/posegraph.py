@@ -48,7 +48,7 @@ class PoseGraph:
     """Keyframe poses and edges; ``optimize()`` moves the poses to the graph's optimum."""
 
     cauchy_k: float = 1.0  # the loop kernel's scale, in standard deviations
-    gnc_chi2: float = 11.34  # GNC's inlier bound on a loop's squared Mahalanobis error (chi2 3 dof, 99 %)
+    gnc_chi2: float = 11.34  # GNC: a loop's squared Mahalanobis bound (chi2, 3 dof, 99 %)
     poses: list[FloatArray] = field(default_factory=list)
     edges: list[Edge] = field(default_factory=list)
     dropped: list[Edge] = field(default_factory=list)  # loop edges GNC found to be outliers
@@ -145,4 +145,3 @@ class PoseGraph:
             S = A @ C[:3, :3] @ A.T + C[3:, 3:] + A @ C[:3, 3:] + C[3:, :3] @ A.T
             out.append(0.5 * (S + S.T))
         return out
-

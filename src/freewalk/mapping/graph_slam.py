@@ -40,12 +40,13 @@ from freewalk.core.messages import LaserScan
 from freewalk.core.types import FloatArray, IntArray
 from freewalk.geometry.se2 import se2_apply, se2_compose, se2_relative
 from freewalk.geometry.trajectory import Trajectory2D
+from freewalk.mapping.loopcheck import ConsistencyConfig, LoopFilter, LoopStats
 from freewalk.mapping.loops import LoopConfig, LoopEdge, close_loop
 from freewalk.mapping.odometry import OdometryPrior
 from freewalk.mapping.pointmap import PointMap, voxel_filter
 from freewalk.mapping.posegraph import PoseGraph
 from freewalk.mapping.register import RegisterConfig, Registration, register
-from freewalk.mapping.search import CoarseSearchConfig, coarse_search
+from freewalk.mapping.search import CoarseSearchConfig, coarse_search_about_sensor
 
 ProgressFn = Callable[[int, int], None]
 
@@ -78,8 +79,17 @@ class GraphSlamConfig:
             x_window_m=0.5, y_window_m=0.5, yaw_window_rad=np.deg2rad(20.0), free_penalty=0.0
         )
     )
+    # without odometry, a step beyond ICP's basin (scans 1 m / 35 deg apart: keyframe
+    # logs) gets a wide search about the last pose (windows: 99 % of those logs' steps)
+    search_above_m: float = 0.3
+    search_above_rad: float = np.deg2rad(10.0)
+    wide_search: CoarseSearchConfig = field(
+        default_factory=lambda: CoarseSearchConfig(free_penalty=0.0)
+    )
     loops: LoopConfig = field(default_factory=LoopConfig)
+    consistency: ConsistencyConfig = field(default_factory=ConsistencyConfig)
     loop_closure: bool = True
+    gnc_final: bool = True  # the last optimisation by GNC (TLS): drops loops that disagree
 
 
 @dataclass(frozen=True)
@@ -109,6 +119,7 @@ class GraphSlamResult:
     records: list[ScanRecord]
     optimize_s: float
     odometry_jumps: int
+    loop_stats: LoopStats = field(default_factory=LoopStats)
 
     def point_map(self, voxel_m: float = 0.05) -> FloatArray:
         """All keyframe points at the optimised poses, thinned."""
@@ -157,6 +168,11 @@ class GraphSlam:
     _t_last: float | None = None
     _local: PointMap | None = None
     clock: Callable[[], float] | None = None  # e.g. time.process_time: per-scan CPU figures
+    loop_filter: LoopFilter | None = None
+
+    def __post_init__(self) -> None:
+        if self.loop_filter is None:
+            self.loop_filter = LoopFilter(self.config.consistency, self.config.loops.sigmas)
 
     def _now(self) -> float:
         return self.clock() if self.clock is not None else 0.0
@@ -184,7 +200,7 @@ class GraphSlam:
             sigma = cfg.odometry_sigma
         pred = guesses[0]
         # match the scan with the local map; search around the prediction if poor
-        reg, searched = self._match(pts, guesses, sigma)
+        reg, searched = self._match(pts, guesses, sigma, odo is not None)
         ok = reg is not None and reg.inlier_fraction >= cfg.fail_fraction
         T_new = reg.T_map_laser if ok and reg is not None else pred
         self._advance(T_new, scan.t_s, dt, ok)
@@ -210,9 +226,14 @@ class GraphSlam:
         return self._record(scan, True, False, None, c0, 0.0)
 
     def _match(
-        self, pts: FloatArray, guesses: list[FloatArray], sigma: ArrayLike
+        self, pts: FloatArray, guesses: list[FloatArray], sigma: ArrayLike, predicted: bool
     ) -> tuple[Registration | None, bool]:
-        """The best match from the predictions (odometry first); a search when all are poor."""
+        """The best match from the predictions (odometry first); a search when all are poor.
+
+        Without odometry (``predicted`` False) a step beyond ICP's basin also gets a wide
+        search about the last pose: the last velocity does not predict a keyframe log's
+        0.7-1 m, 20-35 deg steps; odometry does (the bags' 0.2 m, 20 deg steps at 5 Hz).
+        """
         cfg = self.config
         if len(pts) < cfg.min_points or self._local is None:
             return None, False
@@ -223,13 +244,20 @@ class GraphSlam:
             reg = register(pts, self._local, guess, cfg.register, guesses[0], sigma)
             if reg.ok and (best is None or _better(reg, best)):
                 best = reg
-        if best is not None and best.inlier_fraction >= cfg.good_fraction:
+        large = not predicted and any(
+            _differs(self._T, T, cfg.search_above_m, cfg.search_above_rad)
+            for T in [guesses[0]] + ([best.T_map_laser] if best is not None else [])
+        )
+        if best is not None and best.inlier_fraction >= cfg.good_fraction and not large:
             return best, False
-        # a poor match: correlative search around the prediction, re-match from its best
-        for T_guess, _ in coarse_search(pts, self._local.points, guesses[0], cfg.search):
-            trial = register(pts, self._local, T_guess, cfg.register)
-            if trial.ok and (best is None or _better(trial, best)):
-                best = trial
+        # a poor match: correlative search around the prediction, re-match from its best;
+        # a large step (a keyframe log): a wide search about the last pose too
+        searches = [(guesses[0], cfg.search)] + ([(self._T, cfg.wide_search)] if large else [])
+        for center, scfg in searches:
+            for T_guess, _ in coarse_search_about_sensor(pts, self._local.points, center, scfg):
+                trial = register(pts, self._local, T_guess, cfg.register)
+                if trial.ok and (best is None or _better(trial, best)):
+                    best = trial
         return best, True
 
     def _advance(self, T_new: FloatArray, t_s: float, dt: float, ok: bool) -> None:
@@ -261,9 +289,16 @@ class GraphSlam:
         self.kf_scans.append(scan_index)
         if cfg.loop_closure:
             loop = close_loop(self.graph.poses, self.kf_points, k, cfg.loops)
-            if loop is not None:
-                self.loops.append(loop)
-                self.graph.add_edge(loop.j, loop.k, loop.T_j_k, cfg.loops.sigmas, loop=True)
+            assert self.loop_filter is not None
+            added = (
+                self.loop_filter.offer(loop, self.graph.poses, self.graph.relative_covariance)
+                if loop is not None
+                else []
+            )
+            for lp in added:
+                self.loops.append(lp)
+                self.graph.add_edge(lp.j, lp.k, lp.T_j_k, cfg.loops.sigmas, loop=True)
+            if added:
                 o0 = self._now()
                 self.graph.optimize()
                 self.optimize_s += self._now() - o0
@@ -298,10 +333,15 @@ class GraphSlam:
 
     def result(self) -> GraphSlamResult:
         """The trajectory from the optimised keyframe poses (one final optimisation)."""
+        stats = self.loop_filter.stats if self.loop_filter is not None else LoopStats()
         if self.graph.poses and self.graph.n_loops:
             o0 = self._now()
-            self.graph.optimize()
+            n_before = len(self.graph.dropped)
+            self.graph.optimize(gnc=self.config.gnc_final)
             self.optimize_s += self._now() - o0
+            gone = {(e.i, e.j) for e in self.graph.dropped[n_before:]}
+            stats.dropped_by_gnc += len(gone)
+            self.loops = [lp for lp in self.loops if (lp.j, lp.k) not in gone]
         P = np.asarray(self.graph.poses, dtype=float).reshape(-1, 3)
         recs = self.records
         if len(P):
@@ -326,6 +366,7 @@ class GraphSlam:
             records=list(recs),
             optimize_s=self.optimize_s,
             odometry_jumps=self.odometry.jumps if self.odometry is not None else 0,
+            loop_stats=stats,
         )
 
 

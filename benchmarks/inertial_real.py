@@ -353,6 +353,11 @@ def locomotion_on_mocap(walks: list[Walk], frame_hz: float = 60.0) -> dict[str, 
             e = np.linalg.norm(est[:, :2] - ref[:, :2], axis=1)
             vpath = float(np.sum(np.linalg.norm(np.diff(v[:, :2], axis=0), axis=1)))
             hd = _travel_heading_errors_deg(frames_t, est[:, :2], frames_t, ref[:, :2])
+            # the literal Ch. V foot-driven position (no stride smoothing)
+            sp = np.array([[*f.step_position_xy_m, 0.0] for f in frames])
+            sest, sref, _ = align_start_heading(sp, true_xy)
+            se = np.linalg.norm(sest[:, :2] - sref[:, :2], axis=1)
+            shd = _travel_heading_errors_deg(frames_t, sest[:, :2], frames_t, sref[:, :2])
             rows.append(
                 {
                     "walk": w.name,
@@ -367,6 +372,12 @@ def locomotion_on_mocap(walks: list[Walk], frame_hz: float = 60.0) -> dict[str, 
                     if hd.size
                     else math.nan,
                     "heading_error_max_deg": float(np.abs(hd).max()) if hd.size else math.nan,
+                    "step_position_error_mean_m": float(se.mean()),
+                    "step_heading_error_rms_deg": float(np.sqrt(np.mean(shd**2)))
+                    if shd.size
+                    else math.nan,
+                    "body_turn_deg": math.degrees(frames[-1].body_yaw_rad) if frames else 0.0,
+                    "foot_turn_deg": math.degrees(frames[-1].real_heading_rad) if frames else 0.0,
                     "steps": frames[-1].n_steps if frames else 0,
                     "mount_deg": mount if "mount" in name else 0.0,
                     "cpu_s": cpu,
@@ -391,6 +402,17 @@ def locomotion_on_mocap(walks: list[Walk], frame_hz: float = 60.0) -> dict[str, 
             ),
             "heading_error_max_deg_worst": float(
                 np.nanmax([x["heading_error_max_deg"] for x in r])
+            ),
+            "walks_heading_rms_over_60_deg": sum(x["heading_error_rms_deg"] > 60 for x in r),
+            "step_position_error_mean_m_median": float(
+                np.median([x["step_position_error_mean_m"] for x in r])
+            ),
+            "step_position_error_mean_m_worst": max(x["step_position_error_mean_m"] for x in r),
+            "step_heading_error_rms_deg_median": float(
+                np.nanmedian([x["step_heading_error_rms_deg"] for x in r])
+            ),
+            "step_walks_heading_rms_over_60_deg": sum(
+                x["step_heading_error_rms_deg"] > 60 for x in r
             ),
         }
     return {"per_walk": rows, "overall": overall}

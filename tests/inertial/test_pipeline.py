@@ -15,6 +15,7 @@ from freewalk.inertial.pipeline import (
     footprint_error,
     heading_offset,
     loop_closure_error,
+    merge_still_swings,
     track_foot,
 )
 from freewalk.inertial.strapdown import zupt_navigate
@@ -39,6 +40,33 @@ def test_real_walks_find_every_stride(
     assert e["mean_error_pct"] < max_pct
     # the GX5 is strapped on backwards: the direction of travel is about 180 deg from x
     assert abs(abs(tr.heading_offset_rad) - np.pi) < np.radians(35.0)
+
+
+@pytest.mark.parametrize("walk", [31, 32, 34, 35, 45])
+def test_default_counts_every_stride_on_every_walk(shared_data: Path, walk: int) -> None:
+    """One setting, walking and running: no stride added or dropped (31 and 45 had rocks of
+    the planted foot counted as strides before the fourth pass)."""
+    log = load_imu_log(shared_data / f"imu/gait-driven/SensorConnectData_{walk}.csv.gz")
+    tr = track_foot(log.imu)
+    e = footprint_error(
+        tr, np.asarray(log.meta["footprints_m"]), np.asarray(log.meta["footprint_strides"])
+    )
+    assert e["strides_detected"] == e["strides_truth"]
+    assert e["mean_error_pct"] < 2.0
+    off = track_foot(log.imu, FootTrackConfig(merge_move_m=0.0))
+    assert off.zupt.n_strides >= tr.zupt.n_strides
+
+
+def test_a_short_swing_that_does_not_move_is_merged() -> None:
+    t = np.arange(10) * 0.05
+    stance = np.array([1, 1, 1, 0, 1, 1, 0, 0, 0, 1], dtype=bool)
+    p = np.zeros((10, 3))
+    p[6:, 0] = [0.3, 0.6, 0.9, 1.0]  # the second swing moves 1 m
+    out, n = merge_still_swings(t, stance, p, FootTrackConfig())
+    assert n == 1 and out[:6].all() and not out[6:9].any()
+    # a slow swing (longer than merge_swing_s) is a stride even when it barely moves
+    out, n = merge_still_swings(t, stance, p, FootTrackConfig(merge_swing_s=0.05))
+    assert n == 0 and (out == stance).all()
 
 
 def test_dissertation_rule_alone_miscounts_real_strides(shared_data: Path) -> None:

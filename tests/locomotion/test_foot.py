@@ -162,3 +162,61 @@ def test_drift_learning_removes_a_constant_swing_bias() -> None:
     assert abs(learned[-1] - true) < 0.05 * true
     with pytest.raises(ConfigError):
         FootConfig(drift_learning_rate=2.0).validated()
+
+
+def _running_turns(cfg: FootConfig, strides: int = 12, turn_deg: float = -70.0) -> FootState:
+    """Short stances (2 samples, 10 ms) and 0.3 s swings, the foot turning by turn_deg in each
+    swing: running round a tight circle, as on the motion-capture walks."""
+    s = _stance(FootState(), 0.0, 20, cfg)
+    yaw = 0.0
+    for _ in range(strides):
+        n = 60
+        for k in range(n):
+            y = yaw + math.radians(turn_deg) * (k + 1) / n
+            s = foot_step(s, _qz(y), (0.0, 3.0, 0.0), (0.0, 0.0, G), DT, False, cfg)
+        yaw += math.radians(turn_deg)
+        s = _stance(s, yaw, 2, cfg)
+    return s
+
+
+def test_running_turns_reach_the_body_without_flipping() -> None:
+    """A stance of 10 ms lets through 6 deg at 600 deg/s; the rest of each 70 deg stride turn
+    is carried through the next swing, always the way the foot turned, and unwrapped (a
+    backlog over 180 deg used to wrap and turn the body the other way)."""
+    s = _running_turns(CFG)
+    true_turn = -70.0 * 12
+    # each swing lets D catch up with the stance before it (70 deg take ~117 ms); the last
+    # stride's turn is 6 deg in after its 10 ms stance
+    assert math.degrees(s.body_yaw_rad) == pytest.approx(true_turn + 64.0, abs=0.5)
+    s = _stance(s, math.radians(true_turn), 40)  # standing: the rest follows
+    assert math.degrees(s.body_yaw_rad) == pytest.approx(true_turn, abs=7.0)
+    assert math.degrees(s.yaw_unwrapped_rad) == pytest.approx(true_turn)
+    # the literal reading loses most of every turn
+    drop = _running_turns(FootConfig(yaw_clamp="drop"))
+    drop = _stance(drop, math.radians(true_turn), 40, FootConfig(yaw_clamp="drop"))
+    assert abs(math.degrees(drop.body_yaw_rad)) < 0.2 * abs(true_turn)
+
+
+def test_body_yaw_never_turns_against_a_steady_turn() -> None:
+    cfg = CFG
+    s = _stance(FootState(), 0.0, 5, cfg)
+    prev = s.body_yaw_rad
+    yaw = 0.0
+    for _ in range(10):  # 100 deg per swing, one stance sample each: a growing backlog
+        for k in range(40):
+            s = foot_step(
+                s,
+                _qz(yaw + math.radians(100.0) * (k + 1) / 40),
+                (0, 3, 0),
+                (0, 0, G),
+                0.001,
+                False,
+                cfg,
+            )
+            assert s.body_yaw_rad >= prev - 1e-12
+            prev = s.body_yaw_rad
+        yaw += math.radians(100.0)
+        s = foot_step(s, _qz(yaw), (0.0, 0.0, 0.0), (0.0, 0.0, G), 0.001, True, cfg)
+        assert s.body_yaw_rad >= prev - 1e-12
+        prev = s.body_yaw_rad
+    assert s.yaw_target_rad - s.yaw_ref_rad > math.pi  # the backlog is over 180 deg, unwrapped

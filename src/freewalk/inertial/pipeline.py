@@ -21,7 +21,9 @@ Detector choices (``FootTrackConfig.detector``):
   merged): inside such a swing the bare-rule quiet spell (>= ``split_min_s``, not within
   ``split_edge_s`` of its ends) with the lowest ZUPT speed becomes a stance when that
   speed is below ``split_speed_ratio`` x the swing's median speed; repeated until no
-  swing changes.  All these values were chosen on the shared recordings themselves
+  swing changes.  A fourth pass merges a short swing (< ``merge_swing_s``) that moves
+  the foot less than ``merge_move_m`` into the stance around it (a rock of the planted
+  foot, not a stride).  All these values were chosen on the shared recordings themselves
   (there is no held-out set): treat them as tuned;
 * ``"gait"``: the dissertation's rule as configured in ``gait`` (what locomotion uses);
 * ``"shoe"``: the SHOE GLRT detector (Skog 2010).
@@ -35,6 +37,7 @@ out-of-sample score over all shared real walks in ``benchmarks/inertial.py``.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -83,6 +86,8 @@ class FootTrackConfig:
     split_min_s: float = 0.01
     split_edge_s: float = 0.15
     split_max_rounds: int = 20
+    merge_swing_s: float = 0.3
+    merge_move_m: float = 0.1  # 0 turns the fourth pass off
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,13 +232,50 @@ def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> F
                 break
             split += n_new
             q, z = _orient_and_navigate(imu, stance, config)
+    merged = 0
+    if config.detector in SPEED_PASSES and config.merge_move_m > 0:
+        stance, merged = merge_still_swings(imu.t_s, stance, z.positions_m, config)
+        if merged:
+            q, z = _orient_and_navigate(imu, stance, config)
     return FootTrack(
         stance,
         q,
         z,
         heading_offset(z),
-        meta={**z.meta, "recovered_stances": added, "split_swings": split},
+        meta={
+            **z.meta,
+            "recovered_stances": added,
+            "split_swings": split,
+            "merged_swings": merged,
+        },
     )
+
+
+def merge_still_swings(
+    t_s: FloatArray, stance: NDArray[np.bool_], positions_m: FloatArray, config: FootTrackConfig
+) -> tuple[NDArray[np.bool_], int]:
+    """Fourth pass: a swing shorter than merge_swing_s that moves the foot less than
+    merge_move_m (horizontally, stance to stance) is part of the stance around it.
+
+    On the SensorConnect walks every added stride was such a swing: 90-190 ms long,
+    0.00 m moved, a rock of the planted foot that the statistic sees as motion.  The
+    shortest true stride there is 0.63 m.
+    """
+    iv = stance_intervals(stance)
+    if len(iv) < 2:
+        return stance, 0
+    out = stance.copy()
+    merged = 0
+    for (_, b), (a2, _) in itertools.pairwise(iv):
+        if t_s[a2] - t_s[b - 1] >= config.merge_swing_s:
+            continue
+        if (
+            float(np.linalg.norm(positions_m[a2, :2] - positions_m[b - 1, :2]))
+            < config.merge_move_m
+        ):
+            out[b:a2] = True
+            merged += 1
+    return out, merged
 
 
 def _align_rotation(est: FloatArray, ref: FloatArray) -> float:

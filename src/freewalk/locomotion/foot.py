@@ -12,8 +12,14 @@ Translation of each equation from the dissertation's NED/FRD into our ENU/FLU:
   D is the virtual body's yaw, counter-clockwise, relative to its start.
   Clamp: the dissertation compares consecutive frames; the foot's yaw change made in swing
   only reaches the stance that follows it, so a literal clamp would drop most of a walking
-  turn.  Default ``yaw_clamp="carry"`` is a rate limiter (a_ref moves by the clamped
-  amount, the rest follows in the next samples); ``"drop"`` is the literal reading.
+  turn.  Default ``yaw_clamp="carry"`` is a rate limiter in display time: the foot's yaw at
+  the last stance sample is the target, and D moves towards it by at most 600 deg/s * dt on
+  every sample, stance or swing (a running stance lasts 10-60 ms, which would let through
+  only 6-36 deg of a 70 deg stride turn).  The target and the reference are unwrapped
+  (the foot's yaw is unwrapped sample by sample), so a backlog of more than 180 deg is
+  still carried the way the foot turned: wrapping it sent D the other way on every
+  running turn of the motion-capture walks.  ``"drop"`` is the literal reading (each
+  stance sample's change clamped, the excess lost).
 * Swing, acceleration to the world (eq. 5.1): NED a_n = q a_b q* + g (0, 0, +g): at rest
   the NED sensor reads -g on its down axis.  In ENU the sensor reads +g up, so
   a_n = q a_b q* - (0, 0, g).  Only the horizontal components are used below, and gravity
@@ -115,6 +121,8 @@ class FootState(NamedTuple):
     t_swing_s: float = 0.0
     xr_m: float = 0.0  # the real foot's dead reckoning in the foot IMU's level frame
     yr_m: float = 0.0
+    yaw_unwrapped_rad: float = math.nan  # the foot's yaw, unwrapped sample by sample
+    yaw_target_rad: float = math.nan  # the unwrapped foot yaw at the last stance sample
 
 
 def quat_yaw(q: Quat) -> float:
@@ -138,6 +146,12 @@ def swing_signs(wx: float, wy: float, minor_axis_ratio: float) -> tuple[int, int
     return sx, sy, direction
 
 
+def _yaw_limit(target: float, ref: float, lim: float) -> float:
+    """The change of the applied yaw reference towards ``target``, at most ``lim`` either way."""
+    d = target - ref
+    return lim if d > lim else (-lim if d < -lim else d)
+
+
 def foot_step(
     s: FootState,
     q: Quat,
@@ -149,15 +163,21 @@ def foot_step(
 ) -> FootState:
     """One foot sample; pure.  dt <= 0 or > max_dt_s integrates nothing (a gap)."""
     alpha = quat_yaw(q)
+    yu0 = s.yaw_unwrapped_rad
+    yu = alpha if math.isnan(yu0) else yu0 + wrap_angle(alpha - yu0)
+    lim = cfg.yaw_rate_limit_deg_s * DEG * max(dt, 0.0)
     if in_stance:
         if math.isnan(s.yaw_ref_rad):
-            return s._replace(yaw_ref_rad=alpha, in_swing=False, swing_yaw_rad=alpha)
-        # eq. 5.3: the foot's yaw change since the reference
-        da = wrap_angle(alpha - s.yaw_ref_rad)
-        # eq. 5.4 with the 600 deg/s clamp
-        lim = cfg.yaw_rate_limit_deg_s * DEG * max(dt, 0.0)
-        dc = lim if da > lim else (-lim if da < -lim else da)
-        ref = s.yaw_ref_rad + dc if cfg.yaw_clamp == "carry" else alpha
+            return s._replace(
+                yaw_ref_rad=yu,
+                in_swing=False,
+                swing_yaw_rad=alpha,
+                yaw_unwrapped_rad=yu,
+                yaw_target_rad=yu,
+            )
+        # eq. 5.3-5.4: the foot's yaw change since the reference, clamped at 600 deg/s
+        dc = _yaw_limit(yu, s.yaw_ref_rad, lim)
+        ref = s.yaw_ref_rad + dc if cfg.yaw_clamp == "carry" else yu
         bx, by = s.drift_x, s.drift_y
         if s.in_swing and cfg.drift_learning_rate > 0.0 and s.t_swing_s > 0.0:
             # optional: a swing must end at rest, so v_end / T estimates the drift left
@@ -165,7 +185,7 @@ def foot_step(
             bx, by = bx + k * s.vx, by + k * s.vy
         return FootState(
             s.body_yaw_rad + dc,
-            wrap_angle(ref),
+            ref,
             False,
             0.0,
             0.0,
@@ -183,9 +203,16 @@ def foot_step(
             0.0,
             s.xr_m,
             s.yr_m,
+            yu,
+            yu,
         )
     if math.isnan(s.yaw_ref_rad):
-        return s  # no stance seen yet: a walk starts standing
+        return s._replace(yaw_unwrapped_rad=yu)  # no stance seen yet: a walk starts standing
+    # the rate limiter keeps moving D towards the last stance's yaw during the swing
+    body_yaw, ref = s.body_yaw_rad, s.yaw_ref_rad
+    if cfg.yaw_clamp == "carry" and ref != s.yaw_target_rad:
+        dc = _yaw_limit(s.yaw_target_rad, ref, lim)
+        body_yaw, ref = body_yaw + dc, ref + dc
     # eq. 5.1: horizontal rows of R(q) a_b (gravity is vertical)
     w, x, y, z = q
     fx, fy, fz = accel
@@ -202,33 +229,16 @@ def foot_step(
     al = -sa * anx + ca * any_
     if not s.in_swing:
         # swing start: velocity from rest; the direction is not known yet
-        s = FootState(
-            s.body_yaw_rad,
-            s.yaw_ref_rad,
-            True,
-            0.0,
-            0.0,
-            s.ax_prev,
-            s.ay_prev,
-            0,
-            0,
-            0,
-            s.x_m,
-            s.y_m,
-            s.n_steps + 1,
-            s.swing_yaw_rad,
-            s.drift_x,
-            s.drift_y,
-            0.0,
-            s.xr_m,
-            s.yr_m,
-        )
+        s = s._replace(in_swing=True, vx=0.0, vy=0.0, sign_x=0, sign_y=0, direction=0)
+        s = s._replace(n_steps=s.n_steps + 1, t_swing_s=0.0)
     if s.direction == 0 and math.hypot(gyro[0], gyro[1]) >= cfg.sign_min_rate_rad_s:
         # the first clearly rotating swing sample: signs from the gyro (Fig. 60)
         sx, sy, direction = swing_signs(gyro[0], gyro[1], cfg.minor_axis_ratio)
         s = s._replace(sign_x=sx, sign_y=sy, direction=direction)
     if not 0.0 < dt <= cfg.max_dt_s:
-        return s._replace(ax_prev=au, ay_prev=al)
+        return s._replace(
+            ax_prev=au, ay_prev=al, body_yaw_rad=body_yaw, yaw_ref_rad=ref, yaw_unwrapped_rad=yu
+        )
     # eq. 5.7-5.8: trapezoidal velocity; eq. 5.9-5.10: translation
     vx = s.vx + (0.5 * (s.ax_prev + au) - s.drift_x) * dt
     vy = s.vy + (0.5 * (s.ay_prev + al) - s.drift_y) * dt
@@ -241,10 +251,10 @@ def foot_step(
             dy = 0.0
     # into the virtual world by the virtual body's facing D (and into the real one by the
     # foot's own yaw, the frame the increment was integrated in: the real dead reckoning)
-    cd, sd = math.cos(s.body_yaw_rad), math.sin(s.body_yaw_rad)
+    cd, sd = math.cos(body_yaw), math.sin(body_yaw)
     return FootState(
-        s.body_yaw_rad,
-        s.yaw_ref_rad,
+        body_yaw,
+        ref,
         True,
         vx,
         vy,
@@ -262,4 +272,6 @@ def foot_step(
         s.t_swing_s + dt,
         s.xr_m + ca * dx - sa * dy,
         s.yr_m + sa * dx + ca * dy,
+        yu,
+        s.yaw_target_rad,
     )

@@ -195,9 +195,9 @@ class LocomotionInterface:
         fs = self.foot_state
         if not math.isnan(self._head_yaw_prev):
             return fs.body_yaw_rad + self._head_yaw_rel()
-        if self._foot_yaw is None or math.isnan(fs.yaw_ref_rad):
+        if math.isnan(fs.yaw_ref_rad):
             return fs.body_yaw_rad
-        return fs.body_yaw_rad + wrap_angle(self._foot_yaw - fs.yaw_ref_rad)
+        return fs.body_yaw_rad + (fs.yaw_unwrapped_rad - fs.yaw_ref_rad)
 
     def _head_yaw_rel(self) -> float:
         """Y as of now: the head's yaw relative to the body, less the body's turn since the
@@ -219,9 +219,9 @@ class LocomotionInterface:
                 return self._head_heading
             ahead = min(max(t_s - self._t_head, 0.0), 0.05)
             return self._head_heading + self._head_rate * ahead
-        if self._foot_yaw is None or self._yaw0 is None:
+        if self._yaw0 is None:
             return 0.0
-        return wrap_angle(self._foot_yaw - self._yaw0)
+        return self.foot_state.yaw_unwrapped_rad - self._yaw0
 
     def feed_head(self, sample: ImuSample) -> None:
         """One head-IMU sample; uses ``sample.quaternion`` when the device provides one."""

@@ -201,6 +201,26 @@ def speed_bench(quick: bool) -> dict[str, Any]:
         kf.step(s.t_s - prev, s.accel_m_s2, s.gyro_rad_s, adet.update(s))
         per_e.append(clock() - t0)
         prev = s.t_s
+    # CPU time (process_time) over whole loops, per sample: less inflated by other jobs
+    cpu: dict[str, float] = {}
+    adet = AdaptiveDetector(imu.rate_hz, FootTrackConfig().adaptive)
+    c0 = time.process_time()
+    flags = [adet.update(s) for s in samples]
+    cpu["adaptive_detector"] = (time.process_time() - c0) / len(samples) * 1e6
+    kf = ZuptEskf(q0, g, FootTrackConfig().eskf)
+    prev = samples[0].t_s
+    c0 = time.process_time()
+    for s, f in zip(samples[1:], flags[1:], strict=True):
+        kf.step(s.t_s - prev, s.accel_m_s2, s.gyro_rad_s, f)
+        prev = s.t_s
+    cpu["eskf_step"] = (time.process_time() - c0) / (len(samples) - 1) * 1e6
+    filt = ComplementaryFilter(ComplementaryConfig())
+    det = GaitPhaseDetector()
+    c0 = time.process_time()
+    for s in samples:
+        filt.update_tuple(s, det.update(s))
+    cpu["gait_and_complementary"] = (time.process_time() - c0) / len(samples) * 1e6
+    cpu["adaptive_plus_eskf"] = cpu["adaptive_detector"] + cpu["eskf_step"]
     # batch: the walk tiled to 10 minutes at 200 Hz
     n_target = 200 * (60 if quick else 600)
     reps = math.ceil(n_target / len(imu))
@@ -227,6 +247,8 @@ def speed_bench(quick: bool) -> dict[str, Any]:
         "streaming_samples": len(per),
         "eskf_streaming_median_us_per_sample": float(np.median(per_e)) / 1000.0,
         "eskf_streaming_p90_us_per_sample": float(np.percentile(per_e, 90)) / 1000.0,
+        "cpu_us_per_sample": cpu,
+        "load_avg_1min": os.getloadavg()[0],
         "batch_samples": n_target,
         "batch_duration_s_of_data": n_target / 200.0,
         "batch_s_best": min(times),
@@ -417,7 +439,9 @@ def main() -> None:
         f"{sp['batch_duration_s_of_data'] / 60:.0f} min at 200 Hz in {sp['batch_s_best']:.2f} s "
         f"({sp['batch_default_config']}; eskf {sp['batch_eskf_s']:.2f} s); adaptive + ESKF "
         f"streaming median {sp['eskf_streaming_median_us_per_sample']:.1f} us/sample "
-        f"(p90 {sp['eskf_streaming_p90_us_per_sample']:.1f})"
+        f"(p90 {sp['eskf_streaming_p90_us_per_sample']:.1f}); CPU time per sample "
+        + ", ".join(f"{k} {v:.1f} us" for k, v in sp["cpu_us_per_sample"].items())
+        + f" (load {sp['load_avg_1min']:.1f})"
     )
     loco = res["locomotion_fidelity"]
     if loco.get("available") and isinstance(loco.get("summary"), dict):

@@ -161,13 +161,17 @@ def methods(quick: bool) -> list[Method]:
             [0.2, 0.3, 0.4] if big else [0.2, 0.3],
             [4.0, 4.5, 5.0] if big else [4.5],
             [0.02, 0.04],
+            # the fourth pass (a short swing that does not move the foot is merged into
+            # its stance): off or on; on the ESKF it stays at its default
+            [0.0, base.merge_move_m] if big else [base.merge_move_m],
         )
         adaptive = [
             (
-                f"alpha {a}, floor {f}, min stance {m}",
+                f"alpha {a}, floor {f}, min stance {m}, merge {mm}",
                 AdaptiveConfig(alpha=a, floor=f, min_stance_s=m),
+                mm,
             )
-            for a, f, m in grid
+            for a, f, m, mm in grid
         ]
         out += [
             Method(
@@ -178,7 +182,8 @@ def methods(quick: bool) -> list[Method]:
             Method(
                 f"zupt + {est}",
                 [("-", replace(cfg, detector="zupt"))],
-                "thresholds chosen earlier on SC 31/32/34/35 (in-sample there)",
+                "thresholds chosen earlier on SC 31/32/34/35, merge pass set on SC 31/45 "
+                "(in-sample there)",
             ),
             Method(
                 f"shoe + {est}",
@@ -190,8 +195,11 @@ def methods(quick: bool) -> list[Method]:
             ),
             Method(
                 f"adaptive + {est}",
-                [(lab, replace(cfg, detector="adaptive", adaptive=a)) for lab, a in adaptive],
-                "alpha, floor, min stance chosen by leave-one-out",
+                [
+                    (lab, replace(cfg, detector="adaptive", adaptive=a, merge_move_m=mm))
+                    for lab, a, mm in adaptive
+                ],
+                "alpha, floor, min stance (and, strapdown, the merge pass) by leave-one-out",
             ),
         ]
     return out

@@ -51,7 +51,7 @@ from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.core.types import BoolArray, FloatArray
 from freewalk.errors import ConfigError
 from freewalk.inertial.gait import stance_intervals
-from freewalk.inertial.shoe import ShoeConfig, ShoeDetector, _statistic, shoe_statistic
+from freewalk.inertial.shoe import ShoeConfig, ShoeWindow, shoe_statistic
 
 
 @dataclass(frozen=True)
@@ -152,33 +152,37 @@ class AdaptiveDetector:
         c = config.validated()
         self.config = c
         w = max(1, round(c.window_shoe_s * rate_hz))
-        self._shoe = ShoeDetector(replace(c.shoe, window=w))
+        self._shoe = ShoeWindow(replace(c.shoe, window=w))
         self._n = max(1, round(c.window_s * rate_hz))
         self._lo: deque[tuple[int, float]] = deque()
         self._hi: deque[tuple[int, float]] = deque()
         self._k = 0
         self._since = -1
         self._dt = 1.0 / rate_hz
+        self._motion = c.ceiling + 10.0  # a NaN or non-positive statistic: motion
 
     def update(self, sample: ImuSample) -> bool:
-        sh = self._shoe
-        sh._acc.append(np.asarray(sample.accel_m_s2, dtype=float))
-        sh._gyr.append(np.asarray(sample.gyro_rad_s, dtype=float))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_stat = float(_statistic(np.array(sh._acc).T, np.array(sh._gyr).T, sh.config))
-            lt = math.log10(t_stat) if t_stat > 0 and math.isfinite(t_stat) else math.inf
+        ax, ay, az = sample.accel_m_s2.tolist()
+        wx, wy, wz = sample.gyro_rad_s.tolist()
+        t_stat = self._shoe.push(ax, ay, az, wx, wy, wz)
+        lt = math.log10(t_stat) if t_stat > 0.0 and t_stat < math.inf else math.inf
         c = self.config
-        x = lt if math.isfinite(lt) else c.ceiling + 10.0
+        x = lt if lt < math.inf else self._motion
         k = self._k
-        self._k += 1
-        for dq, worse in ((self._lo, lambda a, b: a >= b), (self._hi, lambda a, b: a <= b)):
-            while dq and worse(dq[-1][1], x):
-                dq.pop()
-            dq.append((k, x))
-            while dq[0][0] <= k - self._n:
-                dq.popleft()
-        lo, hi = self._lo[0][1], self._hi[0][1]
-        thr = min(max(lo + c.alpha * (hi - lo), c.floor), c.ceiling)
+        self._k = k + 1
+        lo, hi = self._lo, self._hi
+        while lo and lo[-1][1] >= x:  # trailing minimum (monotonic deque)
+            lo.pop()
+        lo.append((k, x))
+        if lo[0][0] <= k - self._n:
+            lo.popleft()
+        while hi and hi[-1][1] <= x:  # trailing maximum
+            hi.pop()
+        hi.append((k, x))
+        if hi[0][0] <= k - self._n:
+            hi.popleft()
+        vlo, vhi = lo[0][1], hi[0][1]
+        thr = min(max(vlo + c.alpha * (vhi - vlo), c.floor), c.ceiling)
         if not lt < thr:
             self._since = -1
             return False

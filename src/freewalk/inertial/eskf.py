@@ -108,11 +108,6 @@ class EskfConfig:
         return self
 
 
-def _skew(v: FloatArray) -> FloatArray:
-    x, y, z = v.tolist()
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
 def _rotvec_quat(r: FloatArray) -> FloatArray:
     """exp(r / 2) as a unit quaternion [w, x, y, z]."""
     x, y, z = r.tolist()
@@ -128,17 +123,6 @@ def _qmul(p: FloatArray, q: FloatArray) -> FloatArray:
     pw, px, py, pz = p.tolist()
     qw, qx, qy, qz = q.tolist()
     return np.array(quat_mul((pw, px, py, pz), (qw, qx, qy, qz)))
-
-
-def _rot(q: FloatArray) -> FloatArray:
-    w, x, y, z = q.tolist()
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def level_quaternion(accel_m_s2: FloatArray) -> FloatArray:
@@ -174,47 +158,81 @@ class ZuptEskf:
         self._dt_q = -1.0
         self._dt_phi = -1.0
         self._qd = np.zeros(15)
+        # Q_d = diag(sigma_a^2 dt^2, sigma_g^2 dt^2, sigma_ba^2 dt, sigma_bg^2 dt) (eq. 6)
+        self._q_dt2 = np.array(
+            [0.0] * 3 + [c.sigma_acc_m_s2**2] * 3 + [c.sigma_gyro_rad_s**2] * 3 + [0.0] * 6
+        )
+        self._q_dt = np.array(
+            [0.0] * 9 + [c.sigma_acc_bias_m_s3**2] * 3 + [c.sigma_gyro_bias_rad_s2**2] * 3
+        )
+        self._mdr = np.zeros((3, 3))
+        self._tmp = np.zeros((15, 15))
         self.n_updates = 0
 
     def _process_noise(self, dt: float) -> FloatArray:
         if dt != self._dt_q:  # the discrete Q only changes with dt (eq. 6)
-            c = self.config
-            self._qd = np.array(
-                [0.0] * 3
-                + [(c.sigma_acc_m_s2 * dt) ** 2] * 3
-                + [(c.sigma_gyro_rad_s * dt) ** 2] * 3
-                + [c.sigma_acc_bias_m_s3**2 * dt] * 3
-                + [c.sigma_gyro_bias_rad_s2**2 * dt] * 3
-            )
+            self._qd = self._q_dt2 * (dt * dt) + self._q_dt * dt
             self._dt_q = dt
         return self._qd
 
     def step(self, dt: float, f_m: FloatArray, w_m: FloatArray, stance: bool) -> None:
-        """Propagate one sample (eq. 1-6), then update when the foot is in stance (eq. 7)."""
-        f = f_m - self.b_a
-        w = w_m - self.b_g
-        # (1) attitude, (2) world acceleration, (3)-(4) velocity and position
-        self.q = _qmul(self.q, _rotvec_quat(w * dt))
-        R = _rot(self.q)
-        a = R @ f
-        fw = a.copy()
-        a[2] -= self.g
-        self.p += self.v * dt + 0.5 * dt * dt * a
-        self.v += a * dt
-        # (5)-(6) error-state covariance
+        """Propagate one sample (eq. 1-6), then update when the foot is in stance (eq. 7).
+
+        The nominal state is propagated in plain floats (``geometry.scalar``; numpy on
+        3-vectors costs more than the arithmetic) and only the covariance in numpy."""
+        fx, fy, fz = f_m.tolist()
+        bx, by, bz = self.b_a.tolist()
+        fx, fy, fz = fx - bx, fy - by, fz - bz
+        wx, wy, wz = w_m.tolist()
+        gx, gy, gz = self.b_g.tolist()
+        wx, wy, wz = wx - gx, wy - gy, wz - gz
+        # (1) attitude
+        qw, qx, qy, qz = self.q.tolist()
+        rx, ry, rz = wx * dt, wy * dt, wz * dt
+        ang = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if ang < 1e-12:
+            dw, k = 1.0, 0.5
+        else:
+            dw, k = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
+        w, x, y, z = quat_mul((qw, qx, qy, qz), (dw, k * rx, k * ry, k * rz))
+        self.q = np.array((w, x, y, z))
+        # (2) world acceleration, R(q) f
+        r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+        r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+        r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+        ax = r00 * fx + r01 * fy + r02 * fz
+        ay = r10 * fx + r11 * fy + r12 * fz
+        az = r20 * fx + r21 * fy + r22 * fz
+        # (3)-(4) velocity and position
+        vx, vy, vz = self.v.tolist()
+        px, py, pz = self.p.tolist()
+        h = 0.5 * dt * dt
+        azg = az - self.g
+        self.p = np.array((px + vx * dt + h * ax, py + vy * dt + h * ay, pz + vz * dt + h * azg))
+        self.v = np.array((vx + ax * dt, vy + ay * dt, vz + azg * dt))
+        # (5)-(6) error-state covariance: Phi = I + F dt, P = Phi P Phi^T + Q_d
         phi = self._phi
         if dt != self._dt_phi:
-            phi[0:3, 3:6] = dt * np.eye(3)
+            phi[0, 3] = phi[1, 4] = phi[2, 5] = dt
             self._dt_phi = dt
-        phi[3:6, 6:9] = _skew(-dt * fw)
-        mdr = -dt * R
+        # -[dt R f]x in the velocity / attitude block
+        phi[3, 7], phi[3, 8] = dt * az, -dt * ay
+        phi[4, 6], phi[4, 8] = -dt * az, dt * ax
+        phi[5, 6], phi[5, 7] = dt * ay, -dt * ax
+        mdr = self._mdr
+        mdr[:] = (
+            (-dt * r00, -dt * r01, -dt * r02),
+            (-dt * r10, -dt * r11, -dt * r12),
+            (-dt * r20, -dt * r21, -dt * r22),
+        )
         phi[3:6, 9:12] = mdr
         phi[6:9, 12:15] = mdr
-        P = phi @ self.P @ phi.T
+        np.matmul(phi, self.P, out=self._tmp)
+        P = self._tmp @ phi.T
         P.ravel()[::16] += self._process_noise(dt)  # the diagonal of a C-contiguous 15x15
         self.P = P
         if stance:
-            self._update(w)
+            self._update(np.array((wx, wy, wz)))
 
     def _update(self, w: FloatArray) -> None:
         """(7): ZUPT (and ZARU when enabled and the foot is not turning), then inject."""

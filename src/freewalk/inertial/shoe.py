@@ -19,6 +19,7 @@ answer for sample k is the batch answer for sample k - W//2 (a delay of W//2).
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -77,18 +78,50 @@ def detect_zero_velocity(imu: ImuSeries, config: ShoeConfig = ShoeConfig()) -> B
         return np.asarray(shoe_statistic(imu, config) < config.gamma, dtype=bool)
 
 
+class ShoeWindow:
+    """T_k of the W most recent samples, in plain floats (the per-sample path of the
+    streaming detectors: no numpy on 3-vectors).  The same sums as ``_statistic``:
+    abar the window's mean, u = abar / |abar|, T = 1/W sum_j (|a_j - g u|^2 / sigma_a^2
+    + |omega_j|^2 / sigma_w^2).  A NaN anywhere in the window gives NaN (motion)."""
+
+    def __init__(self, config: ShoeConfig = ShoeConfig()) -> None:
+        c = config.validated()
+        self.config = c
+        self._acc: deque[tuple[float, float, float]] = deque(maxlen=c.window)
+        self._gyr2: deque[float] = deque(maxlen=c.window)
+        self._ia = 1.0 / c.sigma_a_m_s2**2
+        self._iw = 1.0 / c.sigma_w_rad_s**2
+
+    def push(self, ax: float, ay: float, az: float, wx: float, wy: float, wz: float) -> float:
+        acc = self._acc
+        acc.append((ax, ay, az))
+        self._gyr2.append(wx * wx + wy * wy + wz * wz)
+        sx = sy = sz = 0.0
+        for x, y, z in acc:
+            sx += x
+            sy += y
+            sz += z
+        n = len(acc)
+        norm = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if not norm > 0.0:
+            return math.nan
+        k = self.config.gravity_m_s2 / norm
+        ux, uy, uz = k * sx, k * sy, k * sz
+        ta = 0.0
+        for x, y, z in acc:
+            dx, dy, dz = x - ux, y - uy, z - uz
+            ta += dx * dx + dy * dy + dz * dz
+        return (ta * self._ia + sum(self._gyr2) * self._iw) / n
+
+
 class ShoeDetector:
     """Streaming SHOE: ``update(sample) -> bool`` over the W most recent samples."""
 
     def __init__(self, config: ShoeConfig = ShoeConfig()) -> None:
         self.config = config.validated()
-        self._acc: deque[FloatArray] = deque(maxlen=config.window)
-        self._gyr: deque[FloatArray] = deque(maxlen=config.window)
+        self._win = ShoeWindow(self.config)
 
     def update(self, sample: ImuSample) -> bool:
-        self._acc.append(np.asarray(sample.accel_m_s2, dtype=float))
-        self._gyr.append(np.asarray(sample.gyro_rad_s, dtype=float))
-        aw = np.array(self._acc).T
-        gw = np.array(self._gyr).T
-        with np.errstate(invalid="ignore"):
-            return bool(_statistic(aw, gw, self.config) < self.config.gamma)
+        ax, ay, az = sample.accel_m_s2.tolist()
+        wx, wy, wz = sample.gyro_rad_s.tolist()
+        return bool(self._win.push(ax, ay, az, wx, wy, wz) < self.config.gamma)

@@ -13,13 +13,16 @@ Each walk's score is also expressed as a ratio to its target (footprint % / 1, A
 authors' best, loop % / 0.5), so walks of different kinds can be pooled.
 
 **Settings chosen from data.**  A method with a grid (SHOE's gamma; the adaptive
-detector's alpha, floor, accelerometer gate) is scored at every grid point on every
-walk.  *In-sample*: the grid point with the lowest geometric-mean ratio over all walks,
+detector's alpha and floor, and for the strapdown the fourth pass off or on) is scored
+at every grid point on every walk.  The adaptive minimum stance is fixed at 40 ms (an
+earlier run's leave-one-out pick between 20 and 40 ms; dropped from the grid to halve
+the run time).  *In-sample*: the grid point with the lowest geometric-mean ratio over all walks,
 scored on all walks (labelled in-sample: it saw them).  *Out-of-sample*: leave-one-out
 -- for each walk, the grid point best on all the *other* walks, scored on that walk.
 Methods without a grid have no data-chosen setting in this benchmark, except ``zupt``,
 whose thresholds were chosen in an earlier issue on SensorConnect 31, 32, 34 and 35
-(in-sample there; the other walks are out-of-sample for it).
+(in-sample there; the other walks are out-of-sample for it), and the fourth pass's
+0.3 s / 0.1 m, set by hand after looking at SensorConnect 31 and 45.
 
 A file the benchmark cannot read is a row saying so, not a crash.
 """
@@ -156,11 +159,11 @@ def methods(quick: bool) -> list[Method]:
     for est in ("strapdown", "eskf"):
         cfg = replace(base, estimator=est)
         big = est == "strapdown" and not quick
-        gamma = [3e4, 1e5, 3e5, 1e6, 3e6] if big else [1e5, 1e6] if quick else [1e5, 3e5, 1e6]
+        gamma = [3e4, 1e5, 3e5, 1e6, 3e6] if big else [1e5, 1e6]
         grid = itertools.product(
             [0.2, 0.3, 0.4] if big else [0.2, 0.3],
-            [4.0, 4.5, 5.0] if big else [4.5],
-            [0.02, 0.04],
+            [4.0, 4.5] if big else [4.5],
+            [0.04],
             # the fourth pass (a short swing that does not move the foot is merged into
             # its stance): off or on; on the ESKF it stays at its default
             [0.0, base.merge_move_m] if big else [base.merge_move_m],

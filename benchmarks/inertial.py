@@ -318,7 +318,13 @@ def markdown_tables(doc: dict[str, Any]) -> str:
     return (
         md_table([*head, "xio loop %", "geo-mean ratio to target"], rows)
         + "\n\nstreaming cost: "
-        + ", ".join(f"{k} {_f(v, 2)}" for k, v in sp.items() if k.endswith("us_per_sample"))
+        + ", ".join(
+            f"{k} {_f(v, 2)}"
+            for k, v in sp.items()
+            if k.endswith("us_per_sample") and not isinstance(v, dict)
+        )
+        + "; CPU time per sample (process_time over the loop): "
+        + ", ".join(f"{k} {_f(v, 1)} us" for k, v in sp.get("cpu_us_per_sample", {}).items())
         + f"; load average {_f(doc['machine'].get('load_avg_1min'), 1)} -> "
         + f"{_f(doc['machine'].get('load_avg_1min_end'), 1)}"
     )

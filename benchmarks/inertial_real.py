@@ -13,13 +13,16 @@ Each walk's score is also expressed as a ratio to its target (footprint % / 1, A
 authors' best, loop % / 0.5), so walks of different kinds can be pooled.
 
 **Settings chosen from data.**  A method with a grid (SHOE's gamma; the adaptive
-detector's alpha, floor, accelerometer gate) is scored at every grid point on every
-walk.  *In-sample*: the grid point with the lowest geometric-mean ratio over all walks,
+detector's alpha and floor, and for the strapdown the fourth pass off or on) is scored
+at every grid point on every walk.  The adaptive minimum stance is fixed at 40 ms (an
+earlier run's leave-one-out pick between 20 and 40 ms; dropped from the grid to halve
+the run time).  *In-sample*: the grid point with the lowest geometric-mean ratio over all walks,
 scored on all walks (labelled in-sample: it saw them).  *Out-of-sample*: leave-one-out
 -- for each walk, the grid point best on all the *other* walks, scored on that walk.
 Methods without a grid have no data-chosen setting in this benchmark, except ``zupt``,
 whose thresholds were chosen in an earlier issue on SensorConnect 31, 32, 34 and 35
-(in-sample there; the other walks are out-of-sample for it).
+(in-sample there; the other walks are out-of-sample for it), and the fourth pass's
+0.3 s / 0.1 m, set by hand after looking at SensorConnect 31 and 45.
 
 A file the benchmark cannot read is a row saying so, not a crash.
 """
@@ -156,18 +159,22 @@ def methods(quick: bool) -> list[Method]:
     for est in ("strapdown", "eskf"):
         cfg = replace(base, estimator=est)
         big = est == "strapdown" and not quick
-        gamma = [3e4, 1e5, 3e5, 1e6, 3e6] if big else [1e5, 1e6] if quick else [1e5, 3e5, 1e6]
+        gamma = [3e4, 1e5, 3e5, 1e6, 3e6] if big else [1e5, 1e6]
         grid = itertools.product(
             [0.2, 0.3, 0.4] if big else [0.2, 0.3],
-            [4.0, 4.5, 5.0] if big else [4.5],
-            [0.02, 0.04],
+            [4.0, 4.5] if big else [4.5],
+            [0.04],
+            # the fourth pass (a short swing that does not move the foot is merged into
+            # its stance): off or on; on the ESKF it stays at its default
+            [0.0, base.merge_move_m] if big else [base.merge_move_m],
         )
         adaptive = [
             (
-                f"alpha {a}, floor {f}, min stance {m}",
+                f"alpha {a}, floor {f}, min stance {m}, merge {mm}",
                 AdaptiveConfig(alpha=a, floor=f, min_stance_s=m),
+                mm,
             )
-            for a, f, m in grid
+            for a, f, m, mm in grid
         ]
         out += [
             Method(
@@ -178,7 +185,8 @@ def methods(quick: bool) -> list[Method]:
             Method(
                 f"zupt + {est}",
                 [("-", replace(cfg, detector="zupt"))],
-                "thresholds chosen earlier on SC 31/32/34/35 (in-sample there)",
+                "thresholds chosen earlier on SC 31/32/34/35, merge pass set on SC 31/45 "
+                "(in-sample there)",
             ),
             Method(
                 f"shoe + {est}",
@@ -190,8 +198,11 @@ def methods(quick: bool) -> list[Method]:
             ),
             Method(
                 f"adaptive + {est}",
-                [(lab, replace(cfg, detector="adaptive", adaptive=a)) for lab, a in adaptive],
-                "alpha, floor, min stance chosen by leave-one-out",
+                [
+                    (lab, replace(cfg, detector="adaptive", adaptive=a, merge_move_m=mm))
+                    for lab, a, mm in adaptive
+                ],
+                "alpha, floor, min stance (and, strapdown, the merge pass) by leave-one-out",
             ),
         ]
     return out
@@ -353,6 +364,11 @@ def locomotion_on_mocap(walks: list[Walk], frame_hz: float = 60.0) -> dict[str, 
             e = np.linalg.norm(est[:, :2] - ref[:, :2], axis=1)
             vpath = float(np.sum(np.linalg.norm(np.diff(v[:, :2], axis=0), axis=1)))
             hd = _travel_heading_errors_deg(frames_t, est[:, :2], frames_t, ref[:, :2])
+            # the literal Ch. V foot-driven position (no stride smoothing)
+            sp = np.array([[*f.step_position_xy_m, 0.0] for f in frames])
+            sest, sref, _ = align_start_heading(sp, true_xy)
+            se = np.linalg.norm(sest[:, :2] - sref[:, :2], axis=1)
+            shd = _travel_heading_errors_deg(frames_t, sest[:, :2], frames_t, sref[:, :2])
             rows.append(
                 {
                     "walk": w.name,
@@ -367,6 +383,12 @@ def locomotion_on_mocap(walks: list[Walk], frame_hz: float = 60.0) -> dict[str, 
                     if hd.size
                     else math.nan,
                     "heading_error_max_deg": float(np.abs(hd).max()) if hd.size else math.nan,
+                    "step_position_error_mean_m": float(se.mean()),
+                    "step_heading_error_rms_deg": float(np.sqrt(np.mean(shd**2)))
+                    if shd.size
+                    else math.nan,
+                    "body_turn_deg": math.degrees(frames[-1].body_yaw_rad) if frames else 0.0,
+                    "foot_turn_deg": math.degrees(frames[-1].real_heading_rad) if frames else 0.0,
                     "steps": frames[-1].n_steps if frames else 0,
                     "mount_deg": mount if "mount" in name else 0.0,
                     "cpu_s": cpu,
@@ -391,6 +413,17 @@ def locomotion_on_mocap(walks: list[Walk], frame_hz: float = 60.0) -> dict[str, 
             ),
             "heading_error_max_deg_worst": float(
                 np.nanmax([x["heading_error_max_deg"] for x in r])
+            ),
+            "walks_heading_rms_over_60_deg": sum(x["heading_error_rms_deg"] > 60 for x in r),
+            "step_position_error_mean_m_median": float(
+                np.median([x["step_position_error_mean_m"] for x in r])
+            ),
+            "step_position_error_mean_m_worst": max(x["step_position_error_mean_m"] for x in r),
+            "step_heading_error_rms_deg_median": float(
+                np.nanmedian([x["step_heading_error_rms_deg"] for x in r])
+            ),
+            "step_walks_heading_rms_over_60_deg": sum(
+                x["step_heading_error_rms_deg"] > 60 for x in r
             ),
         }
     return {"per_walk": rows, "overall": overall}

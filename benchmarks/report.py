@@ -37,7 +37,7 @@ SECTIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "sweep": ("sweep_scaling", ("sweep_scaling_quick.json", "sweep_scaling.json")),
     "web_live": ("web_live", ("web_live.json",)),
     "mapping": ("mapping", ("mapping.json",)),
-    "runtime": ("runtime", ("runtime_quick.json",)),
+    "runtime": ("runtime", ("runtime.json",)),
 }
 BLOCK = re.compile(
     r"(<!-- generated: (?P<name>[\w-]+) \(benchmarks/report\.py[^>]*-->\n)(?P<body>.*?)"

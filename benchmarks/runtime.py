@@ -23,6 +23,7 @@ max), and the machine's load average (a shared 2-core machine: wall figures incl
 the process was not scheduled).
 
     .venv/bin/python benchmarks/runtime.py            # the full grid, 2 processes
+    .venv/bin/python benchmarks/runtime.py --table    # print the table of runtime.json
     .venv/bin/python benchmarks/runtime.py --quick    # a smoke run (runtime_quick.json)
 """
 
@@ -41,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from freewalk.apps.demo import DemoConfig, run_demo
+from freewalk.errors import ConfigError
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.rooms import load_room
 from freewalk.mapping.linemap import LineMap
@@ -51,7 +53,6 @@ from freewalk.runtime.spec import SessionSpec, build_session
 from freewalk.sim.paths import random_turns
 from freewalk.sim.rdw import SimConfig, simulate_run
 from freewalk.sim.walkers import HumanWalker
-from mdtable import md_table
 
 RESULTS = Path(__file__).resolve().parent / "results"
 KEYS = (
@@ -96,9 +97,13 @@ def _path(seed: int, length_m: float) -> Any:
     )
 
 
-def closed_loop(task: tuple[str, str, str, str, int, float]) -> dict[str, Any]:
-    """(room, controller, limits, walking, seed, minutes) -> the session's summary figures."""
-    room, controller, limits, walking, seed, minutes = task
+Task = tuple[str, str, str, str, int, float, int]
+
+
+def closed_loop(task: Task) -> dict[str, Any]:
+    """(room, controller, limits, walking, seed, minutes, latency_frames) -> the session's
+    summary figures."""
+    room, controller, limits, walking, seed, minutes, latency_frames = task
     plan = load_room(room)
     start = (float(plan.center[0]), float(plan.center[1]), 0.0)
     spec = SessionSpec(
@@ -109,9 +114,24 @@ def closed_loop(task: tuple[str, str, str, str, int, float]) -> dict[str, Any]:
         minutes=minutes,
         start_pose=start,
         walking=walking,
+        latency_frames=latency_frames,
     )
     line_map = LineMap(segments=plan.boundary_segments())
-    session = build_session(spec, plan, line_map, [])
+    try:
+        session = build_session(spec, plan, line_map, [])
+    except ConfigError as exc:  # e.g. SRL without its networks: a row saying why
+        return {
+            "task": repr(task),
+            "elapsed_s": 0.0,
+            "room": room,
+            "controller": controller,
+            "limits": limits,
+            "walking": walking,
+            "seed": seed,
+            "minutes": minutes,
+            "latency_frames": latency_frames,
+            "skipped": str(exc),
+        }
     duration = minutes * 60.0
     source = ClosedLoopSource(plan, start, duration, seed=seed)
     load0 = os.getloadavg()[0]
@@ -124,12 +144,15 @@ def closed_loop(task: tuple[str, str, str, str, int, float]) -> dict[str, Any]:
     tt, tp = source.truth()
     s = summarize(SessionRun(poses, session, elapsed, tt, tp), plan, spec)
     row: dict[str, Any] = {
+        "task": repr(task),
+        "elapsed_s": elapsed,
         "room": room,
         "controller": controller,
         "limits": limits,
         "walking": walking,
         "seed": seed,
         "minutes": minutes,
+        "latency_frames": latency_frames,
         "load_average": [load0, os.getloadavg()[0]],
     }
     row.update({k: s.get(k) for k in KEYS})
@@ -163,34 +186,121 @@ def default_demo(minutes: float) -> dict[str, Any]:
     return row
 
 
-def grid(quick: bool) -> list[tuple[str, str, str, str, int, float]]:
+# The localisation delay (frames from a scan to the frame that applies its fix) is chosen
+# on training runs and reported on others: never on the runs it is judged by.
+DELAY_CANDIDATES = (2, 4, 8)
+DELAY_TRAIN = (("square-10", "potential-field", 11),)
+DELAY_TEST = (("square-10", "potential-field", 13), ("court", "potential-field", 13))
+DEFAULT_DELAY = 4  # SessionSpec.latency_frames
+
+
+ROOMS = ("square-10", "court")
+
+
+def grid(quick: bool, d: int = DEFAULT_DELAY, rooms: tuple[str, ...] = ROOMS) -> list[Task]:
     if quick:
         return [
-            ("square-10", "potential-field", "imperceptible", "stride", 1, 0.5),
-            ("square-10", "s2c", "imperceptible", "stride", 1, 0.5),
+            ("square-10", "potential-field", "imperceptible", "stride", 1, 0.5, d),
+            ("square-10", "s2c", "imperceptible", "stride", 1, 0.5, d),
         ]
-    tasks = [
-        (room, c, "imperceptible", "stride", 1, 1.5)
-        for room in ("square-10", "court")
-        for c in CONTROLLERS
+    # square-10 (where resets happen) the longest; the big court's runs reset rarely
+    tasks: list[Task] = [
+        ("square-10", c, "imperceptible", "stride", 1, 1.0, d) for c in CONTROLLERS
     ]
+    tasks += [("court", c, "imperceptible", "stride", 1, 0.5, d) for c in CONTROLLERS]
     # the dissertation's limits and the literal Ch. V mapping, both ways
     tasks += [
-        ("square-10", c, "dissertation", "stride", 1, 1.5) for c in ("potential-field", "s2c")
+        ("square-10", c, "dissertation", "stride", 1, 0.5, d) for c in ("potential-field", "s2c")
     ]
-    tasks += [("square-10", c, "imperceptible", "chv", 1, 1.5) for c in ("potential-field", "s2c")]
-    return tasks
+    tasks += [
+        ("square-10", c, "imperceptible", "chv", 1, 0.5, d) for c in ("potential-field", "s2c")
+    ]
+    return [t for t in tasks if t[0] in rooms]
 
 
-def run(quick: bool) -> dict[str, Any]:
+def delay_tasks(quick: bool, rooms: tuple[str, ...] = ROOMS) -> list[Task]:
+    minutes = 0.25 if quick else 0.5
+    return [
+        (room, c, "imperceptible", "stride", seed, minutes, k)
+        for k in DELAY_CANDIDATES
+        for room, c, seed in (DELAY_TRAIN + DELAY_TEST)
+        if room in rooms
+    ]
+
+
+def choose_delay(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The delay chosen on the training runs only: the smallest whose late fixes (the frame
+    loop waits for them) stay under 5 % of the fixes, then the lowest real-pose RMS; the
+    same figures on the held-out runs beside them."""
+    train = {(r, c, s) for r, c, s in DELAY_TRAIN}
+    table = []
+    for k in DELAY_CANDIDATES:
+        part: dict[str, Any] = {"latency_frames": k}
+        for name, keep in (("train", True), ("test", False)):
+            sel = [
+                r
+                for r in rows
+                if r["latency_frames"] == k
+                and ((r["room"], r["controller"], r["seed"]) in train) == keep
+            ]
+            rmse = [float(r["real_estimate_rmse_m"]) for r in sel]
+            mx = [float(r["real_estimate_max_error_m"]) for r in sel]
+            loc = [r.get("localization") or {} for r in sel]
+            waits = sum(int(x.get("waits", 0)) for x in loc)
+            fixes = sum(int(x.get("submitted", 0)) for x in loc)
+            part[name] = {
+                "runs": len(sel),
+                "rmse_m_mean": float(np.mean(rmse)) if rmse else None,
+                "max_error_m_max": float(np.max(mx)) if mx else None,
+                "late_fix_share": waits / fixes if fixes else None,
+            }
+        table.append(part)
+    ok = [p for p in table if (p["train"]["late_fix_share"] or 0.0) <= 0.05]
+    pool = ok or table
+    best = min(pool, key=lambda p: (p["train"]["rmse_m_mean"], p["latency_frames"]))
+    return {
+        "candidates": table,
+        "chosen_latency_frames": best["latency_frames"],
+        "rule": "training runs only: late fixes <= 5 % of fixes, then the lowest RMS",
+        "train": [list(t) for t in DELAY_TRAIN],
+        "test": [list(t) for t in DELAY_TEST],
+    }
+
+
+def run(quick: bool, rooms: tuple[str, ...] = ROOMS, demo_too: bool = True) -> dict[str, Any]:
     load_before = os.getloadavg()
     t0 = time.perf_counter()
-    with get_context("spawn").Pool(2) as pool:
-        rows = pool.map(closed_loop, grid(quick), chunksize=1)
-    demo = default_demo(0.5 if quick else 3.0)
+    # every finished session is kept in a checkpoint, so a run stopped part-way (a loaded
+    # machine) resumes where it stopped: the same tasks give the same sessions
+    ckpt = RESULTS / ("runtime_quick.partial.jsonl" if quick else "runtime.partial.jsonl")
+    done: dict[str, dict[str, Any]] = {}
+    if ckpt.exists():
+        for line in ckpt.read_text().splitlines():
+            row = json.loads(line)
+            done[row["task"]] = row
+
+    def sessions(tasks: list[Task]) -> list[dict[str, Any]]:
+        todo = [t for t in tasks if repr(t) not in done]
+        with get_context("spawn").Pool(2) as pool, ckpt.open("a") as f:
+            for row in pool.imap_unordered(closed_loop, todo, chunksize=1):
+                done[row["task"]] = row
+                f.write(json.dumps(row, default=float) + "\n")
+                f.flush()
+                print(f"  {row['task']}: {row['elapsed_s']:.0f} s", flush=True)
+        return [done[repr(t)] for t in tasks]
+
+    # first the localisation delay, on its training runs (and its held-out ones) ...
+    drows = sessions(delay_tasks(quick, rooms))
+    delay = choose_delay(drows)
+    # ... then every controller with the delay chosen there
+    rows = sessions(grid(quick, delay["chosen_latency_frames"], rooms))
+    demo = default_demo(0.5 if quick else 1.0) if demo_too else None
+    if set(rooms) == set(ROOMS) and demo_too:
+        ckpt.unlink(missing_ok=True)  # complete: the checkpoint has served
     return {
         "benchmark": "runtime (closed loop)",
         "quick": quick,
+        "rooms": list(rooms),
         "machine": {
             "cpus": os.cpu_count(),
             "python": platform.python_version(),
@@ -212,6 +322,7 @@ def run(quick: bool) -> dict[str, Any]:
         },
         "runs": rows,
         "default_demo": demo,
+        "localization_delay": {**delay, "runs": drows},
     }
 
 
@@ -224,68 +335,84 @@ def _f(v: Any, digits: int = 3) -> str:
 
 
 def markdown_tables(doc: dict[str, Any]) -> str:
-    """One row per closed-loop run (and the default demo), in Markdown."""
-    head = [
-        "room",
-        "controller",
-        "limits",
-        "walking",
-        "resets/100 m closed / ideal",
-        "real err RMS / max m",
-        "world deg/frame max / p99 (over limit)",
-        "camera yaw deg/s max / p99 (head)",
-        "walking, no motion",
-        "v p99 virt / true m/s",
-        "latency s",
-        "frame wall ms p50/p99/max",
-        "frame CPU ms p50/p99/max",
-        "fixes Hz, waits",
-        "load",
-    ]
-    rows = []
-    for r in [*doc["runs"], doc["default_demo"]]:
+    """One row per closed-loop run (and the default demo), then the delay choice."""
+    out: list[str] = []
+    head = (
+        "| room | controller | limits | walking | resets/100 m closed / ideal "
+        "| real err RMS / max m | world deg/frame max / p99 (over limit) "
+        "| camera yaw deg/s max / p99 (head) "
+        "| walking, no motion | v p99 virt / true m/s | latency s | frame wall ms p50/p99/max "
+        "| frame CPU ms p50/p99/max | fixes Hz, waits | load |"
+    )
+    out.append(head)
+    out.append("|" + "---|" * (head.count("|") - 1))
+    rows = [*doc["runs"], *([doc["default_demo"]] if doc.get("default_demo") else [])]
+    for r in rows:
+        if r.get("skipped"):
+            out.append(
+                f"| {r['room']} | {r['controller']} | {r['limits']} | {r['walking']} "
+                f"| skipped: {r['skipped']} |"
+            )
+            continue
         ideal = r.get("ideal") or {}
         loc = r.get("localization") or {}
-        rows.append(
-            [
-                r["room"],
-                r["controller"],
-                r["limits"],
-                r["walking"],
-                f"{_f(r['resets_per_100m'])} / {_f(ideal.get('resets_per_100m'))}",
-                f"{_f(r['real_estimate_rmse_m'])} / {_f(r['real_estimate_max_error_m'])}",
-                f"{_f(r['world_rotation_deg_per_frame_max'])} / "
-                f"{_f(r['world_rotation_deg_per_frame_p99'])} "
-                f"({r['limit_violations']} viol., {r['frames_clamped']} clamped)",
-                f"{_f(r['camera_yaw_rate_deg_s_max'])} / {_f(r['camera_yaw_rate_deg_s_p99'])} "
-                f"({_f(r['true_head_yaw_rate_deg_s_max'])})",
-                f"{_f(100 * r['walking_frames_without_virtual_motion'])} %",
-                f"{_f(r['virtual_speed_m_s_p99'])} / {_f(r['true_speed_m_s_p99'])}",
-                _f(r["virtual_walk_latency_s"]),
-                f"{_f(r['frame_ms_p50'])} / {_f(r['frame_ms_p99'])} / {_f(r['frame_ms_max'])}",
-                f"{_f(r['frame_cpu_ms_p50'])} / {_f(r['frame_cpu_ms_p99'])} / "
-                f"{_f(r['frame_cpu_ms_max'])}",
-                f"{_f(loc.get('rate_hz'))}, {loc.get('waits')}",
-                _f((r.get("load_average") or [None])[0], 2),
-            ]
+        out.append(
+            f"| {r['room']} | {r['controller']} | {r['limits']} | {r['walking']} "
+            f"| {_f(r['resets_per_100m'])} / {_f(ideal.get('resets_per_100m'))} "
+            f"| {_f(r['real_estimate_rmse_m'])} / {_f(r['real_estimate_max_error_m'])} "
+            f"| {_f(r['world_rotation_deg_per_frame_max'])} / "
+            f"{_f(r['world_rotation_deg_per_frame_p99'])} "
+            f"({r['limit_violations']} viol., {r['frames_clamped']} clamped) "
+            f"| {_f(r['camera_yaw_rate_deg_s_max'])} / {_f(r['camera_yaw_rate_deg_s_p99'])} "
+            f"({_f(r['true_head_yaw_rate_deg_s_max'])}) "
+            f"| {_f(100 * r['walking_frames_without_virtual_motion'])} % "
+            f"| {_f(r['virtual_speed_m_s_p99'])} / {_f(r['true_speed_m_s_p99'])} "
+            f"| {_f(r['virtual_walk_latency_s'])} "
+            f"| {_f(r['frame_ms_p50'])} / {_f(r['frame_ms_p99'])} / {_f(r['frame_ms_max'])} "
+            f"| {_f(r['frame_cpu_ms_p50'])} / {_f(r['frame_cpu_ms_p99'])} / "
+            f"{_f(r['frame_cpu_ms_max'])} "
+            f"| {_f(loc.get('rate_hz'))}, {loc.get('waits')} "
+            f"| {_f((r.get('load_average') or [None])[0], 2)} |"
+        )
+    d = doc["localization_delay"]
+    out.append(
+        f"\nlocalisation delay (chosen on training runs: {d['chosen_latency_frames']} frames)"
+    )
+    cols = ("delay frames", "train RMS / max m", "train late fixes", "test RMS / max m")
+    out.append("| " + " | ".join(cols) + " | test late fixes |")
+    out.append("|---|---|---|---|---|")
+    for p in d["candidates"]:
+        tr, te = p["train"], p["test"]
+        out.append(
+            f"| {p['latency_frames']} | {_f(tr['rmse_m_mean'])} / {_f(tr['max_error_m_max'])} "
+            f"| {_f(tr['late_fix_share'])} | {_f(te['rmse_m_mean'])} / {_f(te['max_error_m_max'])} "
+            f"| {_f(te['late_fix_share'])} |"
         )
     m = doc["machine"]
-    return (
-        md_table(head, rows)
-        + f"\n\nload average before / after: {m['load_average_before']} / "
-        + f"{m['load_average_after']}"
+    out.append(
+        f"load average before / after: {m['load_average_before']} / {m['load_average_after']}"
     )
+    return "\n".join(out)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a short smoke run")
+    parser.add_argument("--table", action="store_true", help="print the last full run's table")
+    parser.add_argument(
+        "--rooms", default=",".join(ROOMS), help="comma-separated rooms (default: both)"
+    )
+    parser.add_argument("--no-demo", action="store_true", help="skip the default demo's row")
     args = parser.parse_args()
-    doc = run(quick=args.quick)
-    print(markdown_tables(doc))
+    if args.table:
+        print(markdown_tables(json.loads((RESULTS / "runtime.json").read_text())))
+        return
+    rooms = tuple(r for r in args.rooms.split(",") if r)
+    doc = run(quick=args.quick, rooms=rooms, demo_too=not args.no_demo)
     out = RESULTS / ("runtime_quick.json" if args.quick else "runtime.json")
     write_text_atomic(out, json.dumps(doc, indent=1, default=float) + "\n")
     print(f"wrote {out}")
+    print(markdown_tables(doc))
 
 
 if __name__ == "__main__":

@@ -121,6 +121,7 @@ def test_stream_command_replays_to_a_websocket(demo_run: tuple[Path, str], tmp_p
         ["demo", "--room", "no-such-room"],
         ["demo", "--controller", "nope", "--minutes", "0.1"],
         ["demo", "--fault", "laser@1"],
+        ["demo", "--walking", "hop", "--minutes", "0.1"],
         ["replay", "/nonexistent/run"],
     ],
 )
@@ -140,3 +141,21 @@ def test_bad_input_exits_2_with_one_line(args: list[str], tmp_path: Path) -> Non
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("freewalk: error:"), proc.stderr
+
+
+def test_walking_option_picks_the_literal_chv_mapping(
+    demo_run: tuple[Path, str], tmp_path: Path
+) -> None:
+    """--walking chv: the literal Ch. V body (still between swings), recorded in the run's
+    spec and summary; the default run walks the continuous body."""
+    out = tmp_path / "chv"
+    args = ["demo", "--room", "square-8", "--minutes", "0.3", "--mapping-m", "20"]
+    result = runner.invoke(app, [*args, "--seed", "2", "--walking", "chv", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    chv = json.loads((out / "summary.json").read_text())
+    stride = json.loads((demo_run[0] / "summary.json").read_text())
+    assert json.loads((out / "session.json").read_text())["walking"] == "chv"
+    assert (chv["walking"], stride["walking"]) == ("chv", "stride")
+    # the literal mapping stands still most of the time the person walks
+    assert chv["walking_frames_without_virtual_motion"] > 0.4
+    assert stride["walking_frames_without_virtual_motion"] < 0.1

@@ -296,3 +296,30 @@ def test_foot_mounting_yaw() -> None:
             loco.feed_foot(foot.sample(i))
             i += 1
         assert loco.frame(tk) == fixed[k]
+
+
+def test_a_turn_in_place_carries_the_smooth_body_nowhere() -> None:
+    w = simulate_walk("turn-in-place", seed=8)
+    fr = _frames(w)
+    t = np.array([f.t_s for f in fr])
+    pos = np.array([f.position_xy_m for f in fr])
+    turns = [(t0, t1) for t0, t1, label in w.truth.segments if label == "turn"]
+    assert turns
+    for t0, t1 in turns:
+        i0, i1 = np.searchsorted(t, [t0 + 0.5, t1])  # after the stop before it has settled
+        moved = float(np.hypot(*np.diff(pos[i0:i1], axis=0).T).sum())
+        assert moved < 0.15, (t0, moved)
+    assert _smooth_distance(fr) == pytest.approx(w.body_path_length_m(), rel=0.1)
+
+
+def test_an_orientation_only_head_leaves_the_smooth_body_to_the_foot() -> None:
+    """A head without accelerometer (NaN acceleration): no start from the head's velocity,
+    the foot alone; the walk is as long."""
+    w = simulate_walk("straight", seed=8)
+    head = w.head
+    nan_head = ImuSeries(
+        head.t_s, np.full_like(head.accel_m_s2, np.nan), head.gyro_rad_s, None, head.quaternion
+    )
+    t = np.arange(0.0, w.foot.t_s[-1] + 1e-9, 1.0 / 60.0)
+    fr = run_locomotion(w.foot, nan_head, t)
+    assert _smooth_distance(fr) == pytest.approx(w.body_path_length_m(), rel=0.03)

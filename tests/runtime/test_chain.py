@@ -66,8 +66,12 @@ def test_every_frame_within_the_limits(summary: dict[str, Any]) -> None:
 
 def test_the_virtual_body_walks_when_the_person_walks(summary: dict[str, Any]) -> None:
     assert summary["walking_frames"] > 1000
-    assert summary["walking_frames_without_virtual_motion"] <= 0.08
-    assert summary["virtual_speed_m_s_p99"] <= 1.6 * summary["true_speed_m_s_p99"]
+    assert summary["walking_frames_without_virtual_motion"] <= 0.05
+    assert summary["virtual_speed_m_s_p99"] <= 1.5 * summary["true_speed_m_s_p99"]
+    # no virtual distance made up in stops and resets (the old extrapolation walked 15-25 %
+    # further than the person), and a bounded delay of the distance walked
+    assert summary["virtual_distance_m"] == pytest.approx(summary["real_distance_m"], rel=0.1)
+    assert summary["virtual_walk_latency_s"] <= 1.0
 
 
 def test_a_reset_turns_the_world_by_exactly_the_real_turn() -> None:

@@ -75,7 +75,7 @@ class DemoConfig:
     mapping_every: int = 4
     display_rate_hz: float = 60.0
     localize_every_n_scans: int = 1  # every scan: 40 Hz
-    latency_frames: int = 4
+    latency_frames: int = 2  # chosen on training runs (benchmarks/runtime.py)
     localizer: str = "process"  # "process" | "thread" | "inline"
     walking: str = "stride"  # "stride" (continuous body) | "chv" (the literal Ch. V mapping)
     tf_every: int = 3

@@ -102,6 +102,7 @@ def run_live(
     room: str | None = None,
     extra_sinks: list[Any] | None = None,
     force: bool = False,
+    walking: str = "stride",
 ) -> dict[str, Any]:
     """A session on live devices (the ports of ``freewalk record``), written like a demo run.
 
@@ -142,6 +143,7 @@ def run_live(
         controller=controller,
         limits=limits,
         minutes=minutes,
+        walking=walking,
         start_pose=start_pose,
         map=RunFolder.MAP,
         devices={"laser": laser, "foot_imu": foot_imu, "head_imu": head_imu},

@@ -26,6 +26,7 @@ from freewalk.cli.options import (
     size_text,
 )
 from freewalk.errors import ConfigError
+from freewalk.locomotion.smooth import MODES as WALKING_MODES
 from freewalk.redirect.limits import PRESETS
 from freewalk.redirect.registry import CONTROLLERS
 
@@ -115,6 +116,13 @@ CONTROLLER_OPTION = typer.Option(
     callback=choice(*CONTROLLERS),
 )
 MINUTES_OPTION = typer.Option("--minutes", help="Session length (minutes).", callback=MINUTES)
+WALKING_OPTION = typer.Option(
+    "--walking",
+    help="Virtual walking: stride (the continuous body, default) or chv (the literal "
+    "Ch. V mapping: the body moves only in the foot's swing).",
+    metavar=metavar_of(WALKING_MODES),
+    callback=choice(*WALKING_MODES),
+)
 RUN_ARGUMENT = typer.Argument(
     help="A run folder written by freewalk demo or live.", callback=existing("folder")
 )
@@ -152,6 +160,7 @@ def demo_cmd(
     controller: Annotated[str, CONTROLLER_OPTION] = "potential-field",
     limits: Annotated[str, LIMITS_OPTION] = "dissertation",
     minutes: Annotated[float, MINUTES_OPTION] = 10.0,
+    walking: Annotated[str, WALKING_OPTION] = "stride",
     seed: Annotated[
         int, typer.Option("--seed", help="Seed of the person, path, sensors.", callback=SEED)
     ] = 0,
@@ -212,6 +221,7 @@ def demo_cmd(
         controller=controller,
         limits=limits,
         minutes=minutes,
+        walking=walking,
         seed=seed,
         reset_buffer_m=reset_buffer_m,
         mapping_length_m=mapping_m,
@@ -402,6 +412,7 @@ def live_cmd(
     controller: Annotated[str, CONTROLLER_OPTION] = "potential-field",
     limits: Annotated[str, LIMITS_OPTION] = "dissertation",
     minutes: Annotated[float, MINUTES_OPTION] = 10.0,
+    walking: Annotated[str, WALKING_OPTION] = "stride",
     room: Annotated[
         str | None,
         typer.Option(
@@ -433,5 +444,6 @@ def live_cmd(
         minutes,
         room,
         extra_sinks=_web_sinks(web, room, map_path, limits) + _stream_sinks(osc, websocket, False),
+        walking=walking,
     )
     print_summary(f"freewalk live ({out})", _table(summary))

@@ -123,6 +123,21 @@ def quat_yaw(q: Quat) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def horizontal_accel(q: Quat, accel: tuple[float, float, float]) -> tuple[float, float]:
+    """eq. 5.1's horizontal rows of R(q) a_b: the specific force in the level frame (gravity
+    is vertical, so it has no part in them)."""
+    w, x, y, z = q
+    fx, fy, fz = accel
+    return (
+        (1.0 - 2.0 * (y * y + z * z)) * fx
+        + 2.0 * (x * y - w * z) * fy
+        + 2.0 * (x * z + w * y) * fz,
+        2.0 * (x * y + w * z) * fx
+        + (1.0 - 2.0 * (x * x + z * z)) * fy
+        + 2.0 * (y * z - w * x) * fz,
+    )
+
+
 def swing_signs(wx: float, wy: float, minor_axis_ratio: float) -> tuple[int, int, int]:
     """(sign_x, sign_y, direction) from the gyro at swing start (see module docstring)."""
     sx = 1 if wy > 0.0 else -1  # forward <=> omega_y,FLU > 0
@@ -186,15 +201,7 @@ def foot_step(
         )
     if math.isnan(s.yaw_ref_rad):
         return s  # no stance seen yet: a walk starts standing
-    # eq. 5.1: horizontal rows of R(q) a_b (gravity is vertical)
-    w, x, y, z = q
-    fx, fy, fz = accel
-    anx = (
-        (1.0 - 2.0 * (y * y + z * z)) * fx + 2.0 * (x * y - w * z) * fy + 2.0 * (x * z + w * y) * fz
-    )
-    any_ = (
-        2.0 * (x * y + w * z) * fx + (1.0 - 2.0 * (x * x + z * z)) * fy + 2.0 * (y * z - w * x) * fz
-    )
+    anx, any_ = horizontal_accel(q, accel)
     # eq. 5.5-5.6: rotate by -alpha into the user's (forward, left) frame
     yaw = s.swing_yaw_rad if cfg.swing_yaw == "start" else alpha
     ca, sa = math.cos(yaw), math.sin(yaw)

@@ -32,7 +32,14 @@ from freewalk.inertial.complementary import (
     complementary_batch,
 )
 from freewalk.inertial.gait import GaitConfig, GaitPhaseDetector, detect_stance
-from freewalk.locomotion.foot import DIRECTIONS, FootConfig, FootState, foot_step, quat_yaw
+from freewalk.locomotion.foot import (
+    DIRECTIONS,
+    FootConfig,
+    FootState,
+    foot_step,
+    horizontal_accel,
+    quat_yaw,
+)
 from freewalk.locomotion.head import HeadConfig, HeadState, head_step, quat_euler
 from freewalk.locomotion.smooth import SmoothConfig, StrideSmoother
 
@@ -127,6 +134,8 @@ class LocomotionInterface:
         self._head_yaw_prev = math.nan
         self._head_heading = 0.0  # the real head's yaw, unwrapped, from 0 at its first sample
         self._head_rate = 0.0  # its rate over the last head interval (rad/s)
+        self._head_v = (0.0, 0.0)  # its horizontal velocity, leaky (m/s, head IMU's level frame)
+        self._head_yaw_world = 0.0
         self.counts = {"foot": 0, "head": 0, "foot_dropped": 0, "head_dropped": 0, "frames": 0}
 
     # ---- samples -------------------------------------------------------------------------
@@ -230,10 +239,12 @@ class LocomotionInterface:
             q: Quat = (float(qa[0]), float(qa[1]), float(qa[2]), float(qa[3]))
         else:
             q = self._head_ori.update_tuple(sample, False)
-        self.head_core(sample.t_s, q)
+        a = sample.accel_m_s2
+        self.head_core(sample.t_s, q, (float(a[0]), float(a[1]), float(a[2])))
 
-    def head_core(self, t: float, q: Quat) -> None:
-        """The head mechanism on a sample whose orientation is known."""
+    def head_core(self, t: float, q: Quat, accel: tuple[float, float, float] | None = None) -> None:
+        """The head mechanism on a sample whose orientation is known (accel: its specific
+        force, FLU, when the device measures one; NaN or None: an orientation-only head)."""
         self.counts["head"] += 1
         if not math.isfinite(t + q[0] + q[1] + q[2] + q[3]):
             self.counts["head_dropped"] += 1
@@ -249,6 +260,13 @@ class LocomotionInterface:
             self._head_heading += d
             self._head_rate = d / dt if dt > 0 else 0.0
         self._head_yaw_prev = yaw
+        self._head_yaw_world = yaw
+        if accel is not None and 0.0 < dt <= 0.2 and math.isfinite(accel[0] + accel[1] + accel[2]):
+            # the head's horizontal acceleration in its level frame (eq. 5.1's rows: gravity
+            # is vertical), leakily integrated into a velocity (a start's first sign)
+            ax, ay = horizontal_accel(q, accel)
+            k = math.exp(-dt / self.config.smooth.head_velocity_leak_s)
+            self._head_v = (k * self._head_v[0] + ax * dt, k * self._head_v[1] + ay * dt)
         fs = self.foot_state
         d_body = fs.body_yaw_rad - self._yaw_at_head
         self.head_state, corr = head_step(
@@ -258,6 +276,14 @@ class LocomotionInterface:
             self.foot_state = fs._replace(body_yaw_rad=fs.body_yaw_rad + corr)
         self._yaw_at_head = self.foot_state.body_yaw_rad
 
+    def _head_velocity(self, heading_rad: float) -> tuple[float, float]:
+        """The head's horizontal velocity turned into a track whose facing is heading_rad
+        (the head's own yaw taken out, the track's put in)."""
+        vx, vy = self._head_v
+        d = heading_rad - self._head_yaw_world
+        c, s = math.cos(d), math.sin(d)
+        return (c * vx - s * vy, s * vx + c * vy)
+
     # ---- frames --------------------------------------------------------------------------
 
     def frame(self, t_s: float) -> LocomotionFrame:
@@ -266,8 +292,13 @@ class LocomotionInterface:
         x0, y0, d0 = self._last
         d = fs.body_yaw_rad
         heading = self.real_heading(t_s)
-        x, y = self._smooth_virtual.update(t_s, (fs.x_m, fs.y_m), self._virtual_heading())
-        real = self._smooth_real.update(t_s, self._real_foot_xy(), heading)
+        v_heading = self._virtual_heading()
+        x, y = self._smooth_virtual.update(
+            t_s, (fs.x_m, fs.y_m), v_heading, self._head_velocity(v_heading)
+        )
+        real = self._smooth_real.update(
+            t_s, self._real_foot_xy(), heading, self._head_velocity(heading)
+        )
         dx, dy = x - x0, y - y0
         c, s = math.cos(d), math.sin(d)
         self._last = (x, y, d)
@@ -330,6 +361,7 @@ def run_locomotion(
     tf = [t if math.isfinite(t) else -math.inf for t in foot.t_s.tolist()]
     th = [] if head is None else [t if math.isfinite(t) else -math.inf for t in head.t_s.tolist()]
     raw_tf, raw_th = foot.t_s.tolist(), [] if head is None else head.t_s.tolist()
+    acc_head = [] if head is None else head.accel_m_s2.tolist()
     i = j = 0
     nf, nh = len(tf), len(th)
     out: list[LocomotionFrame] = []
@@ -343,7 +375,7 @@ def run_locomotion(
                 loco.foot_core(raw_tf[i], st[i], tuple(q_foot[i]), tuple(gyr[i]), tuple(acc[i]))
                 i += 1
             else:
-                loco.head_core(raw_th[j], tuple(q_head[j]))  # type: ignore[arg-type]
+                loco.head_core(raw_th[j], tuple(q_head[j]), tuple(acc_head[j]))  # type: ignore[arg-type]
                 j += 1
         out.append(loco.frame(t))
     return out

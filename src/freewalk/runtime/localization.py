@@ -60,7 +60,7 @@ class LocalizationSchedule:
     constant-velocity prediction, or skip the scan."""
 
     every_n_scans: int = 1  # every scan: 40 Hz with the UTM-30LX
-    latency_frames: int = 4  # 67 ms at 60 Hz (a fix takes ~2 ms of CPU); 0 = in the frame
+    latency_frames: int = 2  # 33 ms at 60 Hz (a fix takes ~2-4 ms of CPU); 0 = in the frame
     worker: str = "process"
     # while turning: "odometry" (the dead reckoning, whose heading is the head's: as good
     # turning as not), "predict" (the localiser's own prediction) or "skip" the scan

@@ -143,11 +143,11 @@ def motion_figures(run: SessionRun) -> dict[str, Any]:
     out["walking_frames_without_virtual_motion"] = float(still.sum() / max(1, walking.sum()))
     out["virtual_speed_m_s_p99"] = _pct(virt_v, 99)
     out["true_speed_m_s_p99"] = _pct(true_v, 99)
-    out["virtual_walk_latency_s"] = _latency_s(true_v, virt_v, float(np.median(dt)))
+    out["virtual_walk_latency_s"] = latency_s(true_v, virt_v, float(np.median(dt)))
     return out
 
 
-def _latency_s(true_v: FloatArray, virt_v: FloatArray, dt: float, max_s: float = 2.0) -> float:
+def latency_s(true_v: FloatArray, virt_v: FloatArray, dt: float, max_s: float = 2.0) -> float:
     """How late the virtual walk is (s): the time shift of the true distance-walked curve
     that best matches the virtual one (the virtual curve scaled to the same total, so a
     gain or a length error is not read as a delay)."""

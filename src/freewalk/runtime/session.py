@@ -42,6 +42,7 @@ nanoseconds, every input is used in a fixed order, and no result depends on timi
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -538,16 +539,31 @@ class Session:
         poses: list[VirtualPose] = []
         t0_ns = round(t0_s * 1e9)
         n_frames = math.floor(duration_s * self.config.display_rate_hz + 1e-9) + 1
-        for k in range(n_frames):
-            t = frame_time_ns(k, self.config.display_rate_hz, t0_ns) / 1e9
-            events = source.poll(t)
-            pose = self.step(t, events)
-            poses.append(pose)
-            source.observe(pose)
-            if on_frame is not None:
-                on_frame(pose)
-            if source.finished:
-                break
+        # No garbage-collector pause inside a frame: what exists now is frozen (never
+        # scanned again), automatic collection is off, and the young generations are
+        # collected after a frame's pose is out, once a second (the session's own objects
+        # die by reference counting; a cycle lives at most until the run ends).
+        gc_enabled = gc.isenabled()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        try:
+            for k in range(n_frames):
+                t = frame_time_ns(k, self.config.display_rate_hz, t0_ns) / 1e9
+                events = source.poll(t)
+                pose = self.step(t, events)
+                poses.append(pose)
+                source.observe(pose)
+                if on_frame is not None:
+                    on_frame(pose)
+                if source.finished:
+                    break
+                if k % 60 == 59:
+                    gc.collect(1)
+        finally:
+            gc.unfreeze()
+            if gc_enabled:
+                gc.enable()
         self.health.finish(self.t_s)
         return poses
 

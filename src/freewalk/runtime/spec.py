@@ -57,7 +57,7 @@ class SessionSpec:
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     localize_every_n_scans: int = 1
     localize_while_turning: str = "odometry"
-    latency_frames: int = 4
+    latency_frames: int = 2  # chosen on training runs (benchmarks/runtime.py)
     localizer: str = "process"
     walking: str = "stride"
     tf_every: int = 3
@@ -91,6 +91,8 @@ class SessionSpec:
             kw["walking"] = "chv"  # runs before the continuous body walked the literal way
         if "localizer" not in d:
             kw["localizer"] = "thread"
+        if "latency_frames" not in d:
+            kw["latency_frames"] = 4  # what runs before the held-out choice used
         if "localize_while_turning" not in d:
             kw["localize_while_turning"] = "predict"
         try:

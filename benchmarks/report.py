@@ -38,7 +38,7 @@ SECTIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "sweep_cluster": ("sweep_cluster", ("sweep_cluster_quick.json", "sweep_cluster.json")),
     "web_live": ("web_live", ("web_live.json",)),
     "mapping": ("mapping", ("mapping.json",)),
-    "runtime": ("runtime", ("runtime_quick.json",)),
+    "runtime": ("runtime", ("runtime.json",)),
 }
 BLOCK = re.compile(
     r"(<!-- generated: (?P<name>[\w-]+) \(benchmarks/report\.py[^>]*-->\n)(?P<body>.*?)"

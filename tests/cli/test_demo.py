@@ -121,6 +121,7 @@ def test_stream_command_replays_to_a_websocket(demo_run: tuple[Path, str], tmp_p
         ["demo", "--room", "no-such-room"],
         ["demo", "--controller", "nope", "--minutes", "0.1"],
         ["demo", "--fault", "laser@1"],
+        ["demo", "--walking", "hop", "--minutes", "0.1"],
         ["replay", "/nonexistent/run"],
     ],
 )
@@ -171,3 +172,21 @@ def test_demo_with_pose_stream_and_live_page_keeps_both_counts(tmp_path: Path) -
     assert 0 < summary["web"]["web_updates_queued"] <= frames
     assert "websocket_sent" not in summary["web"]
     assert summary["recorder"] == {"recorder_lost": 0}
+
+
+def test_walking_option_picks_the_literal_chv_mapping(
+    demo_run: tuple[Path, str], tmp_path: Path
+) -> None:
+    """--walking chv: the literal Ch. V body (still between swings), recorded in the run's
+    spec and summary; the default run walks the continuous body."""
+    out = tmp_path / "chv"
+    args = ["demo", "--room", "square-8", "--minutes", "0.3", "--mapping-m", "20"]
+    result = runner.invoke(app, [*args, "--seed", "2", "--walking", "chv", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    chv = json.loads((out / "summary.json").read_text())
+    stride = json.loads((demo_run[0] / "summary.json").read_text())
+    assert json.loads((out / "session.json").read_text())["walking"] == "chv"
+    assert (chv["walking"], stride["walking"]) == ("chv", "stride")
+    # the literal mapping stands still most of the time the person walks
+    assert chv["walking_frames_without_virtual_motion"] > 0.4
+    assert stride["walking_frames_without_virtual_motion"] < 0.1

@@ -34,9 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from freewalk.redirect.base import Observation, ResetRequest, RoomBoundary, Steering, UserMotion
-from freewalk.redirect.common import outside_room, pose_room
-from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 
 
 @dataclass(frozen=True)
@@ -68,24 +66,13 @@ def person_ahead(
     return best
 
 
-class BachmannApfController:
+class BachmannApfController(PoseController[BachmannApfConfig]):
     """Steer along the multi-user potential field's force; reset toward it."""
 
     name = "apf-bachmann"
-    needs_scan = False
-    needs_pose = True
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: BachmannApfConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or BachmannApfConfig()
-        self.resetter = resetter or Resetter()
+    def default_config(self) -> BachmannApfConfig:
+        return BachmannApfConfig()
 
     def reset_state(self) -> None:
         """Stateless."""

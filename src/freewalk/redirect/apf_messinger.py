@@ -28,9 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from freewalk.redirect.base import Observation, RoomBoundary, Steering, UserMotion, edges
-from freewalk.redirect.common import outside_room, pose_room
-from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 
 
 @dataclass(frozen=True)
@@ -64,26 +62,14 @@ def split_pieces(room: RoomBoundary, max_len_m: float) -> tuple[np.ndarray, np.n
     return np.vstack(out), np.vstack(normals)
 
 
-class MessingerApfController:
+class MessingerApfController(PoseController[MessingerApfConfig]):
     """Steer along the normalised APF force of the room's boundary pieces."""
 
     name = "apf-messinger"
-    needs_scan = False
-    needs_pose = True
+    _cache: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: MessingerApfConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or MessingerApfConfig()
-        self.resetter = resetter or Resetter()
-        self._cache: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None
-        self._cache = None
+    def default_config(self) -> MessingerApfConfig:
+        return MessingerApfConfig()
 
     def reset_state(self) -> None:
         """Stateless."""

@@ -21,10 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from freewalk.redirect.base import Observation, RoomBoundary, Steering, UserMotion
-from freewalk.redirect.common import outside_room, pose_room
-from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
+from freewalk.redirect.base import Observation, Steering, UserMotion
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 
 
 @dataclass(frozen=True)
@@ -55,24 +53,13 @@ def push_gradient(xy: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, flo
     return g, best, np.array([bx, by])
 
 
-class ThomasApfController:
+class ThomasApfController(PoseController[ThomasApfConfig]):
     """Steer along the negative gradient of the wall push potential."""
 
     name = "apf-thomas"
-    needs_scan = False
-    needs_pose = True
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: ThomasApfConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or ThomasApfConfig()
-        self.resetter = resetter or Resetter()
+    def default_config(self) -> ThomasApfConfig:
+        return ThomasApfConfig()
 
     def reset_state(self) -> None:
         """Stateless."""

@@ -43,9 +43,7 @@ from freewalk.redirect.base import (
     Steering,
     UserMotion,
 )
-from freewalk.redirect.common import outside_room, pose_room
-from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 from freewalk.world.raycast import cast_rays
 
 
@@ -75,25 +73,13 @@ def free_distances(
 _NEW = np.array([0.0, -0.5 * math.pi, 0.5 * math.pi])  # north, east (right), west (left)
 
 
-class ArcController:
+class ArcController(PoseController[ArcConfig]):
     """Align the physical free distances N/E/W with the virtual ones."""
 
     name = "arc"
-    needs_scan = False
-    needs_pose = True
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: ArcConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or ArcConfig()
-        self.resetter = resetter or Resetter()
-        self.reset_state()
+    def default_config(self) -> ArcConfig:
+        return ArcConfig()
 
     def reset_state(self) -> None:
         self._prev_loss = -1.0

@@ -1,14 +1,52 @@
-"""Helpers shared by the absolute controllers: the pose, the room, the outside-room fallback."""
+"""What the absolute controllers share: one constructor, the pose, the room, the outside-room
+fallback."""
 
 from __future__ import annotations
 
 import math
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from freewalk.errors import ConfigError
 from freewalk.redirect.base import Observation, RoomBoundary, Steering, UserMotion, bearing_rad
 from freewalk.redirect.limits import Limits
+from freewalk.redirect.resets import Resetter
+
+ConfigT = TypeVar("ConfigT")
+
+
+class PoseController(Generic[ConfigT]):
+    """The base of the absolute controllers (they read the pose and the room, not the scan).
+
+    One constructor for all of them: the limits, the room (None = given per frame in
+    ``Observation.room``), the controller's config (None = ``default_config()``) and the
+    reset trigger (None = the 2:1 ``Resetter``); then ``reset_state()``.
+    """
+
+    name = "pose-controller"
+    needs_scan = False
+    needs_pose = True
+
+    def __init__(
+        self,
+        limits: Limits,
+        room: RoomBoundary | None = None,
+        config: ConfigT | None = None,
+        resetter: Resetter | None = None,
+    ) -> None:
+        self.limits = limits
+        self.room = room
+        self.config: ConfigT = config if config is not None else self.default_config()
+        self.resetter = resetter or Resetter()
+        self.reset_state()
+
+    def default_config(self) -> ConfigT:
+        """The controller's config when none is given."""
+        raise NotImplementedError
+
+    def reset_state(self) -> None:
+        """Between runs (stateless unless a controller says otherwise)."""
 
 
 def pose_room(

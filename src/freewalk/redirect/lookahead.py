@@ -62,9 +62,8 @@ from freewalk.redirect.base import (
     Steering,
     UserMotion,
 )
-from freewalk.redirect.common import outside_room, pose_room
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
 from freewalk.world.raycast import point_segment_distances
 
 _TWO_PI = 2.0 * math.pi
@@ -240,26 +239,15 @@ def arc_point(x: float, y: float, h: float, k: float, s: float) -> tuple[float, 
     )
 
 
-class LookaheadController:
+class LookaheadController(PoseController[LookaheadConfig]):
     """Pick the steering whose predicted walk puts the next reset furthest away."""
 
     name = "lookahead"
-    needs_scan = False
-    needs_pose = True
+    _tables: LookaheadTables | None = None
+    _room_id = -1
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: LookaheadConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or LookaheadConfig()
-        self.resetter = resetter or Resetter()
-        self._tables: LookaheadTables | None = None
-        self._room_id = -1
+    def default_config(self) -> LookaheadConfig:
+        return LookaheadConfig()
 
     def reset_state(self) -> None:
         """Stateless between frames (the tables are kept)."""

@@ -38,9 +38,7 @@ from freewalk.redirect.base import (
     UserMotion,
     bearing_rad,
 )
-from freewalk.redirect.common import outside_room, pose_room
-from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 
 
 @dataclass(frozen=True)
@@ -60,25 +58,13 @@ class SteerToConfig:
     orbit_candidates_deg: float = 60.0  # S2O, inside the orbit
 
 
-class SteerToController:
+class SteerToController(PoseController[SteerToConfig]):
     """The shared steer-to rule; subclasses choose the target."""
 
     name = "steer-to"
-    needs_scan = False
-    needs_pose = True
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: SteerToConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or SteerToConfig()
-        self.resetter = resetter or Resetter()
-        self.reset_state()
+    def default_config(self) -> SteerToConfig:
+        return SteerToConfig()
 
     def reset_state(self) -> None:
         self._prev = 0.0

@@ -92,6 +92,18 @@ class LookaheadConfig:
     weight_user: float = 4.0
     predict_others_s: float = 3.0
     walking_threshold_m_s: float = 0.1
+    # The expected free walk E (walker model; build_expected): its weights, the model.
+    weight_expected: float = 0.0  # w_e: E at the walking arc's end
+    reset_weight_expected: float = 0.0  # E in Q (resets and turns)
+    model_segments: int = 3  # segments of the walker model looked ahead
+    model_segment_m: tuple[float, float] = (2.0, 8.0)  # virtual segment lengths U(a, b) m
+    model_turn_rate_deg_s: float = 90.0  # the walker's turn in place
+    model_turn_samples: int = 24
+    model_length_samples: int = 8
+    # Turning by the walker model: the rest of the turn ~ U(0, 180 deg - turned so far).
+    turn_model: bool = False  # else the fixed prediction h + omega tau
+    turn_model_table: str = "value"  # "value" (Q) or "start" (S: a fresh segment's E)
+    turn_model_samples: int = 12
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +122,8 @@ class LookaheadTables:
     place: np.ndarray  # (nx, ny) P
     value: np.ndarray  # (nx, ny, n_headings) Q: the value of facing h (turns, resets)
     curvatures: np.ndarray  # (K,) 1/m
+    expected: np.ndarray  # (nx, ny, n_headings) E: expected free walk mid-segment (m)
+    start: np.ndarray  # (nx, ny, n_headings) S: expected free walk from a segment's start (m)
 
     def index(self, x: float, y: float) -> tuple[int, int]:
         i = int((x - self.x0) / self.cell_m)
@@ -137,8 +151,15 @@ def build_tables(
         cfg.reset_weight_straight,
         cfg.reset_weight_curved,
         cfg.reset_weight_place,
+        cfg.reset_weight_expected,
+        cfg.translation_gain,
+        cfg.model_segments,
+        cfg.model_segment_m,
+        cfg.model_turn_rate_deg_s,
+        cfg.model_turn_samples,
+        cfg.model_length_samples,
     )
-    key = (room.segments.tobytes(), limits.curvature_radius_m, buffer_m, table_fields)
+    key = (room.segments.tobytes(), limits, buffer_m, table_fields)
     if key in _CACHE:
         return _CACHE[key]
     lo, hi = room.polygon.min(axis=0), room.polygon.max(axis=0)
@@ -203,10 +224,20 @@ def build_tables(
     ai = np.clip(((ax - lo[0]) / cell).astype(int), 0, nx - 1)
     aj = np.clip(((ay - lo[1]) / cell).astype(int), 0, ny - 1)
     ahead = place[ai, aj].reshape(nx, ny, cfg.n_headings)
+    gain_t = (
+        limits.clamp_translation_gain(limits.translation_gain_max) if cfg.translation_gain else 1.0
+    )
+    if cfg.weight_expected or cfg.reset_weight_expected or cfg.turn_model_table == "start":
+        expected, start = build_expected(
+            free, curv, X, Y, Hh, lo, cell, nx, ny, limits, gain_t, cfg
+        )
+    else:  # not read: skip the build
+        expected = start = np.zeros_like(best)
     value = (
         cfg.reset_weight_straight * free[len(curv) // 2]
         + cfg.reset_weight_curved * best
         + cfg.reset_weight_place * ahead
+        + cfg.reset_weight_expected * expected
     )
     tables = LookaheadTables(
         x0=float(lo[0]),
@@ -221,11 +252,123 @@ def build_tables(
         place=place,
         value=value.astype(np.float32),
         curvatures=curv,
+        expected=expected.astype(np.float32),
+        start=start.astype(np.float32),
     )
     if len(_CACHE) > 16:
         _CACHE.clear()
     _CACHE[key] = tables
     return tables
+
+
+def turn_stretch(limits: Limits, turn_rate_deg_s: float) -> tuple[float, float]:
+    """(a, b): a virtual turn of theta in place ends as a real turn in [a theta, b theta].
+
+    The walker turns its real heading at w until the virtual heading has turned theta;
+    an injection r against the turn makes the virtual heading turn at w + r, one with
+    it at w - r, so the real turn is theta w / (w + r_against) ... theta w / (w - r_with).
+    """
+    w = math.radians(turn_rate_deg_s)
+    r_with = min(limits.allowed_rate_rad_s(0.0, w, 1.0), 0.95 * w)
+    r_against = limits.allowed_rate_rad_s(0.0, w, -1.0)
+    return w / (w + r_against), w / (w - r_with)
+
+
+def build_expected(
+    free: np.ndarray,
+    curv: np.ndarray,
+    X: np.ndarray,
+    Y: np.ndarray,
+    Hh: np.ndarray,
+    lo: np.ndarray,
+    cell: float,
+    nx: int,
+    ny: int,
+    limits: Limits,
+    gain_t: float,
+    cfg: LookaheadConfig,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(E, S): the expected real metres walked before the next reset, mid-segment and from
+    a segment's start.
+
+    The walker model of the field's paths: straight virtual segments of U(a, b) m
+    (real length / the translation gain), then a turn in place U(-180, 180) deg whose
+    real end the controller moves within ``turn_stretch``; on each segment the
+    controller holds the best of the curvatures k_j.  Dynamic programming over
+    ``model_segments`` segments on the tables' grid:
+
+    - S(p) = max_j E_l[ L_j(p) if L_j(p) < l else l + T(arc_j(p, l)) ], l ~ U(a, b)/g;
+    - T(p) = E_theta max_{r in [a' theta, b' theta]} S(x, y, h + r);
+    - E(p) as S with l the remaining length of a segment entered at random
+      (density proportional to P(length > l)).
+    """
+    n_h = free.shape[3]
+    n_states = nx * ny * n_h
+    a_m, b_m = cfg.model_segment_m
+    nq = cfg.model_length_samples
+    q = (np.arange(nq) + 0.5) / nq
+    fresh_l = (a_m + (b_m - a_m) * q) / gain_t
+    fresh_w = np.full(nq, 1.0 / nq)
+    resid_l = b_m * q / gain_t  # remaining length: density prop. to the survival function
+    surv = np.clip((b_m - b_m * q) / (b_m - a_m), 0.0, 1.0)
+    resid_w = surv / surv.sum()
+    free_flat = free.reshape(len(curv), n_states).astype(float)
+
+    def ends(lengths: np.ndarray) -> np.ndarray:
+        """(K, nq, S) flat state index of the arc's end (clipped to the grid)."""
+        out = np.empty((len(curv), len(lengths), n_states), dtype=np.int64)
+        for kk, k in enumerate(curv):
+            for li, length in enumerate(lengths):
+                ex, ey, eh = _arc_arrays(X, Y, Hh, float(k), float(length))
+                i = np.clip(((ex - lo[0]) / cell).astype(int), 0, nx - 1)
+                j = np.clip(((ey - lo[1]) / cell).astype(int), 0, ny - 1)
+                hh = np.round((eh % _TWO_PI) / _TWO_PI * n_h).astype(int) % n_h
+                out[kk, li] = (i * ny + j) * n_h + hh
+        return out
+
+    fresh_end, resid_end = ends(fresh_l), ends(resid_l)
+
+    def segment(
+        t_val: np.ndarray, lengths: np.ndarray, weights: np.ndarray, end: np.ndarray
+    ) -> np.ndarray:
+        best = np.zeros(n_states)
+        for kk in range(len(curv)):
+            fk = free_flat[kk]
+            acc = np.zeros(n_states)
+            for li, (length, wt) in enumerate(zip(lengths, weights, strict=True)):
+                acc += wt * np.where(fk < length, fk, length + t_val[end[kk, li]])
+            best = np.maximum(best, acc)
+        return best
+
+    sa, sb = turn_stretch(limits, cfg.model_turn_rate_deg_s)
+    thetas = -math.pi + _TWO_PI * (np.arange(cfg.model_turn_samples) + 0.5) / cfg.model_turn_samples
+    step = _TWO_PI / n_h
+    windows = []
+    for th in thetas:
+        lo_b, hi_b = sorted((sa * th / step, sb * th / step))
+        windows.append(range(math.ceil(lo_b - 0.5), math.floor(hi_b + 0.5) + 1))
+    t_val = np.zeros(n_states)
+    s_val = np.zeros((nx, ny, n_h))
+    for _ in range(cfg.model_segments):
+        s_val = segment(t_val, fresh_l, fresh_w, fresh_end).reshape(nx, ny, n_h)
+        acc = np.zeros((nx, ny, n_h))
+        for win in windows:
+            acc += np.max([np.roll(s_val, -o, axis=2) for o in win], axis=0)
+        t_val = (acc / len(windows)).ravel()
+    return segment(t_val, resid_l, resid_w, resid_end).reshape(nx, ny, n_h), s_val
+
+
+def _arc_arrays(
+    x: np.ndarray, y: np.ndarray, h: np.ndarray, k: float, s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """arc_point for arrays of poses."""
+    if abs(k) < 1e-9:
+        return x + s * np.cos(h), y + s * np.sin(h), h
+    return (
+        x + (np.sin(h + k * s) - np.sin(h)) / k,
+        y - (np.cos(h + k * s) - np.cos(h)) / k,
+        h + k * s,
+    )
 
 
 def arc_point(x: float, y: float, h: float, k: float, s: float) -> tuple[float, float, float]:
@@ -249,8 +392,11 @@ class LookaheadController(PoseController[LookaheadConfig]):
     def default_config(self) -> LookaheadConfig:
         return LookaheadConfig()
 
+    _turned_v = 0.0  # virtual yaw turned so far in the current turn in place (rad)
+
     def reset_state(self) -> None:
-        """Stateless between frames (the tables are kept)."""
+        """Between runs (the tables are kept)."""
+        self._turned_v = 0.0
 
     def tables(self, room: RoomBoundary) -> LookaheadTables:
         if self._tables is None or self._room_id != id(room):
@@ -272,10 +418,12 @@ class LookaheadController(PoseController[LookaheadConfig]):
         wall = self.resetter.check_pose(xy, heading, room, nearest=nearest)
         person = self._person_ahead(x, y, heading, others)
         if wall is not None or person is not None:
+            self._turned_v = 0.0
             return Steering(0.0, reset=self._reset(tb, x, y, heading, nearest[1], person))
         v, w = motion.linear_speed_m_s, motion.angular_speed_rad_s
         lim = self.limits
         if abs(v) >= self.config.walking_threshold_m_s:
+            self._turned_v = 0.0
             k = self._walking(tb, x, y, heading, others)
             gt = lim.translation_gain_max if self.config.translation_gain else 1.0
             return Steering(
@@ -284,9 +432,14 @@ class LookaheadController(PoseController[LookaheadConfig]):
                 translation_gain=lim.clamp_translation_gain(gt),
             )
         if abs(w) > 1e-6:
-            s = self._turning(tb, x, y, heading, w)
+            if self.config.turn_model:
+                s = self._turning_model(tb, x, y, heading, v, w)
+            else:
+                s = self._turning(tb, x, y, heading, w)
             rate = s * lim.allowed_rate_rad_s(v, w, s) if s != 0.0 else 0.0
+            self._turned_v += (w - rate) * motion.dt_s
             return Steering(rate, gains={"turn_sign": s})
+        self._turned_v = 0.0
         return Steering(0.0)
 
     def _walking(
@@ -309,11 +462,42 @@ class LookaheadController(PoseController[LookaheadConfig]):
             eh = tb.heading_index(h + float(k) * cfg.look_m)
             cost = -free - cfg.weight_place * float(tb.place[ei, ej])
             cost -= cfg.weight_value * float(tb.value[ei, ej, eh])
+            if cfg.weight_expected:
+                ahead = free if free < cfg.look_m else cfg.look_m + float(tb.expected[ei, ej, eh])
+                cost -= cfg.weight_expected * ahead
             if others:
                 cost += cfg.weight_user * self._overlap(x, y, h, float(k), others)
             if cost < best_cost - 1e-9:
                 best_k, best_cost = float(k), cost
         return best_k
+
+    def _turning_model(
+        self, tb: LookaheadTables, x: float, y: float, h: float, v: float, w: float
+    ) -> float:
+        """2'. The injection sign of larger expected value at the turn's end.
+
+        The walker model's turns are U(-180, 180) deg: having turned phi (virtual) so far,
+        the rest is U(0, 180 deg - |phi|); injecting with the turn for the rest stretches
+        it by w / (w - r_with), against it by w / (w + r_against) (``turn_stretch``).
+        """
+        cfg, lim = self.config, self.limits
+        i, j = tb.index(x, y)
+        table = tb.start if cfg.turn_model_table == "start" else tb.value
+        row = table[i, j]
+        d = 1.0 if w > 0.0 else -1.0
+        left = max(math.pi - abs(self._turned_v), 0.0)
+        rest = left * (np.arange(cfg.turn_model_samples) + 0.5) / cfg.turn_model_samples
+        n = row.shape[0]
+        best_s, best_val = 0.0, -math.inf
+        for s in (d, -d):
+            r = lim.allowed_rate_rad_s(v, w, s)
+            stretch = abs(w) / max(abs(w) - s * d * r, 0.05 * abs(w))
+            ends = h + d * stretch * rest
+            idx = np.round((ends % _TWO_PI) / _TWO_PI * n).astype(int) % n
+            val = float(row[idx].mean())
+            if val > best_val + 1e-9:
+                best_s, best_val = s, val
+        return best_s
 
     def _turning(self, tb: LookaheadTables, x: float, y: float, h: float, w: float) -> float:
         """2. The injection sign that moves the predicted end of the turn to a higher V."""

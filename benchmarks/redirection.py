@@ -70,7 +70,7 @@ UNSEEN_ROOMS = ("rect-8x12", "square-15", "rect-30x12")
 TRAIN_ROOMS = ("square-7", "rect-15x9", "hive", "l-shaped-furnished")
 TRAIN_SEEDS = tuple(range(100, 106))
 LIMITS = ("dissertation", "imperceptible")
-OURS = ("lookahead", "lookahead-nogain")
+OURS = ("lookahead", "lookahead-nogain", "lookahead-noturnpolicy")
 GRID = (*CONTROLLERS, "lookahead-nogain")
 PEERS = tuple(c for c in CONTROLLERS if c not in (*OURS, "none"))
 SPOTLIGHT = ("none", "apf-messinger", "arc", "srl", "apf-bachmann", "lookahead", "lookahead-nogain")
@@ -111,10 +111,18 @@ AGG = (
 )
 
 
+ABLATIONS = {  # ours with one part off (rows by name; lookahead-nogain is in every grid)
+    "lookahead-nogain": {"translation_gain": False},
+    "lookahead-noturnpolicy": {"turn_policy": False},
+}
+ROWS = (*GRID, *(a for a in ABLATIONS if a not in GRID))
+SECTIONS = ("grid", "unseen", "train", "worlds", "ring", "multi", "timing")
+
+
 def controller(name: str, limits: str, plan: Any) -> Any:
-    """A registry controller, or ours without translation gain (the ablation row)."""
-    if name == "lookahead-nogain":
-        cfg = LookaheadConfig(translation_gain=False)
+    """A registry controller, or ours with a part off (ABLATIONS)."""
+    if name in ABLATIONS:
+        cfg = LookaheadConfig(**ABLATIONS[name])
         return LookaheadController(get_limits(limits), RoomBoundary.from_plan(plan), cfg)
     policy = functools.partial(load_srl_policy, SRL_MODELS) if name == "srl" else None
     return make_controller(name, limits, plan, srl_policy=policy)
@@ -270,11 +278,27 @@ def main() -> None:
         default=",".join(GRID),
         help="controllers run at the dissertation limits (comma-separated)",
     )
+    ap.add_argument(
+        "--imperceptible-controllers",
+        default=",".join(GRID),
+        help="controllers run at the imperceptible limits (comma-separated; also "
+        + ", ".join(a for a in ABLATIONS if a not in GRID)
+        + ")",
+    )
+    ap.add_argument("--rooms", default=",".join(ROOMS), help="the grid's rooms (comma-separated)")
+    ap.add_argument(
+        "--sections", default=",".join(SECTIONS), help="what to run (comma-separated subset)"
+    )
     ap.add_argument("--multi-controllers", default=",".join(MULTI_CONTROLLERS))
     ap.add_argument("--unseen-controllers", default=",".join(SPOTLIGHT))
     ap.add_argument("--train-controllers", default=",".join(TRAIN_CONTROLLERS))
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/redirection.json"))
-    ap.add_argument("--from-json", default=None, help="only print the tables of a saved run")
+    ap.add_argument(
+        "--from-json",
+        default=None,
+        help="only print the tables of a saved run (comma-separated runs on the same protocol "
+        "are merged: rooms and sections from the first)",
+    )
     ap.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
     ap.add_argument("--from-partial", default=None, help="tables of an unfinished run's .partial")
     args = ap.parse_args()
@@ -291,8 +315,12 @@ def main() -> None:
         )
         report(res, markdown=args.markdown)
         return
-    if args.from_json:  # the tables again, rebuilt from the saved runs
-        saved = json.loads(Path(args.from_json).read_text())
+    if args.from_json:  # the tables again, rebuilt from the saved runs (several: merged)
+        files = [json.loads(Path(f).read_text()) for f in args.from_json.split(",")]
+        saved = files[0]
+        for extra in files[1:]:
+            saved["runs"] += extra["runs"]
+            saved["multi_runs"] += extra["multi_runs"]
         pr = saved["protocol"]
         saved.update(
             build_result(
@@ -307,14 +335,15 @@ def main() -> None:
         )
         report(saved, markdown=args.markdown)
         return
-    rooms, length = ROOMS, args.length_m
+    rooms, length = tuple(args.rooms.split(",")), args.length_m
+    sections = set(args.sections.split(","))
     n_paths = {"imperceptible": args.paths, "dissertation": args.paths_dissertation}
     unseen, unseen_paths = UNSEEN_ROOMS, args.unseen_paths
     train, train_seeds = TRAIN_ROOMS, TRAIN_SEEDS[: args.train_seeds]
     worlds, world_paths, world_rooms = WORLDS, args.world_paths, WORLD_ROOMS[:1]
     multi_trials, multi_ns = args.multi_trials, (2, 4)
     per_limits = {
-        "imperceptible": GRID,
+        "imperceptible": tuple(args.imperceptible_controllers.split(",")),
         "dissertation": tuple(args.dissertation_controllers.split(",")),
     }
     multi_ctrls = tuple(args.multi_controllers.split(","))
@@ -334,10 +363,20 @@ def main() -> None:
         world_length = 100.0
         if args.out == str(ROOT / "benchmarks/results/redirection.json"):
             args.out = str(ROOT / "benchmarks/results/redirection_quick.json")
+    if "unseen" not in sections:
+        unseen = ()
+    if "train" not in sections:
+        train = ()
+    if "worlds" not in sections:
+        worlds = ()
+    if "multi" not in sections:
+        multi_ns = ()
+    grid_rooms = rooms if "grid" in sections else ()
+    ring_rooms = rooms if "ring" in sections else ()
     L, B = str(length), str(args.beams)
     tasks: list[tuple[str, ...]] = [
         ("grid", room, c, lim, str(s), B, L, "open", "laser")
-        for room in rooms
+        for room in grid_rooms
         for lim in LIMITS
         for c in per_limits[lim]
         for s in range(n_paths[lim])
@@ -364,7 +403,7 @@ def main() -> None:
     ]
     tasks += [
         ("ring", room, "potential-field", lim, str(s), B, L, "open", "ultrasonic")
-        for room in rooms
+        for room in ring_rooms
         for lim in LIMITS
         for s in range(n_paths[lim])
     ]
@@ -395,7 +434,7 @@ def main() -> None:
                 }
                 write_text_atomic(args.out + ".partial", json.dumps(partial))
     elapsed = time.time() - t0
-    timing = step_times(100 if args.quick else 1500)
+    timing = step_times(100 if args.quick else 1500) if "timing" in sections else {}
     result = build_result(runs, mruns, rooms, unseen, train, worlds, multi_ns)
     result.update(
         benchmark="redirection",
@@ -453,7 +492,7 @@ def build_result(
         for lim in LIMITS:
             cell = {
                 c: aggregate(select(runs, section="grid", room=room, limits=lim, controller=c))
-                for c in GRID
+                for c in ROWS
             }
             ring = select(runs, section="ring", room=room, limits=lim)
             if ring:

@@ -6,9 +6,13 @@ the toolkit walker; imperceptible limits.  Objective: the mean over the rooms of
 resets per 100 m relative to ``none`` in the same room.  Coordinate descent from
 the defaults over the grid below, one pass (the machine is shared); writes
 benchmarks/results/lookahead_tuning.json (every evaluation and the chosen values,
-which are then LookaheadConfig's defaults).
+which are then LookaheadConfig's defaults).  The second pass descends on the walker-model
+terms (SECOND_PASS) from the first pass's choice:
 
     .venv/bin/python benchmarks/tune_lookahead.py [--quick]
+    .venv/bin/python benchmarks/tune_lookahead.py \
+        --keys turn_policy,turn_model_table,reset_weight_expected \
+        --out benchmarks/results/lookahead_tuning_model.json
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ from freewalk.redirect.registry import make_controller  # noqa: E402
 from freewalk.sim.paths import make_path  # noqa: E402
 from freewalk.sim.rdw import simulate_run  # noqa: E402
 
+SECOND_PASS = ("turn_policy", "turn_model_table", "reset_weight_expected", "weight_expected")
 TRAIN_ROOMS = ("square-7", "rect-15x9", "hive", "l-shaped-furnished")
 TRAIN_SEEDS = tuple(range(100, 106))
 GRID: dict[str, list[Any]] = {
@@ -48,6 +53,11 @@ GRID: dict[str, list[Any]] = {
     "reset_look_m": [2.0, 4.0],
     "reset_weight_place": [0.5, 2.0],
     "horizon_m": [8.0, 16.0],
+    # The walker-model terms (the second pass, SECOND_PASS):
+    "turn_policy": [True, False],
+    "turn_model_table": ["value", "start"],
+    "reset_weight_expected": [0.0, 0.5],
+    "weight_expected": [0.0, 0.5],
 }
 
 
@@ -84,7 +94,14 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="2 rooms, 2 seeds, one pass")
     ap.add_argument("--procs", type=int, default=2)
     ap.add_argument("--passes", type=int, default=1)
+    ap.add_argument(
+        "--keys",
+        default=",".join(k for k in GRID if k not in SECOND_PASS),
+        help="the parameters to descend on (comma-separated; the others keep their defaults)",
+    )
+    ap.add_argument("--out", default=None, help="default: benchmarks/results/lookahead_tuning.json")
     args = ap.parse_args()
+    keys = tuple(args.keys.split(","))
     rooms, seeds, passes = TRAIN_ROOMS, TRAIN_SEEDS, args.passes
     if args.quick:
         rooms, seeds, passes = TRAIN_ROOMS[:2], TRAIN_SEEDS[:2], 1
@@ -97,13 +114,13 @@ def main() -> None:
             for i, r in enumerate(rooms)
         }
         defaults = dataclasses.asdict(LookaheadConfig())
-        best = {k: defaults[k] for k in GRID}
+        best = {k: defaults[k] for k in keys}
         best_score = evaluate(pool, best, rooms, seeds, base)
         history = [{"params": dict(best), "score": best_score}]
         print(f"start {best_score:.4f} {best}", flush=True)
         for _ in range(passes):
-            for key, values in GRID.items():
-                for v in values:
+            for key in keys:
+                for v in GRID[key]:
                     if v == best[key]:
                         continue
                     trial = dict(best, **{key: v})
@@ -113,11 +130,8 @@ def main() -> None:
                     if score < best_score - 1e-4:
                         best, best_score = trial, score
                         print(f"  -> best {best_score:.4f}", flush=True)
-    out = (
-        ROOT
-        / "benchmarks/results"
-        / ("lookahead_tuning_quick.json" if args.quick else "lookahead_tuning.json")
-    )
+    name = "lookahead_tuning_quick.json" if args.quick else "lookahead_tuning.json"
+    out = Path(args.out) if args.out else ROOT / "benchmarks/results" / name
     result = {
         "benchmark": "lookahead parameter choice (training rooms only)",
         "train_rooms": list(rooms),

@@ -14,6 +14,8 @@ from freewalk.redirect.lookahead import (
     LookaheadController,
     arc_point,
     build_tables,
+    build_turn_policy,
+    turn_stretch,
 )
 from tests.redirect.helpers import motion
 
@@ -83,3 +85,59 @@ def test_another_walker_ahead_triggers_a_reset_turning_away() -> None:
     st = c.step(motion(1.0, 0.0, heading=0.0), obs)
     assert st.reset is not None and st.reset.reason == "person ahead"
     assert math.cos(st.reset.turn_rad) < 0.0
+
+
+def test_turn_stretch_is_the_real_turn_per_virtual_turn_the_limits_allow() -> None:
+    # 90 deg/s in place: +30 deg/s with the turn (cap), -18 deg/s against it (0.2 x 90).
+    lo, hi = turn_stretch(LIM, 90.0)
+    assert lo == pytest.approx(90.0 / 108.0)
+    assert hi == pytest.approx(90.0 / 60.0)
+
+
+def test_expected_free_walk_is_short_facing_a_near_wall_and_long_facing_the_room() -> None:
+    cfg = LookaheadConfig(reset_weight_expected=1.0)
+    tb = build_tables(ROOM, LIM, 0.5, cfg)
+    i, j = tb.index(1.0, 5.0)
+    into_wall = tb.expected[i, j, tb.heading_index(math.pi)]
+    into_room = tb.expected[i, j, tb.heading_index(0.0)]
+    assert into_wall < 2.5 < 5.0 < into_room  # (a segment may end before the wall)
+    assert np.all(tb.expected >= 0.0) and np.all(np.isfinite(tb.expected))
+
+
+def _fixed_turn_value(v: np.ndarray, stretch: float, d: float, steps: int) -> np.ndarray:
+    """The end value of a turn that always injects one way (the DP's recursion, no choice)."""
+    n_h = v.shape[-1]
+    bins = (math.pi / steps) / (2 * math.pi / n_h)
+    g = v
+    for m in reversed(range(steps)):
+        z = 1.0 / (steps - m)
+        w = z * v + (1.0 - z) * g
+        f = math.floor(d * stretch * bins)
+        t = d * stretch * bins - f
+        g = (1 - t) * np.roll(w, -f, axis=-1) + t * np.roll(w, -(f + 1), axis=-1)
+    return g
+
+
+def test_turn_policy_is_at_least_as_good_as_always_injecting_one_way() -> None:
+    rng = np.random.default_rng(0)
+    v = rng.uniform(0.0, 10.0, size=(3, 2, 36))
+    stretch = turn_stretch(LIM, 90.0)
+    policy, g0 = build_turn_policy(v, stretch, 18)
+    assert policy.shape == (2, 18, 3, 2, 36) and set(np.unique(policy)) <= {-1, 1}
+    for s in stretch:
+        fixed = 0.5 * (_fixed_turn_value(v, s, 1.0, 18) + _fixed_turn_value(v, s, -1.0, 18))
+        assert np.all(g0 >= fixed - 1e-9)
+    assert np.all(g0 <= v.max() + 1e-9)
+
+
+def test_turn_policy_steers_a_turn_toward_the_room() -> None:
+    # Next to the west wall facing the room (east), a turn of either side heads round toward
+    # the wall: the policy damps it (injects against it) at its start.
+    c = LookaheadController(LIM, ROOM, LookaheadConfig(turn_policy=True))
+    obs = Observation(T_map_base=np.array([1.0, 5.0, 0.0]))
+    rate = c.step(motion(0.0, 90.0, heading=0.0), obs).injected_yaw_rate_rad_s
+    c.reset_state()
+    right = c.step(motion(0.0, -90.0, heading=0.0), obs).injected_yaw_rate_rad_s
+    assert right > 0.0
+    assert rate < 0.0
+    assert abs(rate) <= LIM.allowed_rate_rad_s(0.0, math.radians(90.0), -1.0) + 1e-12

@@ -25,10 +25,14 @@ Per frame (the objective: fewer resets, i.e. longer predicted free walks):
    ``J_j = -min(L_j, H) - w_p P(arc end)``: the reset is as far away as possible
    now, and the user ends where a new random course has the most room.  The
    injection is ``k_j* |v|`` (curvature x speed: within the walking term);
-2. turning in place: the user's turn will end at a heading near ``h + omega tau``;
-   the injection (with or against the turn, at the most the limits allow) moves
-   that heading toward the higher ``V``, since it shifts the final heading by its
-   integral;
+2. turning in place (``turn_policy``): the walker model's turn is U(-180, 180) deg and
+   the controller does not know where it ends; injecting with the turn stretches the
+   real turn by w / (w - r_with), against it by w / (w + r_against) (1.5 and 0.83 at
+   90 deg/s, imperceptible limits).  ``build_turn_policy`` finds by dynamic programming
+   over the turn's progress (10-degree steps, the hazard of ending 1 / steps left) the
+   sign that maximises the expected ``Q`` of the heading the turn ends at, for every
+   cell, heading and progress; per frame it is one table read.  (Without it: the
+   injection moves the heading ``h + omega tau`` toward the higher ``Q``.);
 3. reset (the user within the buffer, heading into a wall): turn to the heading
    of largest ``V`` among those facing away from the wall (reset cost in the
    objective: the next reset as far away as possible);
@@ -41,10 +45,14 @@ Per frame (the objective: fewer resets, i.e. longer predicted free walks):
    costs ``w_u`` per metre of overlap; a walker within that clearance ahead
    triggers a reset turning away from them.
 
+Optional (measured, not chosen): ``E`` (``build_expected``), the expected free walk
+under the walker model's segments and turns by dynamic programming, as a term of the
+walking cost (``weight_expected``) or of ``Q`` (``reset_weight_expected``).
+
 Every output is cut to the frame's allowance (``Limits.clamp_rate``).  The
 parameters (LookaheadConfig) were chosen on training rooms and paths only
-(benchmarks/redirection.py --tune: square-7, rect-15x9, hive, l-shaped-furnished,
-seeds 100-107); the benchmark reports on other rooms and seeds.
+(benchmarks/tune_lookahead.py, two passes: square-7, rect-15x9, hive,
+l-shaped-furnished, seeds 100-105); the benchmark reports on other rooms and seeds.
 """
 
 from __future__ import annotations
@@ -100,10 +108,10 @@ class LookaheadConfig:
     model_turn_rate_deg_s: float = 90.0  # the walker's turn in place
     model_turn_samples: int = 24
     model_length_samples: int = 8
-    # Turning by the walker model: the rest of the turn ~ U(0, 180 deg - turned so far).
-    turn_model: bool = False  # else the fixed prediction h + omega tau
-    turn_model_table: str = "value"  # "value" (Q) or "start" (S: a fresh segment's E)
-    turn_model_samples: int = 12
+    # Turning by the walker model (build_turn_policy), else the prediction h + omega tau.
+    turn_policy: bool = False
+    turn_policy_steps: int = 18  # virtual steps of 10 deg
+    turn_model_table: str = "value"  # the value of the turn's end: "value" (Q) or "start" (S)
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,6 +132,7 @@ class LookaheadTables:
     curvatures: np.ndarray  # (K,) 1/m
     expected: np.ndarray  # (nx, ny, n_headings) E: expected free walk mid-segment (m)
     start: np.ndarray  # (nx, ny, n_headings) S: expected free walk from a segment's start (m)
+    turn_policy: np.ndarray  # (2, steps, nx, ny, n_headings) int8: +1 inject with the turn
 
     def index(self, x: float, y: float) -> tuple[int, int]:
         i = int((x - self.x0) / self.cell_m)
@@ -158,6 +167,9 @@ def build_tables(
         cfg.model_turn_rate_deg_s,
         cfg.model_turn_samples,
         cfg.model_length_samples,
+        cfg.turn_policy,
+        cfg.turn_policy_steps,
+        cfg.turn_model_table,
     )
     key = (room.segments.tobytes(), limits, buffer_m, table_fields)
     if key in _CACHE:
@@ -239,6 +251,14 @@ def build_tables(
         + cfg.reset_weight_place * ahead
         + cfg.reset_weight_expected * expected
     )
+    end_table = start if cfg.turn_model_table == "start" else value
+    policy = (
+        build_turn_policy(
+            end_table, turn_stretch(limits, cfg.model_turn_rate_deg_s), cfg.turn_policy_steps
+        )[0]
+        if cfg.turn_policy
+        else np.zeros((2, 1, 1, 1, 1), dtype=np.int8)
+    )
     tables = LookaheadTables(
         x0=float(lo[0]),
         y0=float(lo[1]),
@@ -254,6 +274,7 @@ def build_tables(
         curvatures=curv,
         expected=expected.astype(np.float32),
         start=start.astype(np.float32),
+        turn_policy=policy,
     )
     if len(_CACHE) > 16:
         _CACHE.clear()
@@ -351,11 +372,57 @@ def build_expected(
     s_val = np.zeros((nx, ny, n_h))
     for _ in range(cfg.model_segments):
         s_val = segment(t_val, fresh_l, fresh_w, fresh_end).reshape(nx, ny, n_h)
+        if cfg.turn_policy:  # the controller does not know the turn: the closed-loop value
+            t_val = build_turn_policy(s_val, (sa, sb), cfg.turn_policy_steps)[1].ravel()
+            continue
         acc = np.zeros((nx, ny, n_h))
         for win in windows:
             acc += np.max([np.roll(s_val, -o, axis=2) for o in win], axis=0)
         t_val = (acc / len(windows)).ravel()
     return segment(t_val, resid_l, resid_w, resid_end).reshape(nx, ny, n_h), s_val
+
+
+def build_turn_policy(
+    end_value: np.ndarray, stretch: tuple[float, float], steps: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The closed-loop injection during a turn in place, by dynamic programming on the turn.
+
+    The walker model's turn is U(0, 180) deg (virtual) in either direction d; in
+    ``turn_policy_steps`` steps of dphi, the turn ends in step m with hazard
+    1 / (steps - m).  Each step the controller injects with the turn (the real heading
+    advances d b dphi) or against it (d a dphi), (a, b) = ``turn_stretch``.  With
+    ``end_value`` (nx, ny, n_h) the value of the heading the turn ends at:
+
+    - G_m(h) = max_s [ z_m V(h_s) + (1 - z_m) G_{m+1}(h_s) ],  h_s = h + d stretch_s dphi;
+
+    returns argmax_s as (2 [d = +1, -1], steps, nx, ny, n_h) int8, +1 = with the turn, and
+    the expected end value of a turn starting at h, (G_0(d = +1) + G_0(d = -1)) / 2.
+    """
+    n_h = end_value.shape[2]
+    dphi = math.pi / steps
+    bins = dphi / (_TWO_PI / n_h)
+    sa, sb = stretch
+    out = np.empty((2, steps, *end_value.shape), dtype=np.int8)
+    v = end_value.astype(float)
+    g0 = np.zeros_like(v)
+    for di, d in enumerate((1.0, -1.0)):
+        g_next = v
+        for m in reversed(range(steps)):
+            z = 1.0 / (steps - m)
+            w_next = z * v + (1.0 - z) * g_next
+            with_turn = _shift_headings(w_next, d * sb * bins)
+            against = _shift_headings(w_next, d * sa * bins)
+            out[di, m] = np.where(with_turn >= against, 1, -1)
+            g_next = np.maximum(with_turn, against)
+        g0 += 0.5 * g_next
+    return out, g0
+
+
+def _shift_headings(a: np.ndarray, bins: float) -> np.ndarray:
+    """out[..., h] = a at heading index h + bins (fractional: linear, circular)."""
+    f = math.floor(bins)
+    t = bins - f
+    return (1.0 - t) * np.roll(a, -f, axis=-1) + t * np.roll(a, -(f + 1), axis=-1)
 
 
 def _arc_arrays(
@@ -432,8 +499,14 @@ class LookaheadController(PoseController[LookaheadConfig]):
                 translation_gain=lim.clamp_translation_gain(gt),
             )
         if abs(w) > 1e-6:
-            if self.config.turn_model:
-                s = self._turning_model(tb, x, y, heading, v, w)
+            if self.config.turn_policy:
+                m = min(
+                    int(abs(self._turned_v) / (math.pi / self.config.turn_policy_steps)),
+                    self.config.turn_policy_steps - 1,
+                )
+                i, j = tb.index(x, y)
+                d = 1.0 if w > 0.0 else -1.0
+                s = d * float(tb.turn_policy[0 if d > 0 else 1, m, i, j, tb.heading_index(heading)])
             else:
                 s = self._turning(tb, x, y, heading, w)
             rate = s * lim.allowed_rate_rad_s(v, w, s) if s != 0.0 else 0.0
@@ -470,34 +543,6 @@ class LookaheadController(PoseController[LookaheadConfig]):
             if cost < best_cost - 1e-9:
                 best_k, best_cost = float(k), cost
         return best_k
-
-    def _turning_model(
-        self, tb: LookaheadTables, x: float, y: float, h: float, v: float, w: float
-    ) -> float:
-        """2'. The injection sign of larger expected value at the turn's end.
-
-        The walker model's turns are U(-180, 180) deg: having turned phi (virtual) so far,
-        the rest is U(0, 180 deg - |phi|); injecting with the turn for the rest stretches
-        it by w / (w - r_with), against it by w / (w + r_against) (``turn_stretch``).
-        """
-        cfg, lim = self.config, self.limits
-        i, j = tb.index(x, y)
-        table = tb.start if cfg.turn_model_table == "start" else tb.value
-        row = table[i, j]
-        d = 1.0 if w > 0.0 else -1.0
-        left = max(math.pi - abs(self._turned_v), 0.0)
-        rest = left * (np.arange(cfg.turn_model_samples) + 0.5) / cfg.turn_model_samples
-        n = row.shape[0]
-        best_s, best_val = 0.0, -math.inf
-        for s in (d, -d):
-            r = lim.allowed_rate_rad_s(v, w, s)
-            stretch = abs(w) / max(abs(w) - s * d * r, 0.05 * abs(w))
-            ends = h + d * stretch * rest
-            idx = np.round((ends % _TWO_PI) / _TWO_PI * n).astype(int) % n
-            val = float(row[idx].mean())
-            if val > best_val + 1e-9:
-                best_s, best_val = s, val
-        return best_s
 
     def _turning(self, tb: LookaheadTables, x: float, y: float, h: float, w: float) -> float:
         """2. The injection sign that moves the predicted end of the turn to a higher V."""

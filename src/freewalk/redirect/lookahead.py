@@ -109,7 +109,7 @@ class LookaheadConfig:
     model_turn_samples: int = 24
     model_length_samples: int = 8
     # Turning by the walker model (build_turn_policy), else the prediction h + omega tau.
-    turn_policy: bool = False
+    turn_policy: bool = True  # chosen on the training rooms (second pass)
     turn_policy_steps: int = 18  # virtual steps of 10 deg
     turn_model_table: str = "value"  # the value of the turn's end: "value" (Q) or "start" (S)
 

@@ -300,6 +300,7 @@ def main() -> None:
         "are merged: rooms and sections from the first)",
     )
     ap.add_argument("--markdown", action="store_true", help="print the tables as Markdown")
+    ap.add_argument("--save", default=None, help="with --from-json: write the merged result here")
     ap.add_argument("--from-partial", default=None, help="tables of an unfinished run's .partial")
     args = ap.parse_args()
     if args.from_partial:  # the tables of an unfinished run (what has completed so far)
@@ -316,23 +317,37 @@ def main() -> None:
         report(res, markdown=args.markdown)
         return
     if args.from_json:  # the tables again, rebuilt from the saved runs (several: merged)
-        files = [json.loads(Path(f).read_text()) for f in args.from_json.split(",")]
+        names = args.from_json.split(",")
+        files = [json.loads(Path(f).read_text()) for f in names]
         saved = files[0]
-        for extra in files[1:]:
-            saved["runs"] += extra["runs"]
-            saved["multi_runs"] += extra["multi_runs"]
-        pr = saved["protocol"]
+        if len(files) > 1:  # the first file's protocol; every file's runs
+            saved["runs"] = [r for f in files for r in f["runs"]]
+            saved["multi_runs"] = [r for f in files for r in f.get("multi_runs", [])]
+            saved["merged_from"] = [Path(f).name for f in names]
+            saved["machine_of_each"] = [f.get("machine", {}) for f in files]
+        runs, mruns = saved["runs"], saved["multi_runs"]
+
+        def ran(section: str, names: tuple[str, ...]) -> tuple[str, ...]:
+            return tuple(n for n in names if select(runs, section=section, room=n))
+
+        grid_rooms = tuple(
+            r
+            for r in ROOMS
+            if select(runs, section="grid", room=r) or select(runs, room=r, section="ring")
+        )
         saved.update(
             build_result(
-                saved["runs"],
-                saved["multi_runs"],
-                tuple(saved["table"]),
-                tuple(pr["unseen_rooms"]),
-                tuple(pr["train_rooms"]),
-                tuple(w for room in saved["worlds"].values() for w in room) or WORLDS,
-                tuple(int(n) for n in saved["multi"]),
+                runs,
+                mruns,
+                grid_rooms or tuple(saved["table"]),
+                ran("unseen", UNSEEN_ROOMS),
+                ran("train", TRAIN_ROOMS),
+                tuple(sorted({r["world"] for r in runs if r["section"] == "worlds"})) or WORLDS,
+                tuple(sorted({int(r["walkers"]) for r in mruns})),
             )
         )
+        if args.save:
+            write_text_atomic(Path(args.save), json.dumps(saved, indent=1))
         report(saved, markdown=args.markdown)
         return
     rooms, length = tuple(args.rooms.split(",")), args.length_m
@@ -629,6 +644,10 @@ def markdown_tables(res: dict[str, Any]) -> str:
         )
         names = [c for c in table[rooms[0]][lim]]
         rows = [[c, *[_cell(table[r][lim].get(c)) for r in rooms]] for c in names]
+        rows = [row for row in rows if any(row[1:])]  # controllers not run: no row
+        if not rows:
+            out.pop()
+            continue
         rows.append(
             ["**lookahead vs the best peer**", *[_red(res["targets"][r][lim]) for r in rooms]]
         )

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from freewalk.redirect.base import Observation, RoomBoundary, Steering, UserMotion, bearing_rad
-from freewalk.redirect.common import outside_room, pose_room
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 from freewalk.redirect.limits import Limits
 from freewalk.redirect.resets import Resetter
 
@@ -46,11 +46,10 @@ class OriginalConfig:
     switch_bearing_deg: float = 150.0  # "heading directly away" from the current target
 
 
-class OriginalController:
+class OriginalController(PoseController[OriginalConfig]):
     """Steer-to-center (single or multiple targets), absolute: needs the pose and the room."""
 
-    needs_scan = False
-    needs_pose = True
+    name = "original"
 
     def __init__(
         self,
@@ -59,13 +58,12 @@ class OriginalController:
         config: OriginalConfig | None = None,
         resetter: Resetter | None = None,
     ) -> None:
-        self.config = config or OriginalConfig()
+        super().__init__(limits, room, config, resetter)
         self.name = "original-multi" if self.config.multiple_targets else "original"
-        self.limits = limits
-        self.room = room
-        self.resetter = resetter or Resetter()
         self._targets: dict[int, np.ndarray] = {}
-        self._current = 0
+
+    def default_config(self) -> OriginalConfig:
+        return OriginalConfig()
 
     def reset_state(self) -> None:
         self._current = 0

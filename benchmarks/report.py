@@ -35,6 +35,7 @@ SECTIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "inertial": ("inertial", ("inertial.json",)),
     "redirection": ("redirection", ("redirection.json",)),
     "redirection-focus": ("redirection", ("redirection_focus.json",)),
+    "redirection-multi": ("redirection", ("redirection_focus_multi.json",)),
     "sweep": ("sweep_scaling", ("sweep_scaling_quick.json", "sweep_scaling.json")),
     "web_live": ("web_live", ("web_live.json",)),
     "mapping": ("mapping", ("mapping.json",)),

@@ -34,6 +34,8 @@ SECTIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "readers": ("readers", ("readers.json",)),
     "inertial": ("inertial", ("inertial.json",)),
     "redirection": ("redirection", ("redirection.json",)),
+    "redirection-focus": ("redirection", ("redirection_focus.json",)),
+    "redirection-multi": ("redirection", ("redirection_focus_multi.json",)),
     "sweep": ("sweep_scaling", ("sweep_scaling_quick.json", "sweep_scaling.json")),
     "sweep_cluster": ("sweep_cluster", ("sweep_cluster_quick.json", "sweep_cluster.json")),
     "web_live": ("web_live", ("web_live.json",)),

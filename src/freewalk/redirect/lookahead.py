@@ -25,10 +25,14 @@ Per frame (the objective: fewer resets, i.e. longer predicted free walks):
    ``J_j = -min(L_j, H) - w_p P(arc end)``: the reset is as far away as possible
    now, and the user ends where a new random course has the most room.  The
    injection is ``k_j* |v|`` (curvature x speed: within the walking term);
-2. turning in place: the user's turn will end at a heading near ``h + omega tau``;
-   the injection (with or against the turn, at the most the limits allow) moves
-   that heading toward the higher ``V``, since it shifts the final heading by its
-   integral;
+2. turning in place (``turn_policy``): the walker model's turn is U(-180, 180) deg and
+   the controller does not know where it ends; injecting with the turn stretches the
+   real turn by w / (w - r_with), against it by w / (w + r_against) (1.5 and 0.83 at
+   90 deg/s, imperceptible limits).  ``build_turn_policy`` finds by dynamic programming
+   over the turn's progress (10-degree steps, the hazard of ending 1 / steps left) the
+   sign that maximises the expected ``Q`` of the heading the turn ends at, for every
+   cell, heading and progress; per frame it is one table read.  (Without it: the
+   injection moves the heading ``h + omega tau`` toward the higher ``Q``.);
 3. reset (the user within the buffer, heading into a wall): turn to the heading
    of largest ``V`` among those facing away from the wall (reset cost in the
    objective: the next reset as far away as possible);
@@ -41,10 +45,14 @@ Per frame (the objective: fewer resets, i.e. longer predicted free walks):
    costs ``w_u`` per metre of overlap; a walker within that clearance ahead
    triggers a reset turning away from them.
 
+Optional (measured, not chosen): ``E`` (``build_expected``), the expected free walk
+under the walker model's segments and turns by dynamic programming, as a term of the
+walking cost (``weight_expected``) or of ``Q`` (``reset_weight_expected``).
+
 Every output is cut to the frame's allowance (``Limits.clamp_rate``).  The
 parameters (LookaheadConfig) were chosen on training rooms and paths only
-(benchmarks/redirection.py --tune: square-7, rect-15x9, hive, l-shaped-furnished,
-seeds 100-107); the benchmark reports on other rooms and seeds.
+(benchmarks/tune_lookahead.py, two passes: square-7, rect-15x9, hive,
+l-shaped-furnished, seeds 100-105); the benchmark reports on other rooms and seeds.
 """
 
 from __future__ import annotations
@@ -62,9 +70,8 @@ from freewalk.redirect.base import (
     Steering,
     UserMotion,
 )
-from freewalk.redirect.common import outside_room, pose_room
+from freewalk.redirect.common import PoseController, outside_room, pose_room
 from freewalk.redirect.limits import Limits
-from freewalk.redirect.resets import Resetter
 from freewalk.world.raycast import point_segment_distances
 
 _TWO_PI = 2.0 * math.pi
@@ -93,6 +100,18 @@ class LookaheadConfig:
     weight_user: float = 4.0
     predict_others_s: float = 3.0
     walking_threshold_m_s: float = 0.1
+    # The expected free walk E (walker model; build_expected): its weights, the model.
+    weight_expected: float = 0.0  # w_e: E at the walking arc's end
+    reset_weight_expected: float = 0.0  # E in Q (resets and turns)
+    model_segments: int = 3  # segments of the walker model looked ahead
+    model_segment_m: tuple[float, float] = (2.0, 8.0)  # virtual segment lengths U(a, b) m
+    model_turn_rate_deg_s: float = 90.0  # the walker's turn in place
+    model_turn_samples: int = 24
+    model_length_samples: int = 8
+    # Turning by the walker model (build_turn_policy), else the prediction h + omega tau.
+    turn_policy: bool = True  # chosen on the training rooms (second pass)
+    turn_policy_steps: int = 18  # virtual steps of 10 deg
+    turn_model_table: str = "value"  # the value of the turn's end: "value" (Q) or "start" (S)
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,6 +130,9 @@ class LookaheadTables:
     place: np.ndarray  # (nx, ny) P
     value: np.ndarray  # (nx, ny, n_headings) Q: the value of facing h (turns, resets)
     curvatures: np.ndarray  # (K,) 1/m
+    expected: np.ndarray  # (nx, ny, n_headings) E: expected free walk mid-segment (m)
+    start: np.ndarray  # (nx, ny, n_headings) S: expected free walk from a segment's start (m)
+    turn_policy: np.ndarray  # (2, steps, nx, ny, n_headings) int8: +1 inject with the turn
 
     def index(self, x: float, y: float) -> tuple[int, int]:
         i = int((x - self.x0) / self.cell_m)
@@ -138,8 +160,18 @@ def build_tables(
         cfg.reset_weight_straight,
         cfg.reset_weight_curved,
         cfg.reset_weight_place,
+        cfg.reset_weight_expected,
+        cfg.translation_gain,
+        cfg.model_segments,
+        cfg.model_segment_m,
+        cfg.model_turn_rate_deg_s,
+        cfg.model_turn_samples,
+        cfg.model_length_samples,
+        cfg.turn_policy,
+        cfg.turn_policy_steps,
+        cfg.turn_model_table,
     )
-    key = (room.segments.tobytes(), limits.curvature_radius_m, buffer_m, table_fields)
+    key = (room.segments.tobytes(), limits, buffer_m, table_fields)
     if key in _CACHE:
         return _CACHE[key]
     lo, hi = room.polygon.min(axis=0), room.polygon.max(axis=0)
@@ -204,10 +236,28 @@ def build_tables(
     ai = np.clip(((ax - lo[0]) / cell).astype(int), 0, nx - 1)
     aj = np.clip(((ay - lo[1]) / cell).astype(int), 0, ny - 1)
     ahead = place[ai, aj].reshape(nx, ny, cfg.n_headings)
+    gain_t = (
+        limits.clamp_translation_gain(limits.translation_gain_max) if cfg.translation_gain else 1.0
+    )
+    if cfg.weight_expected or cfg.reset_weight_expected or cfg.turn_model_table == "start":
+        expected, start = build_expected(
+            free, curv, X, Y, Hh, lo, cell, nx, ny, limits, gain_t, cfg
+        )
+    else:  # not read: skip the build
+        expected = start = np.zeros_like(best)
     value = (
         cfg.reset_weight_straight * free[len(curv) // 2]
         + cfg.reset_weight_curved * best
         + cfg.reset_weight_place * ahead
+        + cfg.reset_weight_expected * expected
+    )
+    end_table = start if cfg.turn_model_table == "start" else value
+    policy = (
+        build_turn_policy(
+            end_table, turn_stretch(limits, cfg.model_turn_rate_deg_s), cfg.turn_policy_steps
+        )[0]
+        if cfg.turn_policy
+        else np.zeros((2, 1, 1, 1, 1), dtype=np.int8)
     )
     tables = LookaheadTables(
         x0=float(lo[0]),
@@ -222,11 +272,170 @@ def build_tables(
         place=place,
         value=value.astype(np.float32),
         curvatures=curv,
+        expected=expected.astype(np.float32),
+        start=start.astype(np.float32),
+        turn_policy=policy,
     )
     if len(_CACHE) > 16:
         _CACHE.clear()
     _CACHE[key] = tables
     return tables
+
+
+def turn_stretch(limits: Limits, turn_rate_deg_s: float) -> tuple[float, float]:
+    """(a, b): a virtual turn of theta in place ends as a real turn in [a theta, b theta].
+
+    The walker turns its real heading at w until the virtual heading has turned theta;
+    an injection r against the turn makes the virtual heading turn at w + r, one with
+    it at w - r, so the real turn is theta w / (w + r_against) ... theta w / (w - r_with).
+    """
+    w = math.radians(turn_rate_deg_s)
+    r_with = min(limits.allowed_rate_rad_s(0.0, w, 1.0), 0.95 * w)
+    r_against = limits.allowed_rate_rad_s(0.0, w, -1.0)
+    return w / (w + r_against), w / (w - r_with)
+
+
+def build_expected(
+    free: np.ndarray,
+    curv: np.ndarray,
+    X: np.ndarray,
+    Y: np.ndarray,
+    Hh: np.ndarray,
+    lo: np.ndarray,
+    cell: float,
+    nx: int,
+    ny: int,
+    limits: Limits,
+    gain_t: float,
+    cfg: LookaheadConfig,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(E, S): the expected real metres walked before the next reset, mid-segment and from
+    a segment's start.
+
+    The walker model of the field's paths: straight virtual segments of U(a, b) m
+    (real length / the translation gain), then a turn in place U(-180, 180) deg whose
+    real end the controller moves within ``turn_stretch``; on each segment the
+    controller holds the best of the curvatures k_j.  Dynamic programming over
+    ``model_segments`` segments on the tables' grid:
+
+    - S(p) = max_j E_l[ L_j(p) if L_j(p) < l else l + T(arc_j(p, l)) ], l ~ U(a, b)/g;
+    - T(p) = E_theta max_{r in [a' theta, b' theta]} S(x, y, h + r);
+    - E(p) as S with l the remaining length of a segment entered at random
+      (density proportional to P(length > l)).
+    """
+    n_h = free.shape[3]
+    n_states = nx * ny * n_h
+    a_m, b_m = cfg.model_segment_m
+    nq = cfg.model_length_samples
+    q = (np.arange(nq) + 0.5) / nq
+    fresh_l = (a_m + (b_m - a_m) * q) / gain_t
+    fresh_w = np.full(nq, 1.0 / nq)
+    resid_l = b_m * q / gain_t  # remaining length: density prop. to the survival function
+    surv = np.clip((b_m - b_m * q) / (b_m - a_m), 0.0, 1.0)
+    resid_w = surv / surv.sum()
+    free_flat = free.reshape(len(curv), n_states).astype(float)
+
+    def ends(lengths: np.ndarray) -> np.ndarray:
+        """(K, nq, S) flat state index of the arc's end (clipped to the grid)."""
+        out = np.empty((len(curv), len(lengths), n_states), dtype=np.int64)
+        for kk, k in enumerate(curv):
+            for li, length in enumerate(lengths):
+                ex, ey, eh = _arc_arrays(X, Y, Hh, float(k), float(length))
+                i = np.clip(((ex - lo[0]) / cell).astype(int), 0, nx - 1)
+                j = np.clip(((ey - lo[1]) / cell).astype(int), 0, ny - 1)
+                hh = np.round((eh % _TWO_PI) / _TWO_PI * n_h).astype(int) % n_h
+                out[kk, li] = (i * ny + j) * n_h + hh
+        return out
+
+    fresh_end, resid_end = ends(fresh_l), ends(resid_l)
+
+    def segment(
+        t_val: np.ndarray, lengths: np.ndarray, weights: np.ndarray, end: np.ndarray
+    ) -> np.ndarray:
+        best = np.zeros(n_states)
+        for kk in range(len(curv)):
+            fk = free_flat[kk]
+            acc = np.zeros(n_states)
+            for li, (length, wt) in enumerate(zip(lengths, weights, strict=True)):
+                acc += wt * np.where(fk < length, fk, length + t_val[end[kk, li]])
+            best = np.maximum(best, acc)
+        return best
+
+    sa, sb = turn_stretch(limits, cfg.model_turn_rate_deg_s)
+    thetas = -math.pi + _TWO_PI * (np.arange(cfg.model_turn_samples) + 0.5) / cfg.model_turn_samples
+    step = _TWO_PI / n_h
+    windows = []
+    for th in thetas:
+        lo_b, hi_b = sorted((sa * th / step, sb * th / step))
+        windows.append(range(math.ceil(lo_b - 0.5), math.floor(hi_b + 0.5) + 1))
+    t_val = np.zeros(n_states)
+    s_val = np.zeros((nx, ny, n_h))
+    for _ in range(cfg.model_segments):
+        s_val = segment(t_val, fresh_l, fresh_w, fresh_end).reshape(nx, ny, n_h)
+        if cfg.turn_policy:  # the controller does not know the turn: the closed-loop value
+            t_val = build_turn_policy(s_val, (sa, sb), cfg.turn_policy_steps)[1].ravel()
+            continue
+        acc = np.zeros((nx, ny, n_h))
+        for win in windows:
+            acc += np.max([np.roll(s_val, -o, axis=2) for o in win], axis=0)
+        t_val = (acc / len(windows)).ravel()
+    return segment(t_val, resid_l, resid_w, resid_end).reshape(nx, ny, n_h), s_val
+
+
+def build_turn_policy(
+    end_value: np.ndarray, stretch: tuple[float, float], steps: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The closed-loop injection during a turn in place, by dynamic programming on the turn.
+
+    The walker model's turn is U(0, 180) deg (virtual) in either direction d; in
+    ``turn_policy_steps`` steps of dphi, the turn ends in step m with hazard
+    1 / (steps - m).  Each step the controller injects with the turn (the real heading
+    advances d b dphi) or against it (d a dphi), (a, b) = ``turn_stretch``.  With
+    ``end_value`` (nx, ny, n_h) the value of the heading the turn ends at:
+
+    - G_m(h) = max_s [ z_m V(h_s) + (1 - z_m) G_{m+1}(h_s) ],  h_s = h + d stretch_s dphi;
+
+    returns argmax_s as (2 [d = +1, -1], steps, nx, ny, n_h) int8, +1 = with the turn, and
+    the expected end value of a turn starting at h, (G_0(d = +1) + G_0(d = -1)) / 2.
+    """
+    n_h = end_value.shape[2]
+    dphi = math.pi / steps
+    bins = dphi / (_TWO_PI / n_h)
+    sa, sb = stretch
+    out = np.empty((2, steps, *end_value.shape), dtype=np.int8)
+    v = end_value.astype(float)
+    g0 = np.zeros_like(v)
+    for di, d in enumerate((1.0, -1.0)):
+        g_next = v
+        for m in reversed(range(steps)):
+            z = 1.0 / (steps - m)
+            w_next = z * v + (1.0 - z) * g_next
+            with_turn = _shift_headings(w_next, d * sb * bins)
+            against = _shift_headings(w_next, d * sa * bins)
+            out[di, m] = np.where(with_turn >= against, 1, -1)
+            g_next = np.maximum(with_turn, against)
+        g0 += 0.5 * g_next
+    return out, g0
+
+
+def _shift_headings(a: np.ndarray, bins: float) -> np.ndarray:
+    """out[..., h] = a at heading index h + bins (fractional: linear, circular)."""
+    f = math.floor(bins)
+    t = bins - f
+    return (1.0 - t) * np.roll(a, -f, axis=-1) + t * np.roll(a, -(f + 1), axis=-1)
+
+
+def _arc_arrays(
+    x: np.ndarray, y: np.ndarray, h: np.ndarray, k: float, s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """arc_point for arrays of poses."""
+    if abs(k) < 1e-9:
+        return x + s * np.cos(h), y + s * np.sin(h), h
+    return (
+        x + (np.sin(h + k * s) - np.sin(h)) / k,
+        y - (np.cos(h + k * s) - np.cos(h)) / k,
+        h + k * s,
+    )
 
 
 def arc_point(x: float, y: float, h: float, k: float, s: float) -> tuple[float, float, float]:
@@ -240,29 +449,21 @@ def arc_point(x: float, y: float, h: float, k: float, s: float) -> tuple[float, 
     )
 
 
-class LookaheadController:
+class LookaheadController(PoseController[LookaheadConfig]):
     """Pick the steering whose predicted walk puts the next reset furthest away."""
 
     name = "lookahead"
-    needs_scan = False
-    needs_pose = True
+    _tables: LookaheadTables | None = None
+    _room_id = -1
 
-    def __init__(
-        self,
-        limits: Limits,
-        room: RoomBoundary | None = None,
-        config: LookaheadConfig | None = None,
-        resetter: Resetter | None = None,
-    ) -> None:
-        self.limits = limits
-        self.room = room
-        self.config = config or LookaheadConfig()
-        self.resetter = resetter or Resetter()
-        self._tables: LookaheadTables | None = None
-        self._room_id = -1
+    def default_config(self) -> LookaheadConfig:
+        return LookaheadConfig()
+
+    _turned_v = 0.0  # virtual yaw turned so far in the current turn in place (rad)
 
     def reset_state(self) -> None:
-        """Stateless between frames (the tables are kept)."""
+        """Between runs (the tables are kept)."""
+        self._turned_v = 0.0
 
     def tables(self, room: RoomBoundary) -> LookaheadTables:
         if self._tables is None or self._room_id != id(room):
@@ -284,10 +485,12 @@ class LookaheadController:
         wall = self.resetter.check_pose(xy, heading, room, nearest=nearest)
         person = self._person_ahead(x, y, heading, others)
         if wall is not None or person is not None:
+            self._turned_v = 0.0
             return Steering(0.0, reset=self._reset(tb, x, y, heading, nearest[1], person))
         v, w = motion.linear_speed_m_s, motion.angular_speed_rad_s
         lim = self.limits
         if abs(v) >= self.config.walking_threshold_m_s:
+            self._turned_v = 0.0
             k = self._walking(tb, x, y, heading, others)
             gt = lim.translation_gain_max if self.config.translation_gain else 1.0
             return Steering(
@@ -296,9 +499,20 @@ class LookaheadController:
                 translation_gain=lim.clamp_translation_gain(gt),
             )
         if abs(w) > 1e-6:
-            s = self._turning(tb, x, y, heading, w)
+            if self.config.turn_policy:
+                m = min(
+                    int(abs(self._turned_v) / (math.pi / self.config.turn_policy_steps)),
+                    self.config.turn_policy_steps - 1,
+                )
+                i, j = tb.index(x, y)
+                d = 1.0 if w > 0.0 else -1.0
+                s = d * float(tb.turn_policy[0 if d > 0 else 1, m, i, j, tb.heading_index(heading)])
+            else:
+                s = self._turning(tb, x, y, heading, w)
             rate = s * lim.allowed_rate_rad_s(v, w, s) if s != 0.0 else 0.0
+            self._turned_v += (w - rate) * motion.dt_s
             return Steering(rate, gains={"turn_sign": s})
+        self._turned_v = 0.0
         return Steering(0.0)
 
     def _walking(
@@ -321,6 +535,9 @@ class LookaheadController:
             eh = tb.heading_index(h + float(k) * cfg.look_m)
             cost = -free - cfg.weight_place * float(tb.place[ei, ej])
             cost -= cfg.weight_value * float(tb.value[ei, ej, eh])
+            if cfg.weight_expected:
+                ahead = free if free < cfg.look_m else cfg.look_m + float(tb.expected[ei, ej, eh])
+                cost -= cfg.weight_expected * ahead
             if others:
                 cost += cfg.weight_user * self._overlap(x, y, h, float(k), others)
             if cost < best_cost - 1e-9:

@@ -117,21 +117,20 @@ def closed_loop(task: Task) -> dict[str, Any]:
         latency_frames=latency_frames,
     )
     line_map = LineMap(segments=plan.boundary_segments())
+    head: dict[str, Any] = {
+        "task": repr(task),
+        "room": room,
+        "controller": controller,
+        "limits": limits,
+        "walking": walking,
+        "seed": seed,
+        "minutes": minutes,
+        "latency_frames": latency_frames,
+    }
     try:
         session = build_session(spec, plan, line_map, [])
     except ConfigError as exc:  # e.g. SRL without its networks: a row saying why
-        return {
-            "task": repr(task),
-            "elapsed_s": 0.0,
-            "room": room,
-            "controller": controller,
-            "limits": limits,
-            "walking": walking,
-            "seed": seed,
-            "minutes": minutes,
-            "latency_frames": latency_frames,
-            "skipped": str(exc),
-        }
+        return {**head, "elapsed_s": 0.0, "skipped": str(exc)}
     duration = minutes * 60.0
     source = ClosedLoopSource(plan, start, duration, seed=seed)
     load0 = os.getloadavg()[0]
@@ -144,15 +143,8 @@ def closed_loop(task: Task) -> dict[str, Any]:
     tt, tp = source.truth()
     s = summarize(SessionRun(poses, session, elapsed, tt, tp), plan, spec)
     row: dict[str, Any] = {
-        "task": repr(task),
+        **head,
         "elapsed_s": elapsed,
-        "room": room,
-        "controller": controller,
-        "limits": limits,
-        "walking": walking,
-        "seed": seed,
-        "minutes": minutes,
-        "latency_frames": latency_frames,
         "load_average": [load0, os.getloadavg()[0]],
     }
     row.update({k: s.get(k) for k in KEYS})

@@ -79,6 +79,11 @@ def pct(v: list[float] | np.ndarray, q: float) -> float:
     return float(np.percentile(np.asarray(v) * 1e3, q))
 
 
+def _ms_per_fix(loc: dict[str, Any]) -> float | None:
+    n = int(loc.get("ok", 0)) + int(loc.get("failed", 0))
+    return 1e3 * float(loc["cpu_s"]) / n if n and "cpu_s" in loc else None
+
+
 def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
     probe = Probe()
     middle: list[Any] = []
@@ -114,6 +119,12 @@ def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
         "extra_sinks_ms_p99": pct(probe.sink_s, 99),
         "extra_sinks_ms_max": pct(probe.sink_s, 100),
         "realtime_factor": summary.get("realtime_factor"),
+        # the frames that waited for a late localisation fix, and how long in all
+        "localization_waits": summary.get("localization", {}).get("waits"),
+        "localization_late": summary.get("localization", {}).get("late"),
+        "localization_skipped_busy": summary.get("localization", {}).get("skipped_busy"),
+        "localization_frame_wait_s": summary.get("localization", {}).get("frame_wait_s"),
+        "localization_cpu_ms_per_fix": _ms_per_fix(summary.get("localization", {})),
         "wall_s_with_mapping": wall,
         "loadavg_before": load0,
         "loadavg_after": load1,

@@ -127,15 +127,17 @@ def test_a_real_browser_shows_map_paths_and_the_warning_during_a_demo(tmp_path: 
 
 @pytest.mark.slow
 def test_a_real_browser_shows_a_recorded_run_with_view_web(tmp_path: Path) -> None:
-    """`freewalk view RUN --web`: a recorded demo (the laser unplugged 4 s in) played on the
-    page at wall-clock pace, its map, both paths, the scans from its bag and the warning."""
+    """`freewalk view RUN --web --speed 3`: a recorded demo (the laser unplugged 4 s in)
+    played on the page at 3x wall-clock pace, its map, both paths, its bag's scans and the
+    warning."""
     run = tmp_path / "run"
     demo = [sys.executable, "-c", "from freewalk.cli import main; main()", "demo"]
     demo += ["--minutes", "0.3", "--mapping-m", "20", "--out", str(run)]
     demo += ["--fault", "laser-unplug@4+30"]
     done = subprocess.run(demo, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
-    check = watch_live_page(["view", str(run), "--web", "127.0.0.1:0"], tmp_path, "LASER LOST")
+    view = ["view", str(run), "--web", "127.0.0.1:0", "--speed", "3"]
+    check = watch_live_page(view, tmp_path, "LASER LOST")
     assert_map_paths_and_warning(check, "LASER LOST")
 
 

@@ -80,8 +80,8 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
     ),
     "demo": (
         Example(
-            "freewalk demo --room court --minutes 1 --out runs/court",
-            "The whole system in simulation: map the court, walk a minute, write the run folder.",
+            "freewalk demo --room court --minutes 0.5 --out runs/court",
+            "The whole system in simulation: map the court, walk 30 s, write the run folder.",
         ),
     ),
     "replay": (
@@ -98,8 +98,8 @@ EXAMPLES: dict[str, tuple[Example, ...]] = {
     ),
     "view": (
         Example(
-            "freewalk view runs/court --screenshot court.jpg --time 30",
-            "The first-person view at t = 30 s, rendered offscreen to a JPEG.",
+            "freewalk view runs/court --screenshot court.jpg --time 20",
+            "The first-person view at t = 20 s, rendered offscreen to a JPEG.",
         ),
     ),
     "live": (

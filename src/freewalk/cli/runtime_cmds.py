@@ -360,6 +360,14 @@ def view_cmd(
             metavar="HOST:PORT",
         ),
     ] = None,
+    speed: Annotated[
+        float,
+        typer.Option(
+            "--speed",
+            help="Playback speed on the live page (2 = twice wall-clock pace).",
+            callback=number(gt=0, unit="x"),
+        ),
+    ] = 1.0,
 ) -> None:
     """The first-person farm view of a recorded session (window, or --screenshot)."""
     from freewalk.viz.viewer import view_run
@@ -368,7 +376,7 @@ def view_cmd(
         from freewalk.viz.web import play_run, run_limits
 
         sinks = _web_sinks(web, None, run / "map.json", run_limits(run))
-        play_run(run, sinks[0])
+        play_run(run, sinks[0], speed=speed)
         return
 
     w, h = (int(v) for v in size.lower().split("x"))  # checked by its callback

@@ -45,7 +45,6 @@ from collections import deque
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 from freewalk.core.messages import ImuSample, ImuSeries
 from freewalk.core.types import BoolArray, FloatArray
@@ -98,6 +97,8 @@ def adaptive_threshold(log_t: FloatArray, n_window: int, config: AdaptiveConfig)
     n_window = max(1, min(int(n_window), max(n, 1)))
     finite = np.where(np.isfinite(log_t), log_t, config.ceiling + 10.0)
     origin = (n_window - 1) // 2  # shift the centred filter so it only looks back
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d  # 0.3 s to import: on use
+
     lo = minimum_filter1d(finite, n_window, mode="nearest", origin=origin)
     hi = maximum_filter1d(finite, n_window, mode="nearest", origin=origin)
     thr = lo + config.alpha * (hi - lo)

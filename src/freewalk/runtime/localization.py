@@ -80,6 +80,7 @@ class _Job:
     T_odom_base: FloatArray
     result: tuple[bool, FloatArray] | None = None
     done: threading.Event | None = None
+    late: bool = False  # not done when due (counted once)
 
 
 # ---- the wire format of the localiser subprocess (struct-packed, little-endian) -----------
@@ -237,6 +238,8 @@ def _results(stream: IO[bytes]) -> Iterator[tuple[int, bool, FloatArray, float, 
 class AmortisedLocalizer:
     """Localises every n-th scan on a worker; ``collect(frame)`` returns the due corrections."""
 
+    MAX_IN_FLIGHT = 2
+
     def __init__(self, localizer: Localizer, schedule: LocalizationSchedule | None = None) -> None:
         self.localizer = localizer
         self.schedule = schedule or LocalizationSchedule()
@@ -248,8 +251,17 @@ class AmortisedLocalizer:
             "ok": 0,
             "failed": 0,
             "waits": 0,
+            "late": 0,
+            "skipped_busy": 0,
             "dead_reckoning_frames": 0,
         }
+        # A fix not done when due: wait for it (the run is the same on any machine: demo,
+        # replay, benchmarks) or, at wall-clock pace, apply it at the first frame after it
+        # is done, so the frame loop never waits (the session sets this from its sinks).
+        self.wait_for_late = True
+        # ... and then at most this many unfinished fixes queue up; a scan that comes while
+        # they do is not localised (counted): a worker slower than the scanner falls back
+        # to fewer, fresh fixes rather than an ever longer queue of stale ones.
         self.work_s = 0.0  # wall time of the fixes (this process's worker)
         self.work_cpu_s = 0.0  # CPU time of the fixes (on whichever thread ran them)
         self.wait_s = 0.0  # time the frame loop waited for a late fix
@@ -287,6 +299,9 @@ class AmortisedLocalizer:
         self._scans += 1
         if (self._scans - 1) % max(1, self.schedule.every_n_scans):
             return
+        if not self.wait_for_late and self._in_flight() >= self.MAX_IN_FLIGHT:
+            self.counts["skipped_busy"] += 1  # the worker is behind: keep the fixes fresh
+            return
         job = _Job(
             frame,
             scan,
@@ -305,16 +320,25 @@ class AmortisedLocalizer:
             self._run(job)
         self._pending.append(job)
 
+    def _in_flight(self) -> int:
+        return sum(1 for j in self._pending if j.done is not None and not j.done.is_set())
+
     def collect(self, frame: int, t_s: float | None = None) -> list[FloatArray]:
         """The new T_map_odom of every result due at this frame (failed fixes are skipped)."""
         out: list[FloatArray] = []
         while self._pending and self._pending[0].frame + self.schedule.latency_frames <= frame:
-            job = self._pending.popleft()
+            job = self._pending[0]
             if job.done is not None and not job.done.is_set():
+                if not job.late:
+                    job.late = True
+                    self.counts["late"] += 1
+                if not self.wait_for_late:
+                    break  # fixes apply in order: this one and the later ones next frame
                 self.counts["waits"] += 1
                 t0 = time.perf_counter()
                 job.done.wait()
                 self.wait_s += time.perf_counter() - t0
+            self._pending.popleft()
             assert job.result is not None
             ok, T_map_laser = job.result
             if not ok:

@@ -238,6 +238,8 @@ class Session:
         self.localizer = localizer
         self.room = room  # the boundary for resets from the pose while the laser is out
         self.sinks: list[SessionSink] = list(sinks) or [NullSink()]
+        if localizer is not None and any(getattr(k, "paces_wall_clock", False) for k in sinks):
+            localizer.wait_for_late = False  # at wall-clock pace the frame loop never waits
         self.health = StreamHealth(self.config.health)
         self._resetter = controller.resetter
         self.limits: Limits = controller.limits

@@ -361,8 +361,11 @@ class RealtimePacer:
     """A session sink that holds the loop to the wall clock (for a live VR client).
 
     Frame k is released no earlier than k / rate after the first frame; a loop that
-    falls behind is not held at all.
+    falls behind is not held at all. A session with this sink never waits for a late
+    localisation fix (``AmortisedLocalizer.wait_for_late``): it applies it when done.
     """
+
+    paces_wall_clock = True
 
     def __init__(self) -> None:
         self._t0: float | None = None

@@ -79,6 +79,33 @@ def pct(v: list[float] | np.ndarray, q: float) -> float:
     return float(np.percentile(np.asarray(v) * 1e3, q))
 
 
+def descendants_cpu_s(name_part: str) -> float:
+    """CPU seconds (user + system) of this process's descendants whose name contains
+    name_part (the browser's processes), from /proc: a cost the load does not inflate."""
+    parent: dict[int, int] = {}
+    cpu: dict[int, float] = {}
+    tick = os.sysconf("SC_CLK_TCK")
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        name = stat[stat.index("(") + 1 : stat.rindex(")")]
+        fields = stat[stat.rindex(")") + 2 :].split()
+        parent[int(d.name)] = int(fields[1])
+        if name_part in name:
+            cpu[int(d.name)] = (int(fields[11]) + int(fields[12])) / tick
+    me, total = os.getpid(), 0.0
+    for pid, c in cpu.items():
+        p = pid
+        while p > 1 and p != me:
+            p = parent.get(p, 0)
+        total += c if p == me else 0.0
+    return total
+
+
 def _ms_per_fix(loc: dict[str, Any]) -> float | None:
     n = int(loc.get("ok", 0)) + int(loc.get("failed", 0))
     return 1e3 * float(loc["cpu_s"]) / n if n and "cpu_s" in loc else None
@@ -88,6 +115,7 @@ def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
     probe = Probe()
     middle: list[Any] = []
     pw = browser = page = None
+    browser_cpu0 = 0.0
     if with_page:
         from playwright.sync_api import sync_playwright
 
@@ -100,6 +128,7 @@ def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
         page = browser.new_page(viewport={"width": 1280, "height": 800})
         page.goto(web.url)
         page.wait_for_function("window.freewalkPage && window.freewalkPage.connected")
+        browser_cpu0 = descendants_cpu_s("chrom")
     sinks = [Probe.Start(probe), *middle, Probe.End(probe), RealtimePacer()]
     cfg = DemoConfig(minutes=seconds / 60.0, mapping_length_m=20.0, seed=0)
     load0 = os.getloadavg()
@@ -130,6 +159,7 @@ def one(seconds: float, with_page: bool, out: Path) -> dict[str, Any]:
         "loadavg_after": load1,
     }
     if with_page and page is not None:
+        row["browser_cpu_s_per_session_s"] = (descendants_cpu_s("chrom") - browser_cpu0) / seconds
         shown = int(page.evaluate("window.freewalkPage.count"))
         row["page_updates_shown"] = shown
         row["page_updates_per_s"] = shown / seconds
@@ -152,11 +182,16 @@ def markdown_tables(doc: dict[str, Any]) -> str:
                 f"{r['frame_ms_p99'] + r['extra_sinks_ms_p99']:.2f}",
                 f"{r.get('page_updates_per_s', float('nan')):.1f}",
                 ws.get("web_updates_dropped", "-"),
+                _f2(r.get("browser_cpu_s_per_session_s")),
                 f"{r['loadavg_before'][0]:.1f}-{r['loadavg_after'][0]:.1f}",
             ]
         )
     head = ["page", "frame wall p50 / p99 / max ms", "CPU p99 ms", "+ sinks p99 ms"]
-    return md_table([*head, "updates/s", "dropped", "load"], rows)
+    return md_table([*head, "updates/s", "dropped", "browser CPU s/s", "load"], rows)
+
+
+def _f2(v: float | None) -> str:
+    return "-" if v is None else f"{v:.2f}"
 
 
 def main() -> None:

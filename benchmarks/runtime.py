@@ -15,6 +15,11 @@ the same controller, limits and reset, the same walker model (``HumanWalker``) o
 same seeded virtual path, cut to the virtual distance the closed-loop run covered, with
 the perfect pose, speed and turn rate.
 
+The map of the room-plan runs is the plan's walls and obstacles (``runtime.spec.room_map``:
+what the laser sees), not the walkable area's edges: in court those are the painted court,
+3 m inside the walls, on which the localiser laid the hall (before this was found: 837 of
+1201 scans localised, 1.14 m RMS off, about 47 ms of CPU a scan in the escape's restarts).
+
 Per run: resets per 100 m of virtual walking both ways, the real-pose error (RMS, max),
 the world rotation per frame (max, p99) against the limit, the camera's yaw rate against
 the true head's, the share of walking frames with no virtual motion, the virtual and true
@@ -25,6 +30,9 @@ the process was not scheduled).
     .venv/bin/python benchmarks/runtime.py            # the full grid, 2 processes
     .venv/bin/python benchmarks/runtime.py --table    # print the table of runtime.json
     .venv/bin/python benchmarks/runtime.py --quick    # a smoke run (runtime_quick.json)
+    # part of the grid, one session at a time, kept beside the rows runtime.json has
+    .venv/bin/python benchmarks/runtime.py --rooms court --controllers potential-field,s2c \
+        --procs 1 --merge
 """
 
 from __future__ import annotations
@@ -45,11 +53,10 @@ from freewalk.apps.demo import DemoConfig, run_demo
 from freewalk.errors import ConfigError
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.rooms import load_room
-from freewalk.mapping.linemap import LineMap
 from freewalk.redirect.registry import CONTROLLERS, make_controller
 from freewalk.runtime.outputs import SessionRun, summarize
 from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
-from freewalk.runtime.spec import SessionSpec, build_session
+from freewalk.runtime.spec import SessionSpec, build_session, room_map
 from freewalk.sim.paths import random_turns
 from freewalk.sim.rdw import SimConfig, simulate_run
 from freewalk.sim.walkers import HumanWalker
@@ -116,7 +123,7 @@ def closed_loop(task: Task) -> dict[str, Any]:
         walking=walking,
         latency_frames=latency_frames,
     )
-    line_map = LineMap(segments=plan.boundary_segments())
+    line_map = room_map(plan)
     head: dict[str, Any] = {
         "task": repr(task),
         "room": room,
@@ -189,7 +196,12 @@ DEFAULT_DELAY = 4  # SessionSpec.latency_frames
 ROOMS = ("square-10", "court")
 
 
-def grid(quick: bool, d: int = DEFAULT_DELAY, rooms: tuple[str, ...] = ROOMS) -> list[Task]:
+def grid(
+    quick: bool,
+    d: int = DEFAULT_DELAY,
+    rooms: tuple[str, ...] = ROOMS,
+    controllers: tuple[str, ...] | None = None,
+) -> list[Task]:
     if quick:
         return [
             ("square-10", "potential-field", "imperceptible", "stride", 1, 0.5, d),
@@ -207,7 +219,7 @@ def grid(quick: bool, d: int = DEFAULT_DELAY, rooms: tuple[str, ...] = ROOMS) ->
     tasks += [
         ("square-10", c, "imperceptible", "chv", 1, 0.5, d) for c in ("potential-field", "s2c")
     ]
-    return [t for t in tasks if t[0] in rooms]
+    return [t for t in tasks if t[0] in rooms and (controllers is None or t[1] in controllers)]
 
 
 def delay_tasks(quick: bool, rooms: tuple[str, ...] = ROOMS) -> list[Task]:
@@ -259,7 +271,21 @@ def choose_delay(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def run(quick: bool, rooms: tuple[str, ...] = ROOMS, demo_too: bool = True) -> dict[str, Any]:
+def output_path(quick: bool) -> Path:
+    return RESULTS / ("runtime_quick.json" if quick else "runtime.json")
+
+
+def run(
+    quick: bool,
+    rooms: tuple[str, ...] = ROOMS,
+    demo_too: bool = True,
+    controllers: tuple[str, ...] | None = None,
+    procs: int = 2,
+    merge: bool = False,
+) -> dict[str, Any]:
+    """The sessions of ``rooms`` x ``controllers`` (None: all), ``procs`` at a time; with
+    ``merge`` the rows of the last results file that this run does not measure are kept
+    (each row carries its own load average and elapsed time)."""
     load_before = os.getloadavg()
     t0 = time.perf_counter()
     # every finished session is kept in a checkpoint, so a run stopped part-way (a loaded
@@ -270,29 +296,53 @@ def run(quick: bool, rooms: tuple[str, ...] = ROOMS, demo_too: bool = True) -> d
         for line in ckpt.read_text().splitlines():
             row = json.loads(line)
             done[row["task"]] = row
+    kept: dict[str, dict[str, Any]] = {}  # rows of the last results file (merge)
+    kept_demo = None
+    if merge and output_path(quick).exists():
+        last = json.loads(output_path(quick).read_text())
+        for row in [*last["runs"], *last["localization_delay"]["runs"]]:
+            kept[row["task"]] = row
+        kept_demo = last.get("default_demo")
 
     def sessions(tasks: list[Task]) -> list[dict[str, Any]]:
         todo = [t for t in tasks if repr(t) not in done]
-        with get_context("spawn").Pool(2) as pool, ckpt.open("a") as f:
-            for row in pool.imap_unordered(closed_loop, todo, chunksize=1):
-                done[row["task"]] = row
-                f.write(json.dumps(row, default=float) + "\n")
-                f.flush()
-                print(f"  {row['task']}: {row['elapsed_s']:.0f} s", flush=True)
+        with ckpt.open("a") as f:
+            if procs > 1:
+                pool = get_context("spawn").Pool(procs)
+                it = pool.imap_unordered(closed_loop, todo, chunksize=1)
+            else:
+                pool, it = None, map(closed_loop, todo)
+            try:
+                for row in it:
+                    done[row["task"]] = row
+                    f.write(json.dumps(row, default=float) + "\n")
+                    f.flush()
+                    print(f"  {row['task']}: {row['elapsed_s']:.0f} s", flush=True)
+            finally:
+                if pool is not None:
+                    pool.close()
+                    pool.join()
         return [done[repr(t)] for t in tasks]
 
+    def with_kept(rows: list[dict[str, Any]], order: list[Task]) -> list[dict[str, Any]]:
+        new = {r["task"]: r for r in rows}
+        return [
+            new.get(repr(t)) or kept[repr(t)] for t in order if repr(t) in new or repr(t) in kept
+        ]
+
     # first the localisation delay, on its training runs (and its held-out ones) ...
-    drows = sessions(delay_tasks(quick, rooms))
+    drows = with_kept(sessions(delay_tasks(quick, rooms)), delay_tasks(quick, ROOMS))
     delay = choose_delay(drows)
     # ... then every controller with the delay chosen there
-    rows = sessions(grid(quick, delay["chosen_latency_frames"], rooms))
-    demo = default_demo(0.5 if quick else 1.0) if demo_too else None
-    if set(rooms) == set(ROOMS) and demo_too:
+    d = delay["chosen_latency_frames"]
+    rows = with_kept(sessions(grid(quick, d, rooms, controllers)), grid(quick, d, ROOMS))
+    demo = default_demo(0.5 if quick else 1.0) if demo_too else kept_demo
+    if set(rooms) == set(ROOMS) and demo_too and controllers is None:
         ckpt.unlink(missing_ok=True)  # complete: the checkpoint has served
     return {
         "benchmark": "runtime (closed loop)",
         "quick": quick,
-        "rooms": list(rooms),
+        "rooms": sorted({r["room"] for r in rows}, key=ROOMS.index),
         "machine": {
             "cpus": os.cpu_count(),
             "python": platform.python_version(),
@@ -395,13 +445,38 @@ def main() -> None:
         "--rooms", default=",".join(ROOMS), help="comma-separated rooms (default: both)"
     )
     parser.add_argument("--no-demo", action="store_true", help="skip the default demo's row")
+    parser.add_argument(
+        "--controllers", default="", help="comma-separated controllers (default: all)"
+    )
+    parser.add_argument(
+        "--procs", type=int, default=2, help="sessions at once (1: in this process; default 2)"
+    )
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the rows of the last results file that this run does not measure",
+    )
     args = parser.parse_args()
     if args.table:
         print(markdown_tables(json.loads((RESULTS / "runtime.json").read_text())))
         return
     rooms = tuple(r for r in args.rooms.split(",") if r)
-    doc = run(quick=args.quick, rooms=rooms, demo_too=not args.no_demo)
-    out = RESULTS / ("runtime_quick.json" if args.quick else "runtime.json")
+    bad = [r for r in rooms if r not in ROOMS]
+    if bad:
+        parser.error(f"--rooms: {', '.join(bad)} not among {', '.join(ROOMS)}")
+    controllers = tuple(c for c in args.controllers.split(",") if c) or None
+    bad = [c for c in controllers or () if c not in CONTROLLERS]
+    if bad:
+        parser.error(f"--controllers: {', '.join(bad)} not among {', '.join(CONTROLLERS)}")
+    doc = run(
+        quick=args.quick,
+        rooms=rooms,
+        demo_too=not args.no_demo,
+        controllers=controllers,
+        procs=max(1, args.procs),
+        merge=args.merge,
+    )
+    out = output_path(args.quick)
     write_text_atomic(out, json.dumps(doc, indent=1, default=float) + "\n")
     print(f"wrote {out}")
     print(markdown_tables(doc))

@@ -30,10 +30,9 @@ from freewalk.locomotion.interface import LocomotionConfig, LocomotionInterface,
 from freewalk.locomotion.smooth import SmoothConfig
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.rooms import load_room
-from freewalk.mapping.linemap import LineMap
 from freewalk.runtime.outputs import SessionRun, latency_s, summarize
 from freewalk.runtime.simsource import ClosedLoopSource
-from freewalk.runtime.spec import SessionSpec, build_session
+from freewalk.runtime.spec import SessionSpec, build_session, room_map
 from freewalk.sim.imu_walks import simulate_walk
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -87,7 +86,7 @@ def closed_loop(room: str, seed: int, cfg: SmoothConfig) -> dict[str, float]:
         localizer="inline",
         latency_frames=0,
     )
-    session = build_session(spec, plan, LineMap(segments=plan.boundary_segments()), [])
+    session = build_session(spec, plan, room_map(plan), [])
     session.locomotion = LocomotionInterface(LocomotionConfig(smooth=cfg))
     source = ClosedLoopSource(plan, start, 60.0, seed=seed)
     try:

@@ -112,6 +112,20 @@ class SessionSpec:
         return spec
 
 
+def room_map(plan: FloorPlan) -> LineMap:
+    """The line map of a floor plan, for a session that localises in the plan itself (the
+    closed-loop benchmark: the chain measured without a mapping walk): every wall and
+    obstacle edge, what the laser sees (``FloorPlan.segments``) -- not the edges of the
+    walkable area (``boundary_segments``, what the controllers keep the user inside), which
+    the laser does not see: in ``court`` they are the painted court, 3 m inside the walls,
+    and a scan of the hall laid onto them is a wrong fix or none."""
+    return LineMap(
+        segments=plan.segments,
+        frame="map",
+        provenance={"builder": "floor plan", "room": plan.name},
+    )
+
+
 def build_session(
     spec: SessionSpec, plan: FloorPlan | None, line_map: LineMap, sinks: list[SessionSink]
 ) -> Session:

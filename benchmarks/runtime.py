@@ -174,11 +174,13 @@ def ideal(room: str, controller: str, limits: str, seed: int, length_m: float) -
 def default_demo(minutes: float) -> dict[str, Any]:
     """``freewalk demo`` as it is shipped (court, potential-field, SLAM map, recording)."""
     with tempfile.TemporaryDirectory() as tmp:
+        load0 = os.getloadavg()[0]
         t0 = time.perf_counter()
         s = run_demo(DemoConfig(minutes=minutes), Path(tmp) / "run")
         total = time.perf_counter() - t0
     row = {"room": "court", "controller": "potential-field", "limits": "dissertation"}
     row.update({"walking": "stride", "seed": 0, "minutes": minutes, "total_wall_s": total})
+    row["load_average"] = [load0, os.getloadavg()[0]]
     row.update({k: s.get(k) for k in KEYS})
     vd = float(s["virtual_distance_m"])
     row["resets_per_100m"] = 100.0 * s["resets"] / vd if vd > 0 else 0.0

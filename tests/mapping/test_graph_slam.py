@@ -16,6 +16,7 @@ from freewalk.mapping.odometry import OdometryPrior
 from freewalk.mapping.pointmap import PointMap, voxel_filter
 from freewalk.mapping.register import register
 from freewalk.sim.carrier import simulate_walk
+from freewalk.sim.laser import SimulatedLaser
 
 pytest.importorskip("gtsam")
 
@@ -65,6 +66,29 @@ def test_odometry_prior_from_dead_reckoning(square_loop) -> None:  # type: ignor
     assert res.odometry_jumps == 1
     err = np.hypot(*(res.trajectory.poses[:, :2] - truth[:, :2]).T)
     assert float(np.sqrt(np.mean(err**2))) < 0.03
+
+
+def test_odometry_carries_the_pose_across_a_pause_in_the_scans(square_loop) -> None:  # type: ignore[no-untyped-def]
+    """The sensor turns in place at 90 deg/s and the scans and odometry messages stop
+    for 3 s while it turns 70 deg more (the ACES log's one gap: 3 s, 61 deg).  The
+    odometry's net motion across the gap is measured (the wheels integrate through it);
+    withheld, the last turn rate held over the gap predicts 270 deg, beyond every search
+    about it or about the last pose, and the whole map after the gap is rotated."""
+    _, truth = square_loop
+    laser = SimulatedLaser(load_room("square-10-furnished"), seed=5)
+    dt = laser.config.scan_period_s
+    yaw = [0.0] * 20 + [np.radians(90.0) * dt * k for k in range(1, 31)]
+    yaw += [yaw[-1] + np.radians(70.0) + np.radians(90.0) * dt * k for k in range(30)]
+    t = np.array([dt * k for k in range(50)] + [dt * 49 + 3.0 + dt * k for k in range(30)])
+    poses = np.array([[truth[0, 0], truth[0, 1], truth[0, 2] + y] for y in yaw])
+    scans = [laser.scan(float(ti), T) for ti, T in zip(t, poses, strict=True)]
+    odometry = OdometryPrior.from_poses(t, poses)  # messages with the scans: the same gap
+    res = run_graph_slam(scans, GraphSlamConfig(loop_closure=False), odometry=odometry)
+    est, want = _in_first_frame(res.trajectory.poses), _in_first_frame(poses)
+    err = np.hypot(*(est[:, :2] - want[:, :2]).T)
+    yaw_err = np.degrees(np.abs(np.angle(np.exp(1j * (est[:, 2] - want[:, 2])))))
+    assert float(err.max()) < 0.05 and float(yaw_err.max()) < 1.0
+    assert sum(not r.ok for r in res.records) == 0
 
 
 def test_scans_without_returns_are_flagged_not_fatal(square_loop) -> None:  # type: ignore[no-untyped-def]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from freewalk.geometry.se2 import se2_compose, se2_inverse, se2_relative
-from freewalk.mapping.odometry import OdometryPrior
+from freewalk.mapping.odometry import OdometryConfig, OdometryPrior
 
 
 def _drive(n: int = 50) -> tuple[np.ndarray, np.ndarray]:
@@ -38,10 +38,21 @@ def test_jump_counted_and_withheld() -> None:
     assert prior.motion(t[0] - 1.0, t[3]) is None  # outside the span
 
 
-def test_gap_withheld() -> None:
+def test_a_gap_in_the_messages_keeps_the_motion_a_jump_across_it_does_not() -> None:
+    """The wheels integrate through a pause in the messages: the net motion is kept."""
     t, P = _drive()
     t[25:] += 5.0
     prior = OdometryPrior.from_poses(t, P)
     assert prior.jumps == 0
-    assert prior.motion(t[24], t[26]) is None
+    got = prior.motion(t[24], t[26])
+    assert got is not None
+    np.testing.assert_allclose(got, se2_relative(P[24], P[26]), atol=1e-12)
+    # a source that resets when it pauses: max_gap_s withholds across the gap
+    short = OdometryPrior(t, P, config=OdometryConfig(max_gap_s=2.0))
+    assert short.motion(t[24], t[26]) is None
+    # across the gap, a step faster than the limits over the gap's 5 s is still a jump
+    P2 = P.copy()
+    P2[25:, 0] += 40.0
+    jumpy = OdometryPrior.from_poses(t, P2)
+    assert jumpy.jumps == 1 and jumpy.motion(t[24], t[26]) is None
     assert se2_inverse(np.zeros(3)).shape == (3,)

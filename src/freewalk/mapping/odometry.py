@@ -7,11 +7,15 @@ two scan stamps is the odometry's motion carried to the laser by its mounting:
     T_laser1_laser2 = T_base_laser^-1 * (T_odom_base(t1)^-1 T_odom_base(t2)) * T_base_laser
 
 with T_odom_base(t) interpolated linearly (x, y, and the unwrapped heading).  The prior is
-withheld (None: the matcher predicts without it) outside the odometry's time span, across a
-gap longer than ``max_gap_s``, and across a jump: a step between consecutive odometry poses
-longer than ``min_jump_m`` and than ``max_speed_m_s`` times its time step (or turning more
-than ``min_jump_rad`` and ``max_turn_rad_s`` times its time step).  The floors matter for
-logs whose stamps are irregular (intel: samples 0.1 ms apart that move 6 cm).  Jumps are
+withheld (None: the matcher predicts without it) outside the odometry's time span and
+across a jump: a step between consecutive odometry poses longer than ``min_jump_m`` and
+than ``max_speed_m_s`` times its time step (or turning more than ``min_jump_rad`` and
+``max_turn_rad_s`` times its time step).  A gap in the messages is not a gap in the
+measurement: the wheels (or the foot's dead reckoning) integrate through it, so the net
+motion across a gap is kept unless it is a jump by the same limits (a 3 s gap in the ACES
+log's messages, turning 61 deg, is exactly what the matcher needs); ``max_gap_s`` (default
+none) withholds it across longer gaps for a source that resets when it pauses.  The floors
+matter for logs whose stamps are irregular (intel: samples 0.1 ms apart that move 6 cm).  Jumps are
 counted (``jumps``), so the caller can warn once with the number.
 """
 
@@ -32,7 +36,7 @@ class OdometryConfig:
 
     max_speed_m_s: float = 5.0
     max_turn_rad_s: float = 2 * np.pi
-    max_gap_s: float = 2.0
+    max_gap_s: float = float("inf")  # withhold across longer message gaps (none by default)
     min_jump_m: float = 0.3  # a step shorter than this is never a jump (stamp jitter)
     min_jump_rad: float = 0.5
 
@@ -55,7 +59,7 @@ class OdometryPrior:
         self.t_s, self.T_odom_base = t, P
         self.T_base_laser = np.asarray(self.T_base_laser, dtype=float).reshape(3)
         self._yaw = np.unwrap(P[:, 2])
-        # a jump: a step faster than the limits (or a gap): the prior is withheld across it
+        # a jump: a step faster than the limits (or a gap beyond max_gap_s): withheld across it
         dt = np.diff(t)
         step = se2_relative(P[:-1], P[1:]) if len(P) > 1 else np.zeros((0, 3))
         dist = np.hypot(step[:, 0], step[:, 1])

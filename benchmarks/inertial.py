@@ -25,6 +25,9 @@ Prints tables and writes benchmarks/results/inertial.json (atomically).
    recording (a real walk tiled to 10 minutes).
 
 Usage: .venv/bin/python benchmarks/inertial.py [--quick]   (--quick writes inertial_quick.json)
+       .venv/bin/python benchmarks/inertial.py --sections real_walks,speed
+(reruns only those sections and keeps the others of the existing inertial.json; the
+JSON's ``machine.sections_rerun`` says which sections were rerun, when, at what load)
 """
 
 from __future__ import annotations
@@ -327,6 +330,11 @@ def markdown_tables(doc: dict[str, Any]) -> str:
         + ", ".join(f"{k} {_f(v, 1)} us" for k, v in sp.get("cpu_us_per_sample", {}).items())
         + f"; load average {_f(doc['machine'].get('load_avg_1min'), 1)} -> "
         + f"{_f(doc['machine'].get('load_avg_1min_end'), 1)}"
+        + "".join(
+            f"; {', '.join(r['sections'])} rerun on {r['started']} at load average "
+            f"{_f(r.get('load_avg_1min'), 1)} -> {_f(r.get('load_avg_1min_end'), 1)}"
+            for r in doc["machine"].get("sections_rerun", [])
+        )
     )
 
 
@@ -397,29 +405,71 @@ def print_loco(loco: dict[str, Any]) -> None:
         print(table("Locomotion on mocap, per walk", rows, list(rows[0])))
 
 
+SECTIONS = (
+    "orientation",
+    "dead_reckoning_synthetic",
+    "real_walks",
+    "locomotion_on_mocap",
+    "speed",
+    "locomotion_fidelity",
+)
+
+
+def run_section(name: str, quick: bool) -> Any:
+    if name == "orientation":
+        return orientation_bench(quick)
+    if name == "dead_reckoning_synthetic":
+        return synthetic_dr(quick)
+    if name == "real_walks":
+        return run_real(DATA, quick)
+    if name == "locomotion_on_mocap":
+        return locomotion_on_mocap(load_walks(DATA, quick))
+    if name == "speed":
+        return speed_bench(quick)
+    return locomotion(quick)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a fast smoke run")
-    quick = ap.parse_args().quick
+    ap.add_argument(
+        "--sections",
+        default="",
+        help=f"comma-separated subset of {','.join(SECTIONS)}: rerun only these and keep "
+        "the rest of the existing results file",
+    )
+    args = ap.parse_args()
+    quick = args.quick
+    only = [x for x in args.sections.split(",") if x]
+    unknown = sorted(set(only) - set(SECTIONS))
+    if unknown:
+        ap.error(f"unknown section(s) {', '.join(unknown)}; choose from {', '.join(SECTIONS)}")
+    out = OUT_QUICK if quick else OUT
     load = os.getloadavg()[0]
-    res: dict[str, Any] = {
-        "benchmark": "inertial",
-        "quick": quick,
-        "machine": {
-            "python": platform.python_version(),
-            "cpus": os.cpu_count(),
-            "load_avg_1min": load,
-            "note": "shared machine: other processes were running"
-            if load > 0.5
-            else "machine mostly idle",
-        },
-        "orientation": orientation_bench(quick),
-        "dead_reckoning_synthetic": synthetic_dr(quick),
-        "real_walks": run_real(DATA, quick),
-        "locomotion_on_mocap": locomotion_on_mocap(load_walks(DATA, quick)),
-        "speed": speed_bench(quick),
-        "locomotion_fidelity": locomotion(quick),
+    machine = {
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "load_avg_1min": load,
+        "note": "shared machine: other processes were running"
+        if load > 0.5
+        else "machine mostly idle",
     }
+    res: dict[str, Any] = {"benchmark": "inertial", "quick": quick, "machine": machine}
+    if only:
+        if not out.exists():
+            ap.error(f"--sections needs an existing {out} to keep the other sections")
+        res = json.loads(out.read_text(encoding="utf-8"))
+        reruns = res["machine"].setdefault("sections_rerun", [])
+        reruns.append(
+            {
+                "sections": only,
+                "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+                "load_avg_1min": load,
+            }
+        )
+    for name in SECTIONS:
+        if not only or name in only:
+            res[name] = run_section(name, quick)
     print(
         table(
             "Orientation RMS error (deg), synthetic foot IMU, no disturbance",
@@ -476,9 +526,11 @@ def main() -> None:
         )
     else:
         print(f"Locomotion fidelity: not available ({loco.get('reason')})")
-    res["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
+    if only:
+        res["machine"]["sections_rerun"][-1]["load_avg_1min_end"] = os.getloadavg()[0]
+    else:
+        res["machine"]["load_avg_1min_end"] = os.getloadavg()[0]
     print(f"Machine: {res['machine']}")
-    out = OUT_QUICK if quick else OUT
     write_text_atomic(out, json.dumps(res, indent=2, default=_json) + "\n")
     print(f"wrote {out}")
 

@@ -13,12 +13,16 @@ Each walk's score is also expressed as a ratio to its target (footprint % / 1, A
 authors' best, loop % / 0.5), so walks of different kinds can be pooled.
 
 **Settings chosen from data.**  A method with a grid (SHOE's gamma; the adaptive
-detector's alpha and floor, and for the strapdown the fourth pass off or on) is scored
-at every grid point on every walk.  The adaptive minimum stance is fixed at 40 ms (an
-earlier run's leave-one-out pick between 20 and 40 ms; dropped from the grid to halve
-the run time).  *In-sample*: the grid point with the lowest geometric-mean ratio over all walks,
-scored on all walks (labelled in-sample: it saw them).  *Out-of-sample*: leave-one-out
--- for each walk, the grid point best on all the *other* walks, scored on that walk.
+detector's alpha and floor, for the strapdown the second pass off or on and the fourth
+pass's longest swing, for the ESKF ZARU off or on) is scored at every grid point on every
+walk.  The adaptive minimum stance is fixed at 40 ms (an earlier run's leave-one-out pick
+between 20 and 40 ms; dropped from the grid to halve the run time).  The grid's candidate
+values themselves (alpha 0.15 / 0.2, floor 3.75 / 4.0, second pass, a 10 s longest merged
+swing) were proposed after trying a few settings on all the walks, so leave-one-out
+guards the choice among them, not the choice of the candidates.  *In-sample*: the grid
+point with the lowest geometric-mean ratio over all walks, scored on all walks (labelled
+in-sample: it saw them).  *Out-of-sample*: leave-one-out -- for each walk, the grid
+point best on all the *other* walks, scored on that walk.
 Methods without a grid have no data-chosen setting in this benchmark, except ``zupt``,
 whose thresholds were chosen in an earlier issue on SensorConnect 31, 32, 34 and 35
 (in-sample there; the other walks are out-of-sample for it), and the fourth pass's
@@ -160,21 +164,34 @@ def methods(quick: bool) -> list[Method]:
         cfg = replace(base, estimator=est)
         big = est == "strapdown" and not quick
         gamma = [3e4, 1e5, 3e5, 1e6, 3e6] if big else [1e5, 1e6]
-        grid = itertools.product(
-            [0.2, 0.3, 0.4] if big else [0.2, 0.3],
-            [4.0, 4.5] if big else [4.5],
-            [0.04],
-            # the fourth pass (a short swing that does not move the foot is merged into
-            # its stance): off or on; on the ESKF it stays at its default
-            [0.0, base.merge_move_m] if big else [base.merge_move_m],
-        )
+        # strapdown: alpha x floor x the second pass off / on x the fourth pass's longest
+        # swing (0.3 s, hand-set on SC 31/45, or 10 s: any fidget that does not move the
+        # foot); ESKF: alpha x ZARU off / on at floor 4.5 (the ESKF is ~4x slower)
+        if est == "strapdown":
+            grid = itertools.product(
+                [0.15, 0.2] if not quick else [0.2],
+                [3.75, 4.0] if not quick else [4.0],
+                [0.0, 0.3],
+                [0.3, 10.0],
+                [False],
+            )
+        else:
+            grid = itertools.product(
+                [0.2, 0.3] if not quick else [0.3], [4.5], [0.0], [10.0], [False, True]
+            )
         adaptive = [
             (
-                f"alpha {a}, floor {f}, min stance {m}, merge {mm}",
-                AdaptiveConfig(alpha=a, floor=f, min_stance_s=m),
-                mm,
+                f"alpha {a}, floor {f}, recover {rc}, merge swing {ms}" + (", zaru" if za else ""),
+                replace(
+                    cfg,
+                    detector="adaptive",
+                    adaptive=AdaptiveConfig(alpha=a, floor=f),
+                    recover_max_speed_m_s=rc,
+                    merge_swing_s=ms,
+                    eskf=replace(cfg.eskf, zaru=za),
+                ),
             )
-            for a, f, m, mm in grid
+            for a, f, rc, ms, za in grid
         ]
         out += [
             Method(
@@ -184,7 +201,7 @@ def methods(quick: bool) -> list[Method]:
             ),
             Method(
                 f"zupt + {est}",
-                [("-", replace(cfg, detector="zupt"))],
+                [("-", replace(cfg, detector="zupt", merge_swing_s=0.3))],
                 "thresholds chosen earlier on SC 31/32/34/35, merge pass set on SC 31/45 "
                 "(in-sample there)",
             ),
@@ -198,11 +215,9 @@ def methods(quick: bool) -> list[Method]:
             ),
             Method(
                 f"adaptive + {est}",
-                [
-                    (lab, replace(cfg, detector="adaptive", adaptive=a, merge_move_m=mm))
-                    for lab, a, mm in adaptive
-                ],
-                "alpha, floor, min stance (and, strapdown, the merge pass) by leave-one-out",
+                adaptive,
+                "alpha, floor (strapdown: the second pass, the merge pass's longest swing; "
+                "ESKF: ZARU) by leave-one-out",
             ),
         ]
     return out

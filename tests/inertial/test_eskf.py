@@ -96,3 +96,31 @@ def test_bad_inputs_are_counted_or_refused() -> None:
     nan_head[:40] = np.nan
     with pytest.raises(ConfigError, match="level"):
         eskf_navigate(replace(w.foot, accel_m_s2=nan_head), w.truth.in_stance)
+
+
+def test_sequential_zupt_and_zaru_equal_the_joint_update() -> None:
+    """The streaming filter applies ZUPT then ZARU as two 3 x 3 updates; with independent
+    noises that is the joint 6 x 6 update (K = P H^T (H P H^T + R)^-1 on both blocks)."""
+    import copy
+
+    imu = walk().foot
+    cfg = EskfConfig(zaru=True, zaru_max_rad_s=10.0)
+    kf = ZuptEskf(level_quaternion(imu.accel_m_s2[0]), 9.81, cfg)
+    for k in range(1, 200):  # propagate only: a full, correlated covariance
+        kf.step(0.005, imu.accel_m_s2[k], imu.gyro_rad_s[k], False)
+    f, w_m = imu.accel_m_s2[200], imu.gyro_rad_s[200]
+    ref = copy.deepcopy(kf)
+    ref.step(0.005, f, w_m, False)  # the same propagation, no update
+    idx = np.r_[3:6, 12:15]
+    r = np.diag([cfg.sigma_zupt_m_s**2] * 3 + [cfg.sigma_zaru_rad_s**2] * 3)
+    pht = ref.P[:, idx]
+    gain = pht @ np.linalg.inv(pht[idx] + r)
+    dx = gain @ np.r_[-ref.v, w_m - ref.b_g]
+    p_joint = ref.P - gain @ pht.T
+    kf.step(0.005, f, w_m, True)
+    scale = np.abs(p_joint).max()
+    assert np.abs(kf.P - p_joint).max() < 1e-9 * scale
+    assert np.allclose(kf.p, ref.p + dx[0:3], atol=1e-12)
+    assert np.allclose(kf.v, ref.v + dx[3:6], atol=1e-12)
+    assert np.allclose(kf.b_g, ref.b_g + dx[12:15], atol=1e-12)
+    assert kf.n_updates == 2

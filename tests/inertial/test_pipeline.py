@@ -109,3 +109,22 @@ def test_bad_config_and_input() -> None:
         track_foot(ImuSeries(imu.t_s[:1], imu.accel_m_s2[:1], imu.gyro_rad_s[:1]))
     with pytest.raises(ConfigError, match="usable accelerometer"):
         track_foot(ImuSeries(imu.t_s, imu.accel_m_s2 * np.nan, imu.gyro_rad_s))
+
+
+def test_a_foot_that_only_fidgets_stays_put(shared_data: Path) -> None:
+    """PyShoe 2018-02-09-11-16-53: 61 s in which the foot never gets 0.11 m from its start
+    (mocap) but rocks and slides 1-4 cm at a time, in 'swings' of up to 3.4 s.  With the
+    fourth pass limited to swings under 0.3 s, 23 such fidgets were integrated into 0.31 m
+    of drift (ARMSE 0.169 m against the authors' 0.026 m); merged at any length, the
+    track stays at its start."""
+    from freewalk.inertial.evaluation import truth_error
+
+    log = load_imu_log(shared_data / "imu/pyshoe-vicon/2018-02-09-11-16-53.mat")
+    truth = np.asarray(log.meta["truth_positions_m"])
+    assert np.linalg.norm(truth[:, :2] - truth[0, :2], axis=1).max() < 0.11
+    tr = track_foot(log.imu)
+    p = tr.zupt.positions_m
+    assert np.linalg.norm(p[:, :2] - p[0, :2], axis=1).max() < 0.11
+    assert truth_error(p, truth)["armse_2d_m"] < 1.5 * float(log.meta["authors_best_error_m"])
+    short = track_foot(log.imu, FootTrackConfig(merge_swing_s=0.3))
+    assert short.zupt.n_strides > tr.zupt.n_strides

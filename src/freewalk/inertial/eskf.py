@@ -67,9 +67,6 @@ from freewalk.geometry.quaternion import q_from_euler
 from freewalk.geometry.scalar import quat_mul
 from freewalk.inertial.strapdown import ZuptResult, zupt_result
 
-IV = slice(3, 6)  # velocity block of the error state
-IG = slice(12, 15)  # gyro-bias block
-
 
 @dataclass(frozen=True)
 class EskfConfig:
@@ -108,21 +105,26 @@ class EskfConfig:
         return self
 
 
-def _rotvec_quat(r: FloatArray) -> FloatArray:
-    """exp(r / 2) as a unit quaternion [w, x, y, z]."""
-    x, y, z = r.tolist()
-    a = math.sqrt(x * x + y * y + z * z)
-    if a < 1e-12:
-        return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z])
-    s = math.sin(0.5 * a) / a
-    return np.array([math.cos(0.5 * a), s * x, s * y, s * z])
-
-
-def _qmul(p: FloatArray, q: FloatArray) -> FloatArray:
-    """p (x) q on numpy 4-vectors through the plain-float twin (geometry.scalar)."""
-    pw, px, py, pz = p.tolist()
-    qw, qx, qy, qz = q.tolist()
-    return np.array(quat_mul((pw, px, py, pz), (qw, qx, qy, qz)))
+def _inv3_sym(
+    s00: float, s01: float, s02: float, s11: float, s12: float, s22: float
+) -> list[list[float]]:
+    """The inverse of a symmetric positive definite 3 x 3 matrix (cofactors, plain floats:
+    np.linalg.inv costs several microseconds on a 3 x 3)."""
+    c00 = s11 * s22 - s12 * s12
+    c01 = s02 * s12 - s01 * s22
+    c02 = s01 * s12 - s02 * s11
+    det = s00 * c00 + s01 * c01 + s02 * c02
+    if not det > 0.0:
+        raise ConfigError(f"the innovation covariance is not positive definite (det {det})")
+    k = 1.0 / det
+    c11 = s00 * s22 - s02 * s02
+    c12 = s01 * s02 - s00 * s12
+    c22 = s00 * s11 - s01 * s01
+    return [
+        [k * c00, k * c01, k * c02],
+        [k * c01, k * c11, k * c12],
+        [k * c02, k * c12, k * c22],
+    ]
 
 
 def level_quaternion(accel_m_s2: FloatArray) -> FloatArray:
@@ -136,25 +138,47 @@ def level_quaternion(accel_m_s2: FloatArray) -> FloatArray:
     return np.asarray(q_from_euler(roll, pitch, 0.0), dtype=float)
 
 
+# the entries of Phi = I + F dt that change from sample to sample (eq. 5-6), row-major in
+# the flat 15 x 15: -[dt R f]x in the velocity / attitude block (6 off-diagonal entries),
+# then -dt R in the velocity / accelerometer-bias block and in the attitude / gyro-bias block
+_SKEW = [(3, 7), (3, 8), (4, 6), (4, 8), (5, 6), (5, 7)]
+_MDR = [(3 + i, 9 + j) for i in range(3) for j in range(3)]
+_MDR += [(6 + i, 12 + j) for i in range(3) for j in range(3)]
+_PHI_FLAT = np.array([15 * r + c for r, c in _SKEW + _MDR], dtype=np.intp)
+
+
 class ZuptEskf:
-    """Streaming ZUPT-aided ESKF: ``step(dt, f_m, w_m, stance)`` per sample (eq. 1-7)."""
+    """Streaming ZUPT-aided ESKF: ``step(dt, f_m, w_m, stance)`` per sample (eq. 1-7).
+
+    The nominal state lives in plain floats (``p``, ``v``, ``q``, ``b_a``, ``b_g`` are
+    read as numpy copies); only the 15 x 15 covariance is numpy, with a fixed number of
+    numpy calls per sample: Phi's 24 changing entries in one indexed store, two matmuls
+    into preallocated buffers, Q_d on the diagonal.  The update inverts its 3 x 3
+    innovation covariance in floats; a ZARU (3 more measurements with noise independent
+    of the ZUPT's) is applied as a second, sequential 3 x 3 update, which equals the joint
+    6 x 6 update for a block-diagonal R.
+    """
 
     def __init__(self, q0: FloatArray, gravity_m_s2: float, config: EskfConfig = EskfConfig()):
         c = config.validated()
         self.config = c
         self.g = float(gravity_m_s2)
-        self.p = np.zeros(3)
-        self.v = np.zeros(3)
-        self.q = np.asarray(q0, dtype=float) / np.linalg.norm(q0)
-        self.b_a = np.zeros(3)
-        self.b_g = np.zeros(3)
+        qa = np.asarray(q0, dtype=float)
+        qa = qa / np.linalg.norm(qa)
+        w0, x0, y0, z0 = qa.tolist()
+        self._q: tuple[float, float, float, float] = (w0, x0, y0, z0)
+        self._pv = [0.0] * 6  # p (3), v (3)
+        self._ba = [0.0, 0.0, 0.0]
+        self._bg = [0.0, 0.0, 0.0]
         d0 = [c.init_p_m] * 3 + [c.init_v_m_s] * 3 + [c.init_att_rad] * 3
         d0 += [c.init_acc_bias_m_s2] * 3 + [c.init_gyro_bias_rad_s] * 3
         self.P = np.diag(np.square(d0))
         self._phi = np.eye(15)
-        self._r_zupt = c.sigma_zupt_m_s**2 * np.eye(3)
-        self._r_both = np.diag([c.sigma_zupt_m_s**2] * 3 + [c.sigma_zaru_rad_s**2] * 3)
-        self._both = np.r_[3:6, 12:15]
+        self._tmp = np.zeros((15, 15))
+        self._tmp2 = np.zeros((15, 15))
+        self._r_zupt = c.sigma_zupt_m_s**2
+        self._r_zaru = c.sigma_zaru_rad_s**2
+        self._zaru_max2 = c.zaru_max_rad_s**2
         self._dt_q = -1.0
         self._dt_phi = -1.0
         self._qd = np.zeros(15)
@@ -165,9 +189,36 @@ class ZuptEskf:
         self._q_dt = np.array(
             [0.0] * 9 + [c.sigma_acc_bias_m_s3**2] * 3 + [c.sigma_gyro_bias_rad_s2**2] * 3
         )
-        self._mdr = np.zeros((3, 3))
-        self._tmp = np.zeros((15, 15))
+        self._diag = np.arange(0, 225, 16)
         self.n_updates = 0
+
+    # the nominal state, read as numpy copies
+    @property
+    def p(self) -> FloatArray:
+        return np.array(self._pv[0:3])
+
+    @property
+    def v(self) -> FloatArray:
+        return np.array(self._pv[3:6])
+
+    @property
+    def q(self) -> FloatArray:
+        return np.array(self._q)
+
+    @property
+    def b_a(self) -> FloatArray:
+        return np.array(self._ba)
+
+    @property
+    def b_g(self) -> FloatArray:
+        return np.array(self._bg)
+
+    def coast(self, dt: float) -> None:
+        """A bad sample: hold the state, keep the clock (p += v dt)."""
+        pv = self._pv
+        pv[0] += pv[3] * dt
+        pv[1] += pv[4] * dt
+        pv[2] += pv[5] * dt
 
     def _process_noise(self, dt: float) -> FloatArray:
         if dt != self._dt_q:  # the discrete Q only changes with dt (eq. 6)
@@ -176,26 +227,36 @@ class ZuptEskf:
         return self._qd
 
     def step(self, dt: float, f_m: FloatArray, w_m: FloatArray, stance: bool) -> None:
-        """Propagate one sample (eq. 1-6), then update when the foot is in stance (eq. 7).
-
-        The nominal state is propagated in plain floats (``geometry.scalar``; numpy on
-        3-vectors costs more than the arithmetic) and only the covariance in numpy."""
+        """Propagate one sample (eq. 1-6), then update when the foot is in stance (eq. 7)."""
         fx, fy, fz = f_m.tolist()
-        bx, by, bz = self.b_a.tolist()
-        fx, fy, fz = fx - bx, fy - by, fz - bz
         wx, wy, wz = w_m.tolist()
-        gx, gy, gz = self.b_g.tolist()
-        wx, wy, wz = wx - gx, wy - gy, wz - gz
+        self.step_floats(dt, fx, fy, fz, wx, wy, wz, stance)
+
+    def step_floats(
+        self,
+        dt: float,
+        fx: float,
+        fy: float,
+        fz: float,
+        wx: float,
+        wy: float,
+        wz: float,
+        stance: bool,
+    ) -> None:
+        """``step`` on plain floats (the streaming path: no numpy on 3-vectors)."""
+        ba, bg = self._ba, self._bg
+        w_m = (wx, wy, wz)
+        fx, fy, fz = fx - ba[0], fy - ba[1], fz - ba[2]
+        wx, wy, wz = wx - bg[0], wy - bg[1], wz - bg[2]
         # (1) attitude
-        qw, qx, qy, qz = self.q.tolist()
         rx, ry, rz = wx * dt, wy * dt, wz * dt
         ang = math.sqrt(rx * rx + ry * ry + rz * rz)
         if ang < 1e-12:
             dw, k = 1.0, 0.5
         else:
             dw, k = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
-        w, x, y, z = quat_mul((qw, qx, qy, qz), (dw, k * rx, k * ry, k * rz))
-        self.q = np.array((w, x, y, z))
+        w, x, y, z = quat_mul(self._q, (dw, k * rx, k * ry, k * rz))
+        self._q = (w, x, y, z)
         # (2) world acceleration, R(q) f
         r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
         r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
@@ -204,59 +265,88 @@ class ZuptEskf:
         ay = r10 * fx + r11 * fy + r12 * fz
         az = r20 * fx + r21 * fy + r22 * fz
         # (3)-(4) velocity and position
-        vx, vy, vz = self.v.tolist()
-        px, py, pz = self.p.tolist()
+        pv = self._pv
+        vx, vy, vz = pv[3], pv[4], pv[5]
         h = 0.5 * dt * dt
         azg = az - self.g
-        self.p = np.array((px + vx * dt + h * ax, py + vy * dt + h * ay, pz + vz * dt + h * azg))
-        self.v = np.array((vx + ax * dt, vy + ay * dt, vz + azg * dt))
+        self._pv = [
+            pv[0] + vx * dt + h * ax,
+            pv[1] + vy * dt + h * ay,
+            pv[2] + vz * dt + h * azg,
+            vx + ax * dt,
+            vy + ay * dt,
+            vz + azg * dt,
+        ]
         # (5)-(6) error-state covariance: Phi = I + F dt, P = Phi P Phi^T + Q_d
         phi = self._phi
         if dt != self._dt_phi:
             phi[0, 3] = phi[1, 4] = phi[2, 5] = dt
             self._dt_phi = dt
-        # -[dt R f]x in the velocity / attitude block
-        phi[3, 7], phi[3, 8] = dt * az, -dt * ay
-        phi[4, 6], phi[4, 8] = -dt * az, dt * ax
-        phi[5, 6], phi[5, 7] = dt * ay, -dt * ax
-        mdr = self._mdr
-        mdr[:] = (
-            (-dt * r00, -dt * r01, -dt * r02),
-            (-dt * r10, -dt * r11, -dt * r12),
-            (-dt * r20, -dt * r21, -dt * r22),
+        m = (-dt * r00, -dt * r01, -dt * r02, -dt * r10, -dt * r11)
+        m2 = (-dt * r12, -dt * r20, -dt * r21, -dt * r22)
+        phi.flat[_PHI_FLAT] = (
+            dt * az,
+            -dt * ay,
+            -dt * az,
+            dt * ax,
+            dt * ay,
+            -dt * ax,
+            *m,
+            *m2,
+            *m,
+            *m2,
         )
-        phi[3:6, 9:12] = mdr
-        phi[6:9, 12:15] = mdr
         np.matmul(phi, self.P, out=self._tmp)
-        P = self._tmp @ phi.T
-        P.ravel()[::16] += self._process_noise(dt)  # the diagonal of a C-contiguous 15x15
-        self.P = P
+        np.matmul(self._tmp, phi.T, out=self._tmp2)
+        self._tmp2.flat[self._diag] += self._process_noise(dt)
+        self.P, self._tmp2 = self._tmp2, self.P
         if stance:
-            self._update(np.array((wx, wy, wz)))
+            zaru = self.config.zaru and wx * wx + wy * wy + wz * wz < self._zaru_max2
+            self._update(3, self._r_zupt, w_m)
+            if zaru:
+                self._update(12, self._r_zaru, w_m)
 
-    def _update(self, w: FloatArray) -> None:
-        """(7): ZUPT (and ZARU when enabled and the foot is not turning), then inject."""
-        c = self.config
+    def _update(self, i: int, r: float, w_m: tuple[float, float, float]) -> None:
+        """(7) for H = [0 .. I .. 0] at state block i (3 rows, noise r each), then inject
+        and reset.  i = 3: ZUPT, z = 0 - v; i = 12: ZARU, z = w_m - b_g (the bias as the
+        ZUPT just corrected it: the sequential form of the joint update)."""
         P = self.P
-        if c.zaru and float(w @ w) < c.zaru_max_rad_s**2:
-            idx = self._both
-            z = np.concatenate([-self.v, w])
-            PHt = P[:, idx]
-            S = PHt[idx] + self._r_both
-        else:  # H = [0 I 0 0 0]: the velocity columns of P
-            z = -self.v
-            PHt = P[:, 3:6]
-            S = PHt[3:6] + self._r_zupt
-        K = PHt @ np.linalg.inv(S)
-        dx = K @ z
-        P = P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)
-        self.p += dx[0:3]
-        self.v += dx[3:6]
-        self.q = _qmul(_rotvec_quat(dx[6:9]), self.q)
-        self.q /= math.sqrt(float(self.q @ self.q))
-        self.b_a += dx[9:12]
-        self.b_g += dx[12:15]
+        pht = P[:, i : i + 3]  # P H^T: three columns of P
+        (s00, s01, s02), (_, s11, s12), (_, _, s22) = pht[i : i + 3].tolist()
+        s_inv = _inv3_sym(s00 + r, s01, s02, s11 + r, s12, s22 + r)
+        K = pht @ s_inv
+        if i == 3:
+            pv = self._pv
+            res = (-pv[3], -pv[4], -pv[5])
+        else:
+            bg = self._bg
+            res = (w_m[0] - bg[0], w_m[1] - bg[1], w_m[2] - bg[2])
+        dx = (K @ res).tolist()
+        np.matmul(K, pht.T, out=self._tmp)
+        P -= self._tmp
+        P += P.T
+        P *= 0.5
+        self._inject(dx)
+
+    def _inject(self, dx: list[float]) -> None:
+        pv = self._pv
+        for j in range(6):
+            pv[j] += dx[j]
+        # q = exp(dth) (x) q, normalised
+        rx, ry, rz = dx[6], dx[7], dx[8]
+        a = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if a < 1e-12:
+            e = (1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz)
+        else:
+            s = math.sin(0.5 * a) / a
+            e = (math.cos(0.5 * a), s * rx, s * ry, s * rz)
+        w, x, y, z = quat_mul(e, self._q)
+        n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+        self._q = (w * n, x * n, y * n, z * n)
+        ba, bg = self._ba, self._bg
+        for j in range(3):
+            ba[j] += dx[9 + j]
+            bg[j] += dx[12 + j]
         self.n_updates += 1
 
 
@@ -302,22 +392,26 @@ def eskf_navigate(
     dt = np.minimum(dt, c.max_dt_s)
     acc, gyr = imu.accel_m_s2, imu.gyro_rad_s
     finite = np.all(np.isfinite(acc), axis=1) & np.all(np.isfinite(gyr), axis=1)
-    P = np.zeros((n, 3))
-    V = np.zeros((n, 3))
-    Q = np.zeros((n, 4))
-    Q[0] = kf.q
+    dts, st, ok = dt.tolist(), stance.tolist(), finite.tolist()
+    acc_l, gyr_l = acc.tolist(), gyr.tolist()
+    pv = [[0.0] * 6]
+    qs = [kf._q]
     for k in range(1, n):
-        if finite[k]:
-            kf.step(float(dt[k - 1]), acc[k], gyr[k], bool(stance[k]))
+        if ok[k]:
+            a, w = acc_l[k], gyr_l[k]
+            kf.step_floats(dts[k - 1], a[0], a[1], a[2], w[0], w[1], w[2], st[k])
         else:  # a bad sample: hold the state, keep the clock
-            kf.p += kf.v * dt[k - 1]
-        P[k], V[k], Q[k] = kf.p, kf.v, kf.q
+            kf.coast(dts[k - 1])
+        pv.append(kf._pv[:])
+        qs.append(kf._q)
+    PV = np.array(pv)
+    P, V, Q = PV[:, 0:3], PV[:, 3:6], np.array(qs)
     meta: dict[str, object] = {
         "n_gaps": n_gaps,
         "n_bad_samples": int((~finite).sum()),
         "q": Q,
-        "acc_bias_m_s2": kf.b_a.copy(),
-        "gyro_bias_rad_s": kf.b_g.copy(),
+        "acc_bias_m_s2": kf.b_a,
+        "gyro_bias_rad_s": kf.b_g,
         "n_updates": kf.n_updates,
     }
     return zupt_result(t, P, V, stance, Q, g, meta)

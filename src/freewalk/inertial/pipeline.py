@@ -59,6 +59,8 @@ ESTIMATORS = ("strapdown", "eskf")
 # detectors followed by the speed-based second and third passes (recover, split)
 SPEED_PASSES = ("zupt", "adaptive")
 ZUPT_GAIT = GaitConfig(threshold_rad_s=1.0, min_stance_s=0.04, accel_tol_m_s2=2.0)
+# the second pass's speed limit per detector when FootTrackConfig leaves it None
+RECOVER_MAX_SPEED_M_S = {"zupt": 0.3, "adaptive": 0.0}
 # Indoors the magnetometer made the footprint error worse on every GX5 walk (2.7-5.3%
 # against 0.4-1.9% with gyro-only yaw, benchmarks/inertial.py), so the foot track
 # does not use it by default; the filter's own default (the dissertation's FQA) does.
@@ -80,13 +82,20 @@ class FootTrackConfig:
     filter: ComplementaryConfig = FOOT_FILTER
     zupt: ZuptConfig = field(default_factory=ZuptConfig)
     recover_min_s: float = 0.02
-    recover_max_speed_m_s: float = 0.3  # 0 turns the second pass off
+    # 0 turns the second pass off; None: the detector's own (RECOVER_MAX_SPEED_M_S):
+    # ``zupt`` was tuned with the pass on, and for ``adaptive`` the leave-one-out of
+    # benchmarks/inertial.py picks it off (on the PyShoe walks it turned slow foot motion
+    # into stances)
+    recover_max_speed_m_s: float | None = None
     split_swing_s: float = 0.8  # 0 turns the third pass off
     split_speed_ratio: float = 0.5
     split_min_s: float = 0.01
     split_edge_s: float = 0.15
     split_max_rounds: int = 20
-    merge_swing_s: float = 0.3
+    # a swing shorter than merge_swing_s moving the foot less than merge_move_m is merged;
+    # the benchmark's leave-one-out picks 10 s (any fidget of the planted foot, which on
+    # the PyShoe walks lasts up to 3.4 s) against the hand-set 0.3 s
+    merge_swing_s: float = 10.0
     merge_move_m: float = 0.1  # 0 turns the fourth pass off
 
 
@@ -163,7 +172,7 @@ def recover_stances(
     for a, b in _quiet_spells(imu, config):
         if stance[a:b].any() or imu.t_s[b - 1] - imu.t_s[a] < config.recover_min_s:
             continue
-        if float(speed_m_s[a:b].mean()) < config.recover_max_speed_m_s:
+        if float(speed_m_s[a:b].mean()) < (config.recover_max_speed_m_s or 0.0):
             out[a:b] = True
             added += 1
     return out, added
@@ -218,9 +227,13 @@ def track_foot(imu: ImuSeries, config: FootTrackConfig = FootTrackConfig()) -> F
     stance = detect(imu, config)
     q, z = _orient_and_navigate(imu, stance, config)
     added = 0
-    if config.detector in SPEED_PASSES and config.recover_max_speed_m_s > 0:
+    recover = config.recover_max_speed_m_s
+    if recover is None:
+        recover = RECOVER_MAX_SPEED_M_S.get(config.detector, 0.0)
+    if config.detector in SPEED_PASSES and recover > 0:
         speed = np.linalg.norm(z.velocities_m_s, axis=1)
-        stance, added = recover_stances(imu, stance, speed, config)
+        rc = replace(config, recover_max_speed_m_s=recover)
+        stance, added = recover_stances(imu, stance, speed, rc)
         if added:
             q, z = _orient_and_navigate(imu, stance, config)
     split = 0

@@ -32,8 +32,8 @@ turns, shuffles and stops neither add nor drop strides.
 
 ``alpha``, ``floor`` and ``min_stance_s`` are chosen in ``benchmarks/inertial.py``
 by leave-one-out over the shared real walks; the defaults below are that
-benchmark's in-sample pick on all walks (0.2, 4.0, 40 ms; its out-of-sample
-figures are the ones to quote).  ``window_s`` (1.5 s: about one stride at a slow
+benchmark's in-sample pick on all walks (0.2, 3.75, 40 ms; its out-of-sample
+figures are the ones to quote: left out, walk 2017-11-22-11-49-03 gets floor 4.0).  ``window_s`` (1.5 s: about one stride at a slow
 walk), ``ceiling`` and ``min_swing_s`` were set by hand, not tuned.
 """
 
@@ -59,7 +59,7 @@ class AdaptiveConfig:
 
     alpha: float = 0.2
     window_s: float = 1.5
-    floor: float = 4.0  # log10 T: always still below this
+    floor: float = 3.75  # log10 T: always still below this
     ceiling: float = 6.5  # log10 T: never still above this
     window_shoe_s: float = 0.025  # SHOE window (5 samples at 200 Hz)
     min_stance_s: float = 0.04

@@ -33,8 +33,9 @@ turns, shuffles and stops neither add nor drop strides.
 ``alpha``, ``floor`` and ``min_stance_s`` are chosen in ``benchmarks/inertial.py``
 by leave-one-out over the shared real walks; the defaults below are that
 benchmark's in-sample pick on all walks (0.2, 3.75, 40 ms; its out-of-sample
-figures are the ones to quote: left out, walk 2017-11-22-11-49-03 gets floor 4.0).  ``window_s`` (1.5 s: about one stride at a slow
-walk), ``ceiling`` and ``min_swing_s`` were set by hand, not tuned.
+figures are the ones to quote: left out, walk 2017-11-22-11-49-03 gets floor 4.0).
+``window_s`` (1.5 s: about one stride at a slow walk), ``ceiling`` and ``min_swing_s``
+were set by hand, not tuned.
 """
 
 from __future__ import annotations

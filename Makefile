@@ -26,10 +26,10 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(PY) -m mypy
 
-# The suite on every core (pytest-xdist); --dist loadfile keeps each test file on one
-# worker, so a docs page's commands run in order. PYTEST_ARGS adds options (-x, -k ...).
+# The suite on every core (pytest-xdist); --dist loadgroup keeps each test file (each docs
+# page) on one worker, long files first (tests/conftest.py). PYTEST_ARGS adds -x, -k ...
 test: $(STAMP) lint typecheck
-	$(PY) -m pytest -n auto --dist loadfile $(PYTEST_ARGS)
+	$(PY) -m pytest -n auto --dist loadgroup $(PYTEST_ARGS)
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[$(EXTRAS),peers]'

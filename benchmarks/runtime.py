@@ -53,10 +53,11 @@ from freewalk.apps.demo import DemoConfig, run_demo
 from freewalk.errors import ConfigError
 from freewalk.logs.atomic import write_text_atomic
 from freewalk.logs.rooms import load_room
-from freewalk.redirect.registry import CONTROLLERS, make_controller
+from freewalk.redirect.registry import CONTROLLERS
 from freewalk.runtime.outputs import SessionRun, summarize
 from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
-from freewalk.runtime.spec import SessionSpec, build_session, room_map
+from freewalk.runtime.spec import SessionSpec, build_session, room_map, session_controller
+from freewalk.runtime.stream import RealtimePacer
 from freewalk.sim.paths import random_turns
 from freewalk.sim.rdw import SimConfig, simulate_run
 from freewalk.sim.walkers import HumanWalker
@@ -91,6 +92,8 @@ KEYS = (
     "frame_cpu_ms_p50",
     "frame_cpu_ms_p99",
     "frame_cpu_ms_max",
+    "frames_over_budget",
+    "frame_ms_p99_not_preempted",
     "localization",
     "faults",
     "realtime_factor",
@@ -107,9 +110,10 @@ def _path(seed: int, length_m: float) -> Any:
 Task = tuple[str, str, str, str, int, float, int]
 
 
-def closed_loop(task: Task) -> dict[str, Any]:
+def closed_loop(task: Task, paced: bool = False, ideal_too: bool = True) -> dict[str, Any]:
     """(room, controller, limits, walking, seed, minutes, latency_frames) -> the session's
-    summary figures."""
+    summary figures; ``paced``: held to the wall clock (``RealtimePacer``: the loop never
+    waits for a fix, as in a live session); ``ideal_too``: with the ideal-motion run."""
     room, controller, limits, walking, seed, minutes, latency_frames = task
     plan = load_room(room)
     start = (float(plan.center[0]), float(plan.center[1]), 0.0)
@@ -135,7 +139,7 @@ def closed_loop(task: Task) -> dict[str, Any]:
         "latency_frames": latency_frames,
     }
     try:
-        session = build_session(spec, plan, line_map, [])
+        session = build_session(spec, plan, line_map, [RealtimePacer()] if paced else [])
     except ConfigError as exc:  # e.g. SRL without its networks: a row saying why
         return {**head, "elapsed_s": 0.0, "skipped": str(exc)}
     duration = minutes * 60.0
@@ -157,14 +161,15 @@ def closed_loop(task: Task) -> dict[str, Any]:
     row.update({k: s.get(k) for k in KEYS})
     vd = float(s["virtual_distance_m"])
     row["resets_per_100m"] = 100.0 * s["resets"] / vd if vd > 0 else 0.0
-    row["ideal"] = ideal(room, controller, limits, seed, vd)
+    if ideal_too:
+        row["ideal"] = ideal(room, controller, limits, seed, vd)
     return row
 
 
 def ideal(room: str, controller: str, limits: str, seed: int, length_m: float) -> dict[str, Any]:
     """The ideal-motion run on the same virtual path (cut to the closed loop's distance)."""
     plan = load_room(room)
-    ctrl = make_controller(controller, limits, plan, reset_buffer_m=1.0)
+    ctrl = session_controller(controller, limits, plan, "2:1", 1.0)  # the session's own
     path = _path(seed, max(length_m, 5.0))
     r = simulate_run(plan, ctrl, path, walker=HumanWalker(), config=SimConfig(), seed=seed)
     m = r.metrics
@@ -306,7 +311,9 @@ def run(
             kept[row["task"]] = row
         kept_demo = last.get("default_demo")
 
-    def sessions(tasks: list[Task]) -> list[dict[str, Any]]:
+    def sessions(tasks: list[Task], reuse_kept: bool = False) -> list[dict[str, Any]]:
+        if reuse_kept:  # (merge) what the last results file has is not run again
+            done.update({repr(t): kept[repr(t)] for t in tasks if repr(t) in kept})
         todo = [t for t in tasks if repr(t) not in done]
         with ckpt.open("a") as f:
             if procs > 1:
@@ -333,7 +340,10 @@ def run(
         ]
 
     # first the localisation delay, on its training runs (and its held-out ones) ...
-    drows = with_kept(sessions(delay_tasks(quick, rooms)), delay_tasks(quick, ROOMS))
+    # (with ``merge`` the delay's sessions of the last results file are reused)
+    drows = with_kept(
+        sessions(delay_tasks(quick, rooms), reuse_kept=merge), delay_tasks(quick, ROOMS)
+    )
     delay = choose_delay(drows)
     # ... then every controller with the delay chosen there
     d = delay["chosen_latency_frames"]

@@ -32,3 +32,33 @@ def shared_data() -> Path:
             pytrace=False,
         )
     return SHARED_DATA
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own hook reads the groups
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Spread the suite over the xdist workers (``--dist loadgroup``, see the Makefile).
+
+    One group per test file, as ``--dist loadfile`` would make (a module's fixtures are
+    built once), except the docs' commands: one group per page (a page's commands run in
+    order in one scratch folder, pages are independent). Files with a ``slow`` test go
+    first, so the long groups start at once and the short ones fill the end.
+    """
+    groups: dict[str, int] = {}
+    slow: set[str] = set()
+    for item in items:
+        group = item.nodeid.split("::")[0]
+        callspec = getattr(item, "callspec", None)
+        doc = callspec.params.get("doc") if callspec is not None else None
+        if doc is not None and hasattr(doc, "page"):
+            group += f":{doc.page.name}"  # (no brackets: xdist reads "]" as a parameter)
+        item.add_marker(pytest.mark.xdist_group(group))
+        groups.setdefault(group, len(groups))
+        if item.get_closest_marker("slow"):
+            slow.add(group)
+    order = {id(item): i for i, item in enumerate(items)}
+
+    def key(item: pytest.Item) -> tuple[int, int, int]:
+        group = next(m.args[0] for m in item.iter_markers("xdist_group"))
+        return (group not in slow, groups[group], order[id(item)])
+
+    items.sort(key=key)

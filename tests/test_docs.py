@@ -12,6 +12,8 @@ that ``freewalk.cli.examples`` marks ``ctrl-c``, is started in the background an
 stopped when the page is done.  A comment line ``# needs: WHAT`` right above a
 command marks one that cannot run here (real hardware); it is skipped with WHAT
 as the reason.  ``# slow: WHY`` marks a long one, run when FREEWALK_DOCS_SLOW=1.
+A command may start with environment assignments (``FREEWALK_SRL_MODELS=... freewalk``):
+they are set for it.
 
 Every help example (``freewalk.cli.examples``) appears in the docs
 (``tests/cli/test_examples.py``), so this test runs them all.
@@ -41,6 +43,7 @@ PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 FREEWALK = Path(sys.executable).parent / "freewalk"
 NEEDS = {ex.command: ex.needs for examples in EXAMPLES.values() for ex in examples}
 DEVICES = ("/dev/ttyACM0", "/dev/ttyUSB0")
+ENV_PREFIX = r"(?:[A-Z][A-Z0-9_]*=\S*\s+)*"  # FREEWALK_SRL_MODELS=... freewalk ...
 
 
 @dataclass(frozen=True)
@@ -89,7 +92,7 @@ def doc_commands(page: Path) -> list[DocCommand]:
                 note = body.strip()
                 i += 1
                 continue
-            if body is None or not re.match(r"^(time\s+)?freewalk\s", body.strip()):
+            if body is None or not re.match(rf"^(time\s+)?{ENV_PREFIX}freewalk\s", body.strip()):
                 i += 1
                 continue
             start = i
@@ -117,13 +120,14 @@ def doc_commands(page: Path) -> list[DocCommand]:
 
 
 ALL = [c for page in PAGES for c in doc_commands(page)]
+ENV_VAR = re.compile(r"^([A-Z][A-Z0-9_]*)=(\S*)$")
 
 
 def test_the_docs_show_commands() -> None:
     """The parser finds the README's examples (a guard against a silent empty run)."""
     readme = [c for c in ALL if c.page.name == "README.md"]
     assert len(readme) >= 10
-    assert all(c.command.startswith("freewalk ") for c in ALL)
+    assert all(re.match(rf"{ENV_PREFIX}freewalk ", c.command) for c in ALL)
 
 
 def _free_port() -> int:
@@ -142,7 +146,17 @@ class Page:
         self.devices: dict[str, str] = {}
         self._emulators: list[object] = []
 
-    def argv(self, command: str) -> list[str]:
+    def env_argv(self, command: str) -> tuple[dict[str, str], list[str]]:
+        """The command's leading VAR=VALUE assignments (paths substituted), and its argv."""
+        words = self._words(command)
+        env: dict[str, str] = {}
+        while words and (m := ENV_VAR.match(words[0])):
+            env[m.group(1)] = m.group(2)
+            words = words[1:]
+        assert words and words[0] == "freewalk", command
+        return env, [str(FREEWALK), *words[1:]]
+
+    def _words(self, command: str) -> list[str]:
         text = command.replace("../shared/data", str(SHARED_DATA))
         text = text.replace("/tmp/", f"{self.folder}/tmp/")
         text = re.sub(r"(?<![\w/.])benchmarks/", f"{REPO}/benchmarks/", text)
@@ -150,9 +164,7 @@ class Page:
         if any(d in text for d in DEVICES):
             for device, pty in self.start_emulators().items():
                 text = text.replace(device, pty)
-        words = shlex.split(text)
-        assert words[0] == "freewalk"
-        return [str(FREEWALK), *words[1:]]
+        return shlex.split(text)
 
     def start_emulators(self) -> dict[str, str]:
         if not self.devices:
@@ -214,8 +226,8 @@ def test_doc_command_runs(doc: DocCommand, pages: dict[Path, Page]) -> None:
     if "../shared/data" in doc.command and not SHARED_DATA.is_dir():
         pytest.skip("../shared/data is not beside the repository")
     page = pages[doc.page]
-    argv = page.argv(doc.command)
-    env = {**os.environ, "COLUMNS": "120"}
+    assigned, argv = page.env_argv(doc.command)
+    env = {**os.environ, "COLUMNS": "120", **assigned}
     if doc.background:
         proc = subprocess.Popen(
             argv,

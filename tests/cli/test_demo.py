@@ -15,6 +15,8 @@ from freewalk.logs.mapfile import read_map
 from freewalk.logs.rosbag import iter_bag
 from freewalk.logs.tum import read_tum
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 runner = CliRunner()
 SUMMARY_KEYS = (
     "virtual_distance_m",

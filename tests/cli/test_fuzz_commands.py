@@ -19,6 +19,8 @@ from freewalk.cli import main
 from tests.fuzzing import corpus
 from tests.logs.test_fuzz_readers import carmen_text, map_text, room_text, sc_text, xio_text
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 N_PER_KIND = 20
 OK_CODES = {0, 2, 130}
 

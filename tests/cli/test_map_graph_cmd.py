@@ -18,6 +18,8 @@ from freewalk.sim.carrier import simulate_walk
 pytest.importorskip("rosbags")
 pytest.importorskip("gtsam")
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 
 def _ok(args: list[str]) -> None:
     with pytest.raises(SystemExit) as exc:

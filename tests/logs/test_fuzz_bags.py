@@ -25,6 +25,8 @@ from tests.logs.test_fuzz_readers import check_laser_log
 
 pytest.importorskip("rosbags")
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 
 def _scan(t: float) -> LaserScan:
     return LaserScan(

@@ -20,6 +20,8 @@ from freewalk.sim.laser import SimulatedLaser
 
 pytest.importorskip("gtsam")
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 
 def _in_first_frame(poses: np.ndarray) -> np.ndarray:
     return se2_compose(se2_inverse(poses[0]), poses)

@@ -21,6 +21,8 @@ from freewalk.redirect.registry import make_controller
 from freewalk.runtime.session import Session, SessionConfig
 from freewalk.runtime.simsource import ClosedLoopSource
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 
 def _demo(tmp: Path, controller: str, limits: str, room: str = "square-10") -> dict[str, Any]:
     cfg = DemoConfig(

@@ -19,6 +19,8 @@ import pytest
 
 pytest.importorskip("rosbags")
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 CLI = [sys.executable, "-c", "from freewalk.cli import main; main()"]
 DEMO = ["demo", "--room", "square-10", "--minutes", "5", "--mapping-m", "15"]
 

@@ -19,6 +19,8 @@ from freewalk.redirect.registry import make_controller
 from freewalk.runtime.session import Session, SessionConfig
 from freewalk.runtime.simsource import ClosedLoopSource
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)
 
@@ -132,15 +134,16 @@ def test_live_session_on_the_device_emulators_replays(tmp_path: Path) -> None:
     assert summary["limit_violations"] == 0
     items = list(iter_bag(out / "session"))
     assert {"/scan", "/imu/foot", "/freewalk/session"} <= {t for t, _, _ in items}
-    # time from the run's own start, not the host clock
+    # time from the run's own start, not the host clock (the first frame comes once the
+    # localiser and the recorder have started: within seconds of the start)
     virtual = np.loadtxt(out / "trajectory_virtual.tum")
-    assert 0.0 <= virtual[0, 0] < 0.1 and virtual[-1, 0] < 60.0
+    assert 0.0 <= virtual[0, 0] < 20.0 and virtual[-1, 0] - virtual[0, 0] < 60.0
     # the virtual walk goes the way the emulated person walks: forward (+x at the start),
     # as far as the walk the emulator delivered (its device clock: a starved emulator on a
     # loaded machine delivers less than the wall time)
     d = virtual[-1, 1:3] - virtual[0, 1:3]
     foot_t_s = [m.t_s for t, _, m in items if t == "/imu/foot"]
-    delivered_s = min(foot_t_s[-1] - foot_t_s[0], virtual[-1, 0])
+    delivered_s = min(foot_t_s[-1], virtual[-1, 0]) - foot_t_s[0]
     walked_s = delivered_s - 1.5  # the first strides start from rest
     assert np.hypot(*d) == pytest.approx(1.27 * walked_s, rel=0.35)
     assert d[0] > 0.8 * np.hypot(*d)

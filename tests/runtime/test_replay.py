@@ -42,7 +42,8 @@ def test_replay_reproduces_the_trajectories_bit_for_bit(run_dir: Path) -> None:
 
 
 def test_the_bag_holds_the_inputs_and_the_settings(run_dir: Path) -> None:
-    meta, events, (truth_t, truth) = read_session_bag(run_dir / "session")
+    meta, events, truth_t, truth, first_frame_s = read_session_bag(run_dir / "session")
+    assert first_frame_s == 0.0  # a demo's frames start with its clock
     assert meta.controller == "potential-field" and meta.room == "square-10"
     streams = {s for s, _ in events}
     assert streams == {"foot", "head", "laser"}

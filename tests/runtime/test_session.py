@@ -4,16 +4,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from freewalk.core.pose import VirtualPose
+from freewalk.errors import ConfigError
 from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import Steering, rotate_world_about_user
 from freewalk.redirect.limits import get_limits
 from freewalk.redirect.registry import make_controller
 from freewalk.redirect.resets import Resetter
+from freewalk.runtime.outputs import slow_frames
 from freewalk.runtime.session import (
     Session,
     SessionConfig,
@@ -23,6 +28,7 @@ from freewalk.runtime.session import (
     rotate_world,
 )
 from freewalk.runtime.simsource import ClosedLoopSource, canonical_scan
+from freewalk.runtime.spec import SessionSpec, build_session, room_map
 
 PLAN = load_room("square-10")
 START = (5.0, 5.0, 0.0)
@@ -185,3 +191,61 @@ def test_no_return_beams_are_far_for_every_consumer() -> None:
         assert session._scan is not None and not np.isnan(session._scan.ranges_m).any()
         results.append(pose.injected_yaw_rate_rad_s)
     assert results[0] == results[1] != 0.0
+
+
+class _Slow(_Scripted):
+    """A controller that takes 3 ms a frame, asleep (waiting) or spinning (working)."""
+
+    def __init__(self, sleep: bool) -> None:
+        super().__init__(0.0)
+        self.sleep = sleep
+
+    def step(self, motion: object, obs: object) -> Steering:
+        if self.sleep:
+            time.sleep(0.003)
+        else:
+            end = time.thread_time() + 0.003
+            while time.thread_time() < end:
+                pass
+        return Steering(0.0)
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="per-thread switch counts: Linux")
+@pytest.mark.parametrize("sleep", [True, False])
+def test_slow_frames_say_why_they_were_slow(sleep: bool) -> None:
+    """A frame over the budget is put down to the machine (preempted), to a wait (blocked:
+    a lock, the interpreter lock, I/O) or to the loop's own work, in the summary."""
+    session = Session(_Slow(sleep), config=SessionConfig(start_pose=START))
+    poses = session.run(ClosedLoopSource(PLAN, START, 0.5, seed=4), 0.5)
+    session.close()
+    assert len(session.frame_preempted) == len(session.frame_blocked) == len(poses)
+    o = slow_frames(session.frame_s, session.frame_preempted, session.frame_blocked)
+    slow = o["frames_over_budget"]
+    assert slow["total"] == len(poses)  # every frame took >= 3 ms
+    assert slow["preempted"] + slow["blocked"] + slow["own"] == slow["total"]
+    if sleep:  # a sleep always gives the core away: never the loop's own work
+        assert slow["own"] == 0 and slow["blocked"] > 0
+    else:  # spinning never waits (preempted or not: the machine's load decides)
+        assert slow["blocked"] == 0
+
+
+def test_srl_runs_in_a_session_from_the_environment(
+    shared_data: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every controller runs in the product's session, SRL too (its networks from
+    $FREEWALK_SRL_MODELS), within the limits; without them, one clear error."""
+    pytest.importorskip("onnxruntime")
+    spec = SessionSpec(controller="srl", limits="imperceptible", room="square-10")
+    monkeypatch.delenv("FREEWALK_SRL_MODELS", raising=False)
+    with pytest.raises(ConfigError, match="FREEWALK_SRL_MODELS"):
+        build_session(spec, PLAN, room_map(PLAN), [])
+    monkeypatch.setenv("FREEWALK_SRL_MODELS", str(shared_data / "rdw" / "openrdw-srlnet"))
+    spec = SessionSpec(controller="srl", limits="imperceptible", room="square-10", start_pose=START)
+    session = build_session(spec, PLAN, room_map(PLAN), [])
+    try:
+        session.run(ClosedLoopSource(PLAN, START, 6.0, seed=2), 6.0)
+    finally:
+        session.close()
+    assert session.controller.name == "srl"
+    assert session.counts["limit_violations"] == 0
+    assert np.count_nonzero(session.trace.world_rad) > 100  # it steered

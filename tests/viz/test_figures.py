@@ -19,6 +19,8 @@ from freewalk.errors import ConfigError
 from freewalk.logs.rooms import load_room
 from freewalk.viz.figures import FIGURE_FORMATS, figure_format
 
+pytestmark = pytest.mark.slow  # long: the suite starts it first (tests/conftest.py)
+
 MAGIC = {"png": b"\x89PNG\r\n\x1a\n", "pdf": b"%PDF-", "jpg": b"\xff\xd8\xff"}
 
 

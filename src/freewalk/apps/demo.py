@@ -38,13 +38,12 @@ from freewalk.logs.runfolder import RunFolder
 from freewalk.logsetup import get_logger, stage
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.mapbuild import build_map_separated
-from freewalk.redirect.registry import make_controller
 from freewalk.runtime.faults import Fault, FaultInjectingSource
 from freewalk.runtime.outputs import SessionRun, write_outputs
 from freewalk.runtime.recorder import BagRecorderProcess
 from freewalk.runtime.session import SessionSink
 from freewalk.runtime.simsource import ClosedLoopConfig, ClosedLoopSource
-from freewalk.runtime.spec import SessionSpec, build_session
+from freewalk.runtime.spec import SessionSpec, build_session, session_controller
 from freewalk.sim.carrier import simulate_walk
 from freewalk.world.floorplan import FloorPlan
 
@@ -165,9 +164,7 @@ def run_demo(
     if not plan.contains(start[:2])[0]:
         raise ConfigError(f"start pose ({start[0]:g}, {start[1]:g}) is outside room {plan.name}")
     # Bad names fail now, before the mapping walk.
-    make_controller(
-        cfg.controller, cfg.limits, room=plan, reset=cfg.reset, reset_buffer_m=cfg.reset_buffer_m
-    )
+    session_controller(cfg.controller, cfg.limits, plan, cfg.reset, cfg.reset_buffer_m)
     n_frames = int(cfg.minutes * 60.0 * cfg.display_rate_hz) + 1
     n_map = len(range(0, round(cfg.mapping_length_m / 1.3 / 0.025) + 1, cfg.mapping_every))
     total = n_map + n_frames

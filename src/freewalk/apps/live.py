@@ -166,9 +166,13 @@ def run_live(
         RealtimePacer(),
     ]
     session = build_session(spec, plan, read_map(folder.map), sinks)
+    # The frames start on the devices' clock: starting the localiser and the recorder took
+    # time since t0 (seconds on a loaded machine), and a first frame at 0 would hold every
+    # sample back by that long for the whole session.
+    start_s = max(0.0, time.time() - t0_unix_s)
     t0 = time.perf_counter()
     try:
-        poses, interrupted = run_until_interrupted(session, source, minutes * 60.0)
+        poses, interrupted = run_until_interrupted(session, source, minutes * 60.0, t0_s=start_s)
     finally:
         with holding_interrupts():
             session.close()

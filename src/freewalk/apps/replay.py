@@ -14,7 +14,7 @@ import json
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -34,7 +34,7 @@ from freewalk.logs.rosbag import iter_bag
 from freewalk.logs.rosbag_codec import TfSample
 from freewalk.logs.runfolder import RunFolder
 from freewalk.runtime.outputs import SessionRun, write_outputs, write_summary
-from freewalk.runtime.recorder import SESSION_TOPIC, STREAM_OF_TOPIC
+from freewalk.runtime.recorder import POSE_TOPIC, SESSION_TOPIC, STREAM_OF_TOPIC
 from freewalk.runtime.session import SensorEvent, SessionSink
 from freewalk.runtime.spec import SessionSpec, build_session
 from freewalk.world.floorplan import FloorPlan
@@ -66,22 +66,33 @@ class RecordingSource:
         return out
 
 
-def read_session_bag(
-    bag: Path,
-) -> tuple[SessionSpec, list[SensorEvent], tuple[np.ndarray, np.ndarray]]:
-    """(session spec, sensor events, (truth t_s, truth poses)) of a session bag."""
+class SessionBag(NamedTuple):
+    """What a session bag holds for a replay."""
+
+    spec: SessionSpec
+    events: list[SensorEvent]
+    truth_t_s: np.ndarray
+    truth_poses: np.ndarray  # (n, 3) x, y, yaw in map
+    first_frame_s: float | None  # the run clock's time of the first frame (its first pose)
+
+
+def read_session_bag(bag: Path) -> SessionBag:
+    """The session spec, sensor events, truth and first frame time of a session bag."""
     if not bag.exists():
         raise InputError("no session bag here (expected the folder RUN/session)", path=bag)
     meta: dict[str, Any] | None = None
     events: list[SensorEvent] = []
     truth_t: list[float] = []
     truth: list[list[float]] = []
-    for topic, _t, item in iter_bag(bag):
+    first_frame_s: float | None = None
+    for topic, t_s, item in iter_bag(bag):
         stream = STREAM_OF_TOPIC.get(topic)
         if stream is not None and isinstance(item, LaserScan | ImuSample):
             events.append((stream, item))
         elif topic == SESSION_TOPIC and isinstance(item, dict):
             meta = item
+        elif topic == POSE_TOPIC and first_frame_s is None:
+            first_frame_s = float(t_s)
         elif isinstance(item, TfSample) and item.child == "base_link_truth":
             w, _, _, z = (float(v) for v in item.quaternion)
             truth_t.append(item.t_s)
@@ -95,7 +106,9 @@ def read_session_bag(
     if meta is None:
         raise FormatError(f"no {SESSION_TOPIC} record: not a freewalk session bag", path=bag)
     spec = SessionSpec.from_dict(meta, source=f"{bag}: {SESSION_TOPIC}")
-    return spec, events, (np.array(truth_t), np.array(truth).reshape(-1, 3))
+    return SessionBag(
+        spec, events, np.array(truth_t), np.array(truth).reshape(-1, 3), first_frame_s
+    )
 
 
 def _interrupted_at(run: RunFolder, rate_hz: float) -> float | None:
@@ -125,7 +138,7 @@ def replay(
     out = RunFolder.at(
         claim_output_folder(out_dir if out_dir is not None else run.replay.root, force)
     )
-    spec, events, (truth_t, truth_poses) = read_session_bag(run.bag)
+    spec, events, truth_t, truth_poses, first_frame_s = read_session_bag(run.bag)
     line_map = read_map(run.file(spec.map))
     plan: FloorPlan | None = None
     if spec.room_plan is not None:
@@ -139,15 +152,17 @@ def replay(
         ) from None
     source = RecordingSource(events)
     # A run's time counts from its start (live runs too, since t0_unix_s); a live run
-    # recorded on the host clock replays from its first event.
+    # recorded on the host clock replays from its first event; a live run's frames start
+    # once its workers run (its first pose), and it lasts its minutes.
     t0_s = 0.0
+    duration_s = spec.minutes * 60.0
     if events and events[0][1].t_s > HOST_CLOCK_S:
         t0_s = events[0][1].t_s
-    duration_s = spec.minutes * 60.0
-    if events:
-        duration_s = (
-            max(duration_s, events[-1][1].t_s - t0_s) if t0_s == 0.0 else (events[-1][1].t_s - t0_s)
-        )
+        duration_s = events[-1][1].t_s - t0_s
+    elif spec.t0_unix_s is not None and first_frame_s is not None:
+        t0_s = first_frame_s
+    elif events:
+        duration_s = max(duration_s, events[-1][1].t_s)
     stopped_s = _interrupted_at(run, spec.display_rate_hz)
     if stopped_s is not None:  # the original was interrupted: replay as far as it went
         duration_s = stopped_s

@@ -61,6 +61,13 @@ def _table(summary: dict[str, Any]) -> dict[str, Any]:
     faults = rows.get("faults")
     if isinstance(faults, dict):
         rows["faults"] = ", ".join(f"{k}={v}" for k, v in faults.items()) or "none"
+    slow = summary.get("frames_over_budget")
+    if isinstance(slow, dict):
+        rows[f"frames_over_{slow['budget_ms']:g}ms"] = (
+            f"{slow['total']} (preempted {slow['preempted']}, "
+            f"waited for a fix {slow['waited_for_fix']}, blocked {slow['blocked']}, "
+            f"own {slow['own']})"
+        )
     if "identical" in summary:
         rows["identical to the recording"] = ", ".join(
             f"{k}: {'yes' if v else 'NO'}" for k, v in summary["identical"].items()

@@ -83,6 +83,48 @@ def _percentile_ms(values_s: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values_s) * 1e3, q)) if values_s else float("nan")
 
 
+FRAME_BUDGET_MS = 2.0  # the frame loop's own budget at 60 Hz (the rest is the renderer's)
+
+
+def slow_frames(
+    frame_s: Sequence[float],
+    preempted: Sequence[int],
+    blocked: Sequence[int],
+    waited_fix: Sequence[bool] = (),
+) -> dict[str, Any]:
+    """Frames over the budget and why: ``preempted`` (the scheduler gave the core away
+    during it: the machine's load), ``waited_for_fix`` (not preempted; it waited for a late
+    localisation fix, which a run not held to the wall clock does by design, so that it
+    is the same on any machine), ``blocked`` (not preempted; it waited on a lock, the
+    interpreter lock or I/O), ``own`` (none of these: the loop's own work); and the wall
+    p99 of the frames that were not preempted (what the loop costs when it has its core).
+    The switch counts are 0 where the system does not count them per thread."""
+    w_ms = np.asarray(frame_s, dtype=float) * 1e3
+    n = len(w_ms)
+    pre = np.asarray(preempted, dtype=int)[:n] > 0
+    blk = np.asarray(blocked, dtype=int)[:n] > 0
+    fix = np.asarray(waited_fix, dtype=bool)[:n]
+    if len(pre) != n or len(blk) != n:  # no counts
+        pre = blk = np.zeros(n, dtype=bool)
+    if len(fix) != n:
+        fix = np.zeros(n, dtype=bool)
+    fix &= ~pre
+    blk &= ~pre & ~fix
+    slow = w_ms > FRAME_BUDGET_MS
+    kept = w_ms[~pre]
+    return {
+        "frames_over_budget": {
+            "budget_ms": FRAME_BUDGET_MS,
+            "total": int(slow.sum()),
+            "preempted": int((slow & pre).sum()),
+            "waited_for_fix": int((slow & fix).sum()),
+            "blocked": int((slow & blk).sum()),
+            "own": int((slow & ~pre & ~fix & ~blk).sum()),
+        },
+        "frame_ms_p99_not_preempted": float(np.percentile(kept, 99)) if len(kept) else math.nan,
+    }
+
+
 def _pct(values: FloatArray, q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else float("nan")
 
@@ -224,6 +266,7 @@ def summarize(
     out["frame_cpu_ms_p50"] = _percentile_ms(s.frame_cpu_s, 50)
     out["frame_cpu_ms_p99"] = _percentile_ms(s.frame_cpu_s, 99)
     out["frame_cpu_ms_max"] = _percentile_ms(s.frame_cpu_s, 100)
+    out.update(slow_frames(s.frame_s, s.frame_preempted, s.frame_blocked, s.frame_waited_fix))
     out.update(motion_figures(run))
     loco = s.locomotion.counts
     out["samples"] = {

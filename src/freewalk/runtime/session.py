@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import gc
 import math
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -88,6 +89,21 @@ class SensorSource(Protocol):
 
     @property
     def finished(self) -> bool: ...
+
+
+if sys.platform == "linux":
+    from resource import RUSAGE_THREAD, getrusage
+
+    def _switches() -> tuple[int, int]:
+        """This thread's (voluntary, involuntary) context switches so far."""
+        r = getrusage(RUSAGE_THREAD)
+        return (r.ru_nvcsw, r.ru_nivcsw)
+
+else:
+
+    def _switches() -> tuple[int, int]:
+        """Not counted per thread on this system."""
+        return (0, 0)
 
 
 class SessionSink(Protocol):
@@ -277,13 +293,19 @@ class Session:
         self.reset_kinds: dict[str, int] = {}
         self.frame_s: list[float] = []  # wall time of each frame's work
         self.frame_cpu_s: list[float] = []  # this thread's CPU time of it (no preemption)
+        # the thread's context switches during each frame's work: involuntary ones (the
+        # scheduler gave the core away: the machine's load) and voluntary ones (it waited:
+        # for a lock, the interpreter lock or I/O), so a slow frame says why it was slow
+        self.frame_preempted: list[int] = []
+        self.frame_blocked: list[int] = []
+        self.frame_waited_fix: list[bool] = []  # waited for a late fix (unpaced runs only)
         self.trace = FrameTrace()
 
     # ---- one frame ---------------------------------------------------------------------------
 
     def step(self, t_s: float, events: Sequence[SensorEvent]) -> VirtualPose:
         """Process one display frame at t_s with the events that arrived for it."""
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0, c0, sw0 = time.perf_counter(), time.thread_time(), _switches()
         dt = 1.0 / self.config.display_rate_hz if math.isnan(self.t_s) else t_s - self.t_s
         self.t_prev_s = t_s - dt
         self.t_s = t_s
@@ -308,8 +330,12 @@ class Session:
         self._apply_gain(dx, dy)
         # Localisation fixes due now (map -> odom).
         if self.localizer is not None:
+            waits = self.localizer.counts["waits"]
             for T_map_odom in self.localizer.collect(self.frame, t_s):
                 self.T_map_odom = _pose(T_map_odom)
+            waited = self.localizer.counts["waits"] > waits
+        else:
+            waited = False
         T_map_base = compose(self.T_map_odom, self.T_odom_real)
         # The user's real motion: the head's continuous yaw, the real track's speed.
         # (the turn from the head's own heading: a localisation fix moves map -> odom, not
@@ -356,6 +382,10 @@ class Session:
         self._trace(t_s, motion, pose, T_odom_base_prev)
         self.frame_s.append(time.perf_counter() - t0)
         self.frame_cpu_s.append(time.thread_time() - c0)
+        sw1 = _switches()
+        self.frame_blocked.append(sw1[0] - sw0[0])
+        self.frame_preempted.append(sw1[1] - sw0[1])
+        self.frame_waited_fix.append(waited)
         self.frame += 1
         self.counts["frames"] += 1
         for sink in self.sinks:

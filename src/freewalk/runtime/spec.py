@@ -10,6 +10,7 @@ they lack; a record that is not an object, or a field of the wrong type, is a
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
@@ -21,10 +22,11 @@ from freewalk.locomotion.smooth import SmoothConfig
 from freewalk.logs.runfolder import RunFolder
 from freewalk.mapping.linemap import LineMap
 from freewalk.mapping.localize import Localizer
-from freewalk.redirect.base import RoomBoundary
+from freewalk.redirect.base import Controller, RoomBoundary
 from freewalk.redirect.registry import make_controller
 from freewalk.runtime.localization import AmortisedLocalizer, LocalizationSchedule
 from freewalk.runtime.session import Session, SessionConfig, SessionSink
+from freewalk.sim.srl_net import load_srl_policy
 from freewalk.world.floorplan import FloorPlan
 
 SESSION_SCHEMA = "freewalk.session/1"
@@ -126,17 +128,24 @@ def room_map(plan: FloorPlan) -> LineMap:
     )
 
 
+def session_controller(
+    name: str, limits: str, plan: FloorPlan | None, reset: str, reset_buffer_m: float
+) -> Controller:
+    """A session's controller; ``srl`` loads OpenRDW's networks from $FREEWALK_SRL_MODELS
+    (a session's spec names no folder: a replay on another machine finds its own)."""
+    policy = functools.partial(load_srl_policy, None) if name == "srl" else None
+    return make_controller(
+        name, limits, room=plan, reset=reset, reset_buffer_m=reset_buffer_m, srl_policy=policy
+    )
+
+
 def build_session(
     spec: SessionSpec, plan: FloorPlan | None, line_map: LineMap, sinks: list[SessionSink]
 ) -> Session:
     """The session a spec describes (the demo, the live run and the replay build it alike)."""
     room = None if plan is None else RoomBoundary.from_plan(plan)
-    controller = make_controller(
-        spec.controller,
-        spec.limits,
-        room=plan,
-        reset=spec.reset,
-        reset_buffer_m=spec.reset_buffer_m,
+    controller = session_controller(
+        spec.controller, spec.limits, plan, spec.reset, spec.reset_buffer_m
     )
     schedule = LocalizationSchedule(
         every_n_scans=spec.localize_every_n_scans,

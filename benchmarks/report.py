@@ -41,6 +41,7 @@ SECTIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "web_live": ("web_live", ("web_live.json",)),
     "mapping": ("mapping", ("mapping.json",)),
     "runtime": ("runtime", ("runtime.json",)),
+    "runtime-resets": ("runtime_resets", ("runtime_resets.json",)),
     "frame_timing": ("frame_timing", ("frame_timing.json",)),
 }
 BLOCK = re.compile(

@@ -13,13 +13,12 @@ Each walk's score is also expressed as a ratio to its target (footprint % / 1, A
 authors' best, loop % / 0.5), so walks of different kinds can be pooled.
 
 **Settings chosen from data.**  A method with a grid (SHOE's gamma; the adaptive
-detector's alpha and floor, for the strapdown the second pass off or on and the fourth
-pass's longest swing, for the ESKF ZARU off or on) is scored at every grid point on every
-walk.  The adaptive minimum stance is fixed at 40 ms (an earlier run's leave-one-out pick
-between 20 and 40 ms; dropped from the grid to halve the run time).  The grid's candidate
-values themselves (alpha 0.15 / 0.2, floor 3.75 / 4.0, second pass, a 10 s longest merged
-swing) were proposed after trying a few settings on all the walks, so leave-one-out
-guards the choice among them, not the choice of the candidates.  *In-sample*: the grid
+detector's alpha and stance hold, for the strapdown also its floor, the minimum stance
+and the fourth pass's longest swing) is scored at every grid point on every walk.  The
+grid's candidate values themselves (alpha 0.2 / 0.3, floor 3.5 / 3.75, a 2 s stance
+hold, a 20 ms minimum stance, a 10 s longest merged swing) were proposed after trying
+settings on all the walks and looking at the worst ones, so leave-one-out guards the
+choice among them, not the choice of the candidates.  *In-sample*: the grid
 point with the lowest geometric-mean ratio over all walks, scored on all walks (labelled
 in-sample: it saw them).  *Out-of-sample*: leave-one-out -- for each walk, the grid
 point best on all the *other* walks, scored on that walk.
@@ -164,34 +163,38 @@ def methods(quick: bool) -> list[Method]:
         cfg = replace(base, estimator=est)
         big = est == "strapdown" and not quick
         gamma = [3e4, 1e5, 3e5, 1e6, 3e6] if big else [1e5, 1e6]
-        # strapdown: alpha x floor x the second pass off / on x the fourth pass's longest
-        # swing (0.3 s, hand-set on SC 31/45, or 10 s: any fidget that does not move the
-        # foot); ESKF: alpha x ZARU off / on at floor 4.5 (the ESKF is ~4x slower)
+        # strapdown: alpha x floor x the stance hold (off, 2 s) x the minimum stance
+        # (20, 40 ms) x the fourth pass's longest swing (0.3 s, hand-set on SC 31/45, or
+        # 10 s: any fidget that does not move the foot); the second pass stays off (the
+        # previous run's leave-one-out picked it off on every walk).  ESKF: alpha x the
+        # stance hold at floor 4.5, ZARU off (the previous run: worse at every grid point)
         if est == "strapdown":
             grid = itertools.product(
-                [0.15, 0.2] if not quick else [0.2],
-                [3.75, 4.0] if not quick else [4.0],
-                [0.0, 0.3],
-                [0.3, 10.0],
+                [0.2, 0.3] if not quick else [0.3],
+                [3.5, 3.75] if not quick else [3.5],
+                [0.0, 2.0],
+                [0.02, 0.04] if not quick else [0.02],
+                [0.3, 10.0] if not quick else [10.0],
                 [False],
             )
         else:
             grid = itertools.product(
-                [0.2, 0.3] if not quick else [0.3], [4.5], [0.0], [10.0], [False, True]
+                [0.2, 0.3] if not quick else [0.3], [4.5], [0.0, 2.0], [0.04], [10.0], [False]
             )
         adaptive = [
             (
-                f"alpha {a}, floor {f}, recover {rc}, merge swing {ms}" + (", zaru" if za else ""),
+                f"alpha {a}, floor {f}, hold {h}, min stance {ms}, merge swing {mw}"
+                + (", zaru" if za else ""),
                 replace(
                     cfg,
                     detector="adaptive",
-                    adaptive=AdaptiveConfig(alpha=a, floor=f),
-                    recover_max_speed_m_s=rc,
-                    merge_swing_s=ms,
+                    adaptive=AdaptiveConfig(alpha=a, floor=f, stance_hold_s=h, min_stance_s=ms),
+                    recover_max_speed_m_s=0.0,
+                    merge_swing_s=mw,
                     eskf=replace(cfg.eskf, zaru=za),
                 ),
             )
-            for a, f, rc, ms, za in grid
+            for a, f, h, ms, mw, za in grid
         ]
         out += [
             Method(
@@ -216,8 +219,8 @@ def methods(quick: bool) -> list[Method]:
             Method(
                 f"adaptive + {est}",
                 adaptive,
-                "alpha, floor (strapdown: the second pass, the merge pass's longest swing; "
-                "ESKF: ZARU) by leave-one-out",
+                "alpha, the stance hold (strapdown: floor, the minimum stance, the merge "
+                "pass's longest swing) by leave-one-out",
             ),
         ]
     return out

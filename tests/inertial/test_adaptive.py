@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -89,3 +90,55 @@ def test_streaming_flag_is_the_batch_raw_flag_delayed() -> None:
     delay = 2  # W = 5: the batch centres the SHOE window, the stream cannot
     # the batch pads its first windows; past them the two agree sample for sample
     assert np.array_equal(flags[delay + 10 : n], raw[10 : n - delay])
+
+
+def test_a_slow_swing_longer_than_the_window_is_motion() -> None:
+    """Strides (stance 10^1.7, swing 10^6), then a slow shuffle: 2 s of log T at 4.0-4.4,
+    longer than the 1.5 s window.  Without the hold the window's minimum rises to the
+    shuffle's own level and the threshold follows it into the motion; holding the last
+    stance's quiet level keeps it at the floor, so the whole shuffle is motion."""
+    from freewalk.inertial.adaptive import ThresholdState
+
+    rate = 200
+    rng = np.random.default_rng(3)
+    stride = np.r_[np.full(80, 1.7), np.full(140, 6.0)]  # 0.4 s stance, 0.7 s swing
+    slow = 4.2 + 0.2 * np.sin(np.arange(400) * 0.3)  # a 2 s shuffle
+    lt = np.r_[np.tile(stride, 4), np.full(80, 1.7), slow] + rng.normal(0, 0.02, 1360)
+    shuffle = slice(1360 - 400, 1360)
+    for hold_s, expect_still in ((0.0, True), (2.0, False)):
+        cfg = AdaptiveConfig(stance_hold_s=hold_s)
+        st = ThresholdState(round(cfg.window_s * rate), round(hold_s * rate), cfg)
+        flags = np.array([st.step(x) for x in lt.tolist()])
+        assert flags[shuffle].any() == expect_still, hold_s
+        assert flags[880:960].all()  # the last stance before the shuffle
+    # the batch runs the same state machine
+    from freewalk.inertial.adaptive import raw_flags
+
+    cfg = AdaptiveConfig()
+    st = ThresholdState(round(cfg.window_s * rate), round(cfg.stance_hold_s * rate), cfg)
+    assert np.array_equal(raw_flags(lt, rate, cfg), [st.step(x) for x in lt.tolist()])
+
+
+def test_slow_walk_is_tracked_with_the_stance_hold(shared_data: Path) -> None:
+    """PyShoe 2018-02-09-11-19-39: slow steps whose swings last 1.5-2 s.  Without the
+    stance hold the slow swings were called still and the track is more than 3x the
+    dataset authors' per-walk best; with it, under 3x.  At floor 3.5: the default floor,
+    3.75, calls those swings still by itself (4.5x with the hold; see docs/inertial.md)."""
+    from freewalk.inertial.evaluation import truth_error
+    from freewalk.inertial.pipeline import FootTrackConfig, track_foot
+    from freewalk.logs.sources import load_imu_log
+
+    log = load_imu_log(shared_data / "imu/pyshoe-vicon/2018-02-09-11-19-39.mat")
+    truth = np.asarray(log.meta["truth_positions_m"])
+    best = float(log.meta["authors_best_error_m"])
+
+    def error(cfg: AdaptiveConfig) -> float:
+        tr = track_foot(log.imu, FootTrackConfig(adaptive=cfg))
+        return float(truth_error(tr.zupt.positions_m, truth)["armse_2d_m"])
+
+    held = AdaptiveConfig(floor=3.5)
+    assert held.stance_hold_s > 0
+    assert error(held) < 3.0 * best < error(replace(held, stance_hold_s=0.0))
+    # the detector before the hold (alpha 0.2, floor 3.75, 40 ms) is above 3x as well
+    before = AdaptiveConfig(alpha=0.2, floor=3.75, min_stance_s=0.04, stance_hold_s=0.0)
+    assert error(before) > 3.0 * best

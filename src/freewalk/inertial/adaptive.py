@@ -78,7 +78,7 @@ class AdaptiveConfig:
 
     alpha: float = 0.3
     window_s: float = 1.5
-    floor: float = 3.5  # log10 T: always still below this
+    floor: float = 3.75  # log10 T: always still below this
     ceiling: float = 6.5  # log10 T: never still above this
     # the last stance's quiet level stays the floor lo for this long after it (0: off)
     stance_hold_s: float = 2.0

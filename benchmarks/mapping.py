@@ -30,6 +30,7 @@ rest (``held-out``) was not looked at while tuning.  Both are printed side by si
 
     .venv/bin/python benchmarks/mapping.py --jobs 2                 # every missing job
     .venv/bin/python benchmarks/mapping.py --only bench:intel:default
+    .venv/bin/python benchmarks/mapping.py --job bench:intel:default --trajectory-dir /tmp/t
     .venv/bin/python benchmarks/mapping.py --table                  # aggregate, print markdown
     .venv/bin/python benchmarks/mapping.py --quick       # smoke run -> mapping_quick.json
 """
@@ -341,7 +342,10 @@ def score(data: Data, poses: np.ndarray) -> dict[str, object]:
     }
 
 
-def run_job(data_name: str, method: str, quick: bool) -> dict[str, object]:
+def run_job(
+    data_name: str, method: str, quick: bool, trajectory: Path | None = None
+) -> dict[str, object]:
+    """Run one job; ``trajectory``: also write its poses (T_map_laser, TUM) there."""
     limit = 300 if quick else None
     data = load_data(data_name, limit)
     t0 = time.time()
@@ -354,6 +358,12 @@ def run_job(data_name: str, method: str, quick: bool) -> dict[str, object]:
     except Exception as exc:  # a peer that fails is reported, not hidden
         entry["error"] = f"{type(exc).__name__}: {exc}"
         return entry
+    if trajectory is not None:
+        from freewalk.geometry.trajectory import Trajectory2D
+        from freewalk.logs.tum import write_tum_2d
+
+        t = np.array([s.t_s for s in data.scans], dtype=float)
+        write_tum_2d(trajectory, Trajectory2D(t, poses, frame="map", child_frame="laser"))
     entry.update(
         {
             "scores": score(data, poses),
@@ -383,9 +393,10 @@ def job_path(job: str, quick: bool) -> Path:
     return JOBS_DIR / ("quick" if quick else "full") / (job.replace(":", "__") + ".json")
 
 
-def _one(job: str, quick: bool) -> None:
+def _one(job: str, quick: bool, trajectory_dir: Path | None = None) -> None:
     kind, name, method = job.split(":")
-    entry = run_job(f"{kind}:{name}", method, quick)
+    tum = trajectory_dir / (job.replace(":", "__") + ".tum") if trajectory_dir else None
+    entry = run_job(f"{kind}:{name}", method, quick, tum)
     path = job_path(job, quick)
     path.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(path, json.dumps(entry, indent=1, default=float))
@@ -496,10 +507,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="job processes at once")
     ap.add_argument("--redo", action="store_true", help="rerun jobs that have a result")
     ap.add_argument("--table", action="store_true", help="only aggregate and print")
-    ap.add_argument("--job", default=None, help=argparse.SUPPRESS)  # one job, in this process
+    ap.add_argument("--job", default=None, help="run one job KIND:NAME:METHOD in this process")
+    ap.add_argument(
+        "--trajectory-dir",
+        type=Path,
+        default=None,
+        help="also write each job's trajectory (TUM, child frame laser) there: score it "
+        "with `freewalk evaluate` (outside the repository: trajectories are not results)",
+    )
     args = ap.parse_args(argv)
+    if args.trajectory_dir is not None:
+        args.trajectory_dir.mkdir(parents=True, exist_ok=True)
     if args.job is not None:
-        _one(args.job, args.quick)
+        _one(args.job, args.quick, args.trajectory_dir)
         return 0
     if not args.table:
         jobs = [
@@ -514,6 +534,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 running = [p for p in running if p.poll() is None]
                 time.sleep(0.5)
             cmd = [sys.executable, __file__, "--job", j] + (["--quick"] if args.quick else [])
+            if args.trajectory_dir is not None:
+                cmd += ["--trajectory-dir", str(args.trajectory_dir)]
             running.append(subprocess.Popen(cmd))
         for p in running:
             p.wait()

@@ -93,6 +93,42 @@ def test_odometry_carries_the_pose_across_a_pause_in_the_scans(square_loop) -> N
     assert sum(not r.ok for r in res.records) == 0
 
 
+@pytest.mark.parametrize("scans_jump", [True, False], ids=["burst", "reset"])
+def test_an_odometry_jump_is_a_hypothesis_the_scan_decides(square_loop, scans_jump) -> None:  # type: ignore[no-untyped-def]
+    """The sensor turns in place at 90 deg/s.  ``burst``: for 5 scans the log carries a
+    stretch from 60 deg back, scans and odometry messages both, then a 0.25 s pause and
+    the present again (the Intel log's buffered bursts: at 2125.6 s its odometry steps
+    52 deg in 0.3 ms, its scans with it, and returns 0.1 s later).  The step into the
+    burst is a jump by the speed limits, the step out is not.  Withheld (before), the last
+    turn rate predicts the first burst scan 60 deg off, the search puts it 10 deg off
+    (44 % of its points on the map), and every later pose stays 1.4 deg off (on the Intel
+    log: 50 deg, the whole map after the burst).  Tried as a hypothesis beside the last
+    velocity, the scan takes it.  ``reset``: the odometry alone jumps by
+    -60 deg and stays there (the scans do not): the scans refute the hypothesis."""
+    _, truth = square_loop
+    laser = SimulatedLaser(load_room("square-10-furnished"), seed=5)
+    dt = laser.config.scan_period_s
+    rate = np.radians(90.0)
+    yaw = [0.0] * 20 + [rate * dt * k for k in range(1, 61)]
+    burst = [yaw[49] - np.radians(60.0) + rate * dt * k for k in range(5)]
+    steps = np.full(len(yaw) + 5, dt)
+    steps[0], steps[55] = 0.0, 0.25
+    t = np.cumsum(steps)
+    turning = rate * np.maximum(t - t[20], 0.0)  # the reset: the scans turn on
+    true_yaw = np.array(yaw[:50] + burst + yaw[50:]) if scans_jump else turning
+    odo_yaw = true_yaw - np.where(scans_jump | (np.arange(len(t)) < 50), 0.0, np.radians(60.0))
+    pose = lambda y: np.array([truth[0, 0], truth[0, 1], truth[0, 2] + y])  # noqa: E731
+    poses = np.array([pose(y) for y in true_yaw])
+    scans = [laser.scan(float(ti), T) for ti, T in zip(t, poses, strict=True)]
+    odometry = OdometryPrior.from_poses(t, np.array([pose(y) for y in odo_yaw]))
+    assert odometry.jumps == 1
+    res = run_graph_slam(scans, GraphSlamConfig(loop_closure=False), odometry=odometry)
+    est, want = _in_first_frame(res.trajectory.poses), _in_first_frame(poses)
+    err = np.hypot(*(est[:, :2] - want[:, :2]).T)
+    yaw_err = np.degrees(np.abs(np.angle(np.exp(1j * (est[:, 2] - want[:, 2])))))
+    assert float(err.max()) < 0.05 and float(yaw_err.max()) < 1.0
+
+
 def test_scans_without_returns_are_flagged_not_fatal(square_loop) -> None:  # type: ignore[no-untyped-def]
     scans, _ = square_loop
     blind = [

@@ -55,4 +55,8 @@ def test_a_gap_in_the_messages_keeps_the_motion_a_jump_across_it_does_not() -> N
     P2[25:, 0] += 40.0
     jumpy = OdometryPrior.from_poses(t, P2)
     assert jumpy.jumps == 1 and jumpy.motion(t[24], t[26]) is None
+    # as a hypothesis (for the scans to judge) the motion across the jump is there
+    across = jumpy.motion(t[24], t[26], across_jumps=True)
+    assert across is not None
+    np.testing.assert_allclose(across, se2_relative(P2[24], P2[26]), atol=1e-12)
     assert se2_inverse(np.zeros(3)).shape == (3,)

@@ -190,14 +190,16 @@ class GraphSlam:
         dt = scan.t_s - (self._t_last if self._t_last is not None else scan.t_s)
         guesses = [se2_compose(self._T, self._velocity * max(dt, 0.0))]
         sigma = cfg.velocity_sigma
-        odo = (
-            self.odometry.motion(self._t_last, scan.t_s)
-            if self.odometry is not None and self._t_last is not None
-            else None
-        )
+        odo = jump = None
+        if self.odometry is not None and self._t_last is not None:
+            odo = self.odometry.motion(self._t_last, scan.t_s)
+            if odo is None:  # across a jump: not the prior, but a hypothesis for the scan
+                jump = self.odometry.motion(self._t_last, scan.t_s, across_jumps=True)
         if odo is not None:
             guesses.insert(0, se2_compose(self._T, odo))
             sigma = cfg.odometry_sigma
+        elif jump is not None:
+            guesses.append(se2_compose(self._T, jump))
         pred = guesses[0]
         # match the scan with the local map; search around the prediction if poor
         reg, searched = self._match(pts, guesses, sigma, odo is not None)

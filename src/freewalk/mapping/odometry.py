@@ -95,13 +95,18 @@ class OdometryPrior:
             ]
         )
 
-    def motion(self, t1_s: float, t2_s: float) -> FloatArray | None:
-        """T_laser(t1)_laser(t2), or None when the odometry cannot tell (span, gap, jump)."""
+    def motion(self, t1_s: float, t2_s: float, across_jumps: bool = False) -> FloatArray | None:
+        """T_laser(t1)_laser(t2), or None when the odometry cannot tell (span, gap, jump).
+
+        ``across_jumps``: the motion even across a jump (None only outside the span): not
+        a prior, a hypothesis for the scans to confirm or refute (a log's buffered burst
+        jumps, and its scans with it; a reset jumps alone).
+        """
         a, b = self.pose_at(t1_s), self.pose_at(t2_s)
         if a is None or b is None:
             return None
         lo, hi = np.searchsorted(self.t_s, [min(t1_s, t2_s), max(t1_s, t2_s)])
-        if np.any(self._bad[max(lo - 1, 0) : hi]):
+        if not across_jumps and np.any(self._bad[max(lo - 1, 0) : hi]):
             return None
         M = se2_relative(a, b)
         return se2_compose(se2_compose(se2_inverse(self.T_base_laser), M), self.T_base_laser)

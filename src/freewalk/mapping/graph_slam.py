@@ -4,7 +4,9 @@ Every scan (the front end, real time):
 
     predict the pose: the odometry's motion since the last scan when there is odometry
         (``odometry.OdometryPrior``: wheels, or a walker's foot-IMU dead reckoning),
-        else the last velocity times the time since the last scan
+        else the last velocity times the time since the last scan; across a jump in the
+        odometry the last velocity is the prior and the odometry's motion a second
+        hypothesis (its scans may have jumped with it: a log's buffered burst)
     match the scan with the local map (the points of the last ``local_keyframes``
         keyframes) from the prediction, the prediction as a weak prior
         (``register``: point-to-line on the map's line-like points, point-to-point

@@ -16,7 +16,11 @@ motion across a gap is kept unless it is a jump by the same limits (a 3 s gap in
 log's messages, turning 61 deg, is exactly what the matcher needs); ``max_gap_s`` (default
 none) withholds it across longer gaps for a source that resets when it pauses.  The floors
 matter for logs whose stamps are irregular (intel: samples 0.1 ms apart that move 6 cm).  Jumps are
-counted (``jumps``), so the caller can warn once with the number.
+counted (``jumps``), so the caller can warn once with the number.  Across a jump
+``motion(..., across_jumps=True)`` still gives the odometry's motion: the graph SLAM tries
+it as a second hypothesis beside the last velocity and the scan decides (the Intel log's
+odometry jumps 52 deg in 0.3 ms at 2125.6 s and its scans jump with it: a buffered burst;
+a reset jumps alone and its scans refute it).
 """
 
 from __future__ import annotations

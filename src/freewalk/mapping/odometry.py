@@ -16,7 +16,11 @@ motion across a gap is kept unless it is a jump by the same limits (a 3 s gap in
 log's messages, turning 61 deg, is exactly what the matcher needs); ``max_gap_s`` (default
 none) withholds it across longer gaps for a source that resets when it pauses.  The floors
 matter for logs whose stamps are irregular (intel: samples 0.1 ms apart that move 6 cm).  Jumps are
-counted (``jumps``), so the caller can warn once with the number.
+counted (``jumps``), so the caller can warn once with the number.  Across a jump
+``motion(..., across_jumps=True)`` still gives the odometry's motion: the graph SLAM tries
+it as a second hypothesis beside the last velocity and the scan decides (the Intel log's
+odometry jumps 52 deg in 0.3 ms at 2125.6 s and its scans jump with it: a buffered burst;
+a reset jumps alone and its scans refute it).
 """
 
 from __future__ import annotations
@@ -95,13 +99,18 @@ class OdometryPrior:
             ]
         )
 
-    def motion(self, t1_s: float, t2_s: float) -> FloatArray | None:
-        """T_laser(t1)_laser(t2), or None when the odometry cannot tell (span, gap, jump)."""
+    def motion(self, t1_s: float, t2_s: float, across_jumps: bool = False) -> FloatArray | None:
+        """T_laser(t1)_laser(t2), or None when the odometry cannot tell (span, gap, jump).
+
+        ``across_jumps``: the motion even across a jump (None only outside the span): not
+        a prior, a hypothesis for the scans to confirm or refute (a log's buffered burst
+        jumps, and its scans with it; a reset jumps alone).
+        """
         a, b = self.pose_at(t1_s), self.pose_at(t2_s)
         if a is None or b is None:
             return None
         lo, hi = np.searchsorted(self.t_s, [min(t1_s, t2_s), max(t1_s, t2_s)])
-        if np.any(self._bad[max(lo - 1, 0) : hi]):
+        if not across_jumps and np.any(self._bad[max(lo - 1, 0) : hi]):
             return None
         M = se2_relative(a, b)
         return se2_compose(se2_compose(se2_inverse(self.T_base_laser), M), self.T_base_laser)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from typing import cast
 
 import numpy as np
+import pytest
 
 from freewalk.core.messages import LaserScan
 from freewalk.core.types import FloatArray
@@ -16,6 +18,7 @@ from freewalk.redirect.registry import make_controller
 from freewalk.runtime.localization import AmortisedLocalizer, LocalizationSchedule
 from freewalk.runtime.session import Session, SessionConfig
 from freewalk.runtime.simsource import ClosedLoopSource
+from freewalk.runtime.spec import room_map
 from freewalk.runtime.stream import RealtimePacer
 
 PLAN = load_room("square-10")
@@ -107,3 +110,56 @@ def test_a_wall_clock_paced_session_never_waits_for_the_localiser() -> None:
     assert 0 <= in_flight_at_the_end <= AmortisedLocalizer.MAX_IN_FLIGHT
     unpaced = _session(paced=False, seconds=0.5)
     assert unpaced.localizer is not None and unpaced.localizer.counts["waits"] > 0
+
+
+class _Affinity:
+    """A sink that reads, every frame, the CPUs the loop and the localiser may run on."""
+
+    def __init__(self) -> None:
+        self.loc: AmortisedLocalizer | None = None
+        self.seen: list[tuple[frozenset[int], frozenset[int]]] = []
+
+    def on_events(self, events: object) -> None:
+        pass
+
+    def on_frame(self, pose: object) -> None:
+        assert self.loc is not None and self.loc.worker_pid is not None
+        loop = frozenset(os.sched_getaffinity(0))
+        self.seen.append((loop, frozenset(os.sched_getaffinity(self.loc.worker_pid))))
+
+    def close(self) -> None:
+        pass
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+    reason="needs CPU affinity and two CPUs",
+)
+@pytest.mark.parametrize("paced", [True, False])
+def test_a_paced_loop_keeps_a_cpu_of_its_own(paced: bool) -> None:
+    """At wall-clock pace the localisation process never runs on the frame loop's CPU
+    (the kernel would wake it there, and the frame would wait for the core); the loop
+    gets its CPUs back after the run; an unpaced run is left to the kernel."""
+    before = os.sched_getaffinity(0)
+    probe = _Affinity()
+    sinks: list[object] = [probe, RealtimePacer()] if paced else [probe]
+    loc = AmortisedLocalizer(Localizer(room_map(PLAN), T_init=START), LocalizationSchedule())
+    probe.loc = loc
+    session = Session(
+        make_controller("potential-field", room=PLAN),
+        config=SessionConfig(start_pose=START),
+        localizer=loc,
+        sinks=sinks,  # type: ignore[arg-type]
+    )
+    try:
+        session.run(ClosedLoopSource(PLAN, START, 0.5, seed=3), 0.5)
+        assert os.sched_getaffinity(0) == before  # given back
+        if paced:
+            assert session.cpu_split is not None
+            assert all(len(a) == 1 and not (a & b) for a, b in probe.seen)
+            assert all(a | b == before for a, b in probe.seen)
+        else:
+            assert session.cpu_split is None
+            assert all(a == before for a, _ in probe.seen)
+    finally:
+        session.close()

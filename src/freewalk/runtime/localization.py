@@ -360,6 +360,13 @@ class AmortisedLocalizer:
     def wall_s(self) -> float:
         return self.work_s + (self._process.wall_s if self._process is not None else 0.0)
 
+    @property
+    def worker_pid(self) -> int | None:
+        """The localisation process's pid (None: a thread or inline worker, or none alive)."""
+        if self._process is None or self._process.dead:
+            return None
+        return int(self._process.proc.pid)
+
     def close(self) -> None:
         if self._thread is not None:
             self._jobs.put(None)

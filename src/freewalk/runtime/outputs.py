@@ -267,6 +267,7 @@ def summarize(
     out["frame_cpu_ms_p99"] = _percentile_ms(s.frame_cpu_s, 99)
     out["frame_cpu_ms_max"] = _percentile_ms(s.frame_cpu_s, 100)
     out.update(slow_frames(s.frame_s, s.frame_preempted, s.frame_blocked, s.frame_waited_fix))
+    out["cpu_split"] = s.cpu_split  # the loop's and the localiser's CPUs (paced runs)
     out.update(motion_figures(run))
     loco = s.locomotion.counts
     out["samples"] = {

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import gc
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -143,7 +144,9 @@ class SessionConfig:
     below the threshold for the settle time, a scan is localised from the localiser's own
     constant-velocity prediction rather than from the dead reckoning -- while the user
     turns, the foot's body yaw (eq. 5.3-5.4, updated step by step) lags the true heading
-    by up to a step's turn, and a prior that far off makes the map match fail (a choice).
+    by up to a step's turn, and a prior that far off makes the map match fail (a choice);
+    split_cpus: at wall-clock pace, keep the frame loop on one CPU and the localisation
+    process on the others (``Session._split_cpus``).
     """
 
     display_rate_hz: float = 60.0
@@ -154,6 +157,7 @@ class SessionConfig:
     localize_turn_rate_deg_s: float = 20.0
     localize_settle_s: float = 0.6
     health: HealthConfig = field(default_factory=HealthConfig)
+    split_cpus: bool = True
 
 
 Pose = tuple[float, float, float]
@@ -299,6 +303,7 @@ class Session:
         self.frame_preempted: list[int] = []
         self.frame_blocked: list[int] = []
         self.frame_waited_fix: list[bool] = []  # waited for a late fix (unpaced runs only)
+        self.cpu_split: dict[str, object] | None = None  # the CPUs of the loop / localiser
         self.trace = FrameTrace()
 
     # ---- one frame ---------------------------------------------------------------------------
@@ -579,6 +584,7 @@ class Session:
         gc.collect()
         gc.freeze()
         gc.disable()
+        unpin = self._split_cpus()
         try:
             for k in range(n_frames):
                 t = frame_time_ns(k, self.config.display_rate_hz, t0_ns) / 1e9
@@ -593,11 +599,43 @@ class Session:
                 if k % 60 == 59:
                     gc.collect(1)
         finally:
+            unpin()
             gc.unfreeze()
             if gc_enabled:
                 gc.enable()
         self.health.finish(self.t_s)
         return poses
+
+    def _split_cpus(self) -> Callable[[], None]:
+        """At wall-clock pace, the frame loop keeps one CPU and the localisation process the
+        others; returns what undoes it. Left to itself the kernel often wakes the localiser
+        on the loop's CPU (the loop just wrote its scan to it), and the frame waits for the
+        core: on the 2-core machine, frame wall p99 3.7-5.3 ms unsplit against 0.8-1.1 ms
+        split (``benchmarks/frame_timing.py``). Only paced sessions (an unpaced run waits
+        for its fixes anyway, and parallel runs would share the one CPU), on Linux, with
+        the localiser in its own process and two CPUs or more to use."""
+        loc = self.localizer
+        pid = None if loc is None or loc.wait_for_late else loc.worker_pid
+        if pid is None or not self.config.split_cpus or not hasattr(os, "sched_setaffinity"):
+            return lambda: None
+        cpus = os.sched_getaffinity(0)
+        if len(cpus) < 2:
+            return lambda: None
+        loop_cpu = min(cpus)
+        try:
+            os.sched_setaffinity(pid, cpus - {loop_cpu})
+            os.sched_setaffinity(0, {loop_cpu})  # this thread: the frame loop
+        except OSError:  # not allowed here (a container's policy): leave it to the kernel
+            return lambda: None
+        self.cpu_split = {"loop": loop_cpu, "localizer": sorted(cpus - {loop_cpu})}
+
+        def undo() -> None:
+            try:
+                os.sched_setaffinity(0, cpus)
+            except OSError:
+                pass
+
+        return undo
 
     def close(self) -> None:
         """Stop the localisation worker and close every sink."""

@@ -15,6 +15,7 @@ from freewalk.redirect.lookahead import (
     arc_point,
     build_tables,
     build_turn_policy,
+    free_walks_from,
     turn_stretch,
 )
 from tests.redirect.helpers import motion
@@ -141,3 +142,62 @@ def test_turn_policy_steers_a_turn_toward_the_room() -> None:
     assert right > 0.0
     assert rate < 0.0
     assert abs(rate) <= LIM.allowed_rate_rad_s(0.0, math.radians(90.0), -1.0) + 1e-12
+
+
+def test_free_walks_marched_from_a_pose_match_the_tables_at_cell_centres() -> None:
+    tb = build_tables(ROOM, LIM, 0.5, LookaheadConfig())
+    hs = 2 * math.pi * np.arange(tb.best.shape[2]) / tb.best.shape[2]
+    for x, y in ((5.0, 5.0), (2.0, 7.5), (8.6, 1.4)):
+        i, j = tb.index(x, y)
+        cx, cy = tb.x0 + tb.cell_m * (i + 0.5), tb.y0 + tb.cell_m * (j + 0.5)
+        assert free_walks_from(tb, cx, cy, hs, 12.0) == pytest.approx(tb.free[:, i, j], abs=1e-6)
+
+
+def test_the_reset_at_a_wall_faces_a_long_walk_by_the_approach_rule() -> None:
+    # Inside the buffer, walking away from the wall, the approach rule still walks (the
+    # threshold rule's tables give 0 there); the reset then faces across the room.
+    tb = build_tables(ROOM, LIM, 0.5, LookaheadConfig())
+    hs = np.array([0.0, math.pi / 2, math.pi])
+    free = free_walks_from(tb, 0.45, 5.0, hs, 12.0, approach=True)
+    straight = free[len(tb.curvatures) // 2]
+    assert straight[0] > 8.0  # east, across the room: 10 - 0.45 - 0.6
+    assert straight[2] == 0.0  # west, into the wall
+    c = LookaheadController(LIM, ROOM, LookaheadConfig(reset_exact=True, reset_rule="approach"))
+    st = c.step(
+        motion(1.0, 0.0, heading=math.pi), Observation(T_map_base=np.array([0.45, 5.0, math.pi]))
+    )
+    assert st.reset is not None and math.cos(math.pi + st.reset.turn_rad) > 0.5
+
+
+def test_the_next_reset_has_most_room_from_a_corner() -> None:
+    tb = build_tables(ROOM, LIM, 0.5, LookaheadConfig(weight_next=0.5))
+    assert tb.reset_room is not None and tb.next_room is not None
+    corner, middle = tb.reset_room[tb.index(0.6, 0.6)], tb.reset_room[tb.index(5.0, 5.0)]
+    assert corner > 10.0 > middle  # the diagonal against half of one
+    assert np.all(tb.next_room >= 0.0) and np.all(np.isfinite(tb.next_room))
+
+
+def test_a_walker_predicted_ahead_is_an_obstacle_for_the_reset_and_the_walk() -> None:
+    cfg = LookaheadConfig(others_as_walls=True, reset_weight_user=4.0)
+    c = LookaheadController(LIM, ROOM, cfg)
+    # At the west wall; another walker stands 2 m east of the reset point: the reset
+    # does not face them.
+    obs = Observation(
+        T_map_base=np.array([0.45, 5.0, math.pi]),
+        others_xy=np.array([[2.5, 5.0]]),
+        others_velocity_xy=np.array([[0.0, 0.0]]),
+    )
+    st = c.step(motion(1.0, 0.0, heading=math.pi), obs)
+    assert st.reset is not None
+    heading = math.pi + st.reset.turn_rad
+    assert abs(math.sin(heading)) > 0.3  # away from the wall, but not straight at them
+    # Walking east at (3, 5): alone it curves right (left and right are equal, the first
+    # wins); a walker standing 3 m ahead, 0.8 m to the right, makes it curve left.
+    alone = Observation(T_map_base=np.array([3.0, 5.0, 0.0]))
+    assert c.step(motion(1.0, 0.0, heading=0.0), alone).gains["curvature"] < 0.0
+    obs = Observation(
+        T_map_base=np.array([3.0, 5.0, 0.0]),
+        others_xy=np.array([[6.0, 4.2]]),
+        others_velocity_xy=np.array([[0.0, 0.0]]),
+    )
+    assert c.step(motion(1.0, 0.0, heading=0.0), obs).gains["curvature"] > 0.0

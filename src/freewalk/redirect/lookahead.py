@@ -34,25 +34,32 @@ Per frame (the objective: fewer resets, i.e. longer predicted free walks):
    cell, heading and progress; per frame it is one table read.  (Without it: the
    injection moves the heading ``h + omega tau`` toward the higher ``Q``.);
 3. reset (the user within the buffer, heading into a wall): turn to the heading
-   of largest ``V`` among those facing away from the wall (reset cost in the
-   objective: the next reset as far away as possible);
+   of largest ``Q`` among those facing away from the wall (reset cost in the
+   objective: the next reset as far away as possible), ``Q`` scored at the exact
+   position (``reset_exact``: the free walks marched from it, ``free_walks_from``,
+   not the cell's table);
 4. translation: while walking, the preset's largest translation gain (1.26:
    each real metre is 1.26 virtual metres, Steinicke et al. 2010's upper
    threshold; ARC and SRL use the same range) -- the benchmark also shows the
    controller without it (``translation_gain=False``);
-5. other walkers (multi-user rooms, sim/multi.py): a candidate arc that passes
-   within ``person_clearance_m`` of another walker's constant-velocity prediction
-   costs ``w_u`` per metre of overlap; a walker within that clearance ahead
-   triggers a reset turning away from them.
+5. other walkers (multi-user rooms, sim/multi.py): their constant-velocity predictions
+   are obstacles (``others_as_walls``): a candidate arc's free walk ends where it comes
+   within ``person_clearance_m`` of one, and it costs ``w_u`` per 0.5 m of overlap; the
+   reset scores each heading's straight walk after the turn (at 90 deg/s) the same way
+   (it ends at the first predicted meeting, ``reset_weight_user`` per 0.5 m of overlap);
+   a walker within the trigger ahead triggers a reset turning away from them.
 
-Optional (measured, not chosen): ``E`` (``build_expected``), the expected free walk
+Optional (measured, not chosen): the "approach" end rule in the tables
+(``free_walk_rule``) and in the reset's march (``reset_rule``); ``R``, the room to walk
+from the next reset (``weight_next``, ``reset_weight_next``); ``E`` (``build_expected``), the expected free walk
 under the walker model's segments and turns by dynamic programming, as a term of the
 walking cost (``weight_expected``) or of ``Q`` (``reset_weight_expected``).
 
 Every output is cut to the frame's allowance (``Limits.clamp_rate``).  The
 parameters (LookaheadConfig) were chosen on training rooms and paths only
-(benchmarks/tune_lookahead.py, two passes: square-7, rect-15x9, hive,
-l-shaped-furnished, seeds 100-105); the benchmark reports on other rooms and seeds.
+(benchmarks/tune_lookahead.py: square-7, rect-15x9, hive, l-shaped-furnished and, for
+the reset pass, square-6, seeds 100-105; several walkers: 4 in square-9 and in
+square-11, trials 100-102); the benchmark reports on other rooms and seeds.
 """
 
 from __future__ import annotations
@@ -112,6 +119,27 @@ class LookaheadConfig:
     turn_policy: bool = True  # chosen on the training rooms (second pass)
     turn_policy_steps: int = 18  # virtual steps of 10 deg
     turn_model_table: str = "value"  # the value of the turn's end: "value" (Q) or "start" (S)
+    # Where a walk ends in L_k: "threshold" (the first point within buffer + margin: a pose
+    # that starts there has L = 0) or "approach" (within buffer + margin while coming
+    # closer, the reset trigger's rule: a pose near a wall facing away can still walk).
+    free_walk_rule: str = "threshold"
+    # The reset's heading scored at the exact position (free walks marched from it, not
+    # the cell's table) and, with other walkers, the straight walk after the reset
+    # against their constant-velocity prediction: reset_weight_user per 0.5 m of overlap.
+    reset_exact: bool = True  # chosen on the training rooms (third pass)
+    reset_rule: str = "table"  # the exact march's end rule: the tables' or "approach"
+    reset_weight_user: float = 4.0  # chosen on multi-walker training trials
+    # Other walkers' predicted positions as obstacles: a free walk (walking cost, reset
+    # heading) ends where it comes within person_clearance_m of another walker's
+    # constant-velocity prediction (over predict_others_s).
+    others_as_walls: bool = True  # chosen on multi-walker training trials
+    # The next reset in the objective: R(x, y) = the longest straight walk from a reset at
+    # (x, y) (the user inside the buffer walking away: the approach rule); a walk that ends
+    # where R is large lets the reset after it face a long free walk.  weight_next: R at
+    # the end of each candidate curvature's free walk in the walking cost; reset_weight_next:
+    # R at the end of the straight walk in Q (resets and turns).
+    weight_next: float = 0.0
+    reset_weight_next: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,6 +161,10 @@ class LookaheadTables:
     expected: np.ndarray  # (nx, ny, n_headings) E: expected free walk mid-segment (m)
     start: np.ndarray  # (nx, ny, n_headings) S: expected free walk from a segment's start (m)
     turn_policy: np.ndarray  # (2, steps, nx, ny, n_headings) int8: +1 inject with the turn
+    thresh_m: float = 0.6  # a walk ends within this of a wall (buffer + margin)
+    approach: bool = False  # ... only while coming closer (free_walk_rule "approach")
+    reset_room: np.ndarray | None = None  # (nx, ny) R: the longest walk from a reset here
+    next_room: np.ndarray | None = None  # (K, nx, ny, n_headings) R where walk k ends
 
     def index(self, x: float, y: float) -> tuple[int, int]:
         i = int((x - self.x0) / self.cell_m)
@@ -170,6 +202,9 @@ def build_tables(
         cfg.turn_policy,
         cfg.turn_policy_steps,
         cfg.turn_model_table,
+        cfg.free_walk_rule,
+        cfg.weight_next,
+        cfg.reset_weight_next,
     )
     key = (room.segments.tobytes(), limits, buffer_m, table_fields)
     if key in _CACHE:
@@ -206,10 +241,12 @@ def build_tables(
     free = np.empty((len(curv), nx, ny, cfg.n_headings), dtype=np.float32)
     i0 = np.clip(((X - lo[0]) / fc).astype(int), 0, nx * fine - 1)
     j0 = np.clip(((Y - lo[1]) / fc).astype(int), 0, ny * fine - 1)
-    start_ok = dist[i0, j0] >= thresh
+    approach = cfg.free_walk_rule == "approach"
+    start_ok = dist[i0, j0] >= (0.0 if approach else thresh)
     for kk, k in enumerate(curv):
         length = np.where(start_ok, cfg.horizon_m, 0.0)
         alive = start_ok.copy()
+        prev = dist[i0, j0].astype(float)
         for n in range(1, n_steps + 1):
             s = n * ds
             if abs(k) < 1e-9:
@@ -223,6 +260,9 @@ def build_tables(
             dd = np.full(len(px), -1.0)
             dd[ok] = dist[ii[ok], jj[ok]]
             hit = alive & (dd < thresh)
+            if approach:  # only while coming closer (the reset trigger), or outside
+                hit &= (dd < prev) | (dd < 0.0)
+                prev = dd
             length[hit] = s - ds
             alive &= ~hit
             if not alive.any():
@@ -230,6 +270,32 @@ def build_tables(
         free[kk] = length.reshape(nx, ny, cfg.n_headings)
     best = free.max(axis=0)
     place = best.mean(axis=2)
+    # R(x, y) and R at the end of each L_k walk (the next reset's room to walk).
+    reset_room = np.zeros((nx, ny))
+    next_room = np.zeros_like(free)
+    if cfg.weight_next or cfg.reset_weight_next:
+        straight = np.where(dist[i0, j0] >= 0.0, cfg.horizon_m, 0.0)
+        alive = dist[i0, j0] >= 0.0
+        prev = dist[i0, j0].astype(float)
+        for n in range(1, n_steps + 1):
+            s = n * ds
+            ii = ((X + s * np.cos(Hh) - lo[0]) / fc).astype(int)
+            jj = ((Y + s * np.sin(Hh) - lo[1]) / fc).astype(int)
+            ok = (ii >= 0) & (ii < nx * fine) & (jj >= 0) & (jj < ny * fine)
+            dd = np.full(len(ii), -1.0)
+            dd[ok] = dist[ii[ok], jj[ok]]
+            hit = alive & (dd < thresh) & ((dd < prev) | (dd < 0.0))
+            prev = dd
+            straight[hit] = s - ds
+            alive &= ~hit
+            if not alive.any():
+                break
+        reset_room = straight.reshape(nx, ny, cfg.n_headings).max(axis=2)
+        for kk, k in enumerate(curv):
+            ex, ey, _ = _arc_arrays(X, Y, Hh, float(k), free[kk].ravel().astype(float))
+            ei = np.clip(((ex - lo[0]) / cell).astype(int), 0, nx - 1)
+            ej = np.clip(((ey - lo[1]) / cell).astype(int), 0, ny - 1)
+            next_room[kk] = reset_room[ei, ej].reshape(nx, ny, cfg.n_headings)
     # Q(x, y, h) = w_s L_0 + w_c V + w_p P(the point reset_look_m along h).
     ax = X + cfg.reset_look_m * np.cos(Hh)
     ay = Y + cfg.reset_look_m * np.sin(Hh)
@@ -250,6 +316,7 @@ def build_tables(
         + cfg.reset_weight_curved * best
         + cfg.reset_weight_place * ahead
         + cfg.reset_weight_expected * expected
+        + cfg.reset_weight_next * next_room[len(curv) // 2]
     )
     end_table = start if cfg.turn_model_table == "start" else value
     policy = (
@@ -275,6 +342,10 @@ def build_tables(
         expected=expected.astype(np.float32),
         start=start.astype(np.float32),
         turn_policy=policy,
+        thresh_m=thresh,
+        approach=approach,
+        reset_room=reset_room,
+        next_room=next_room.astype(np.float32),
     )
     if len(_CACHE) > 16:
         _CACHE.clear()
@@ -426,7 +497,7 @@ def _shift_headings(a: np.ndarray, bins: float) -> np.ndarray:
 
 
 def _arc_arrays(
-    x: np.ndarray, y: np.ndarray, h: np.ndarray, k: float, s: float
+    x: np.ndarray, y: np.ndarray, h: np.ndarray, k: float, s: float | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """arc_point for arrays of poses."""
     if abs(k) < 1e-9:
@@ -436,6 +507,41 @@ def _arc_arrays(
         y - (np.cos(h + k * s) - np.cos(h)) / k,
         h + k * s,
     )
+
+
+def free_walks_from(
+    tb: LookaheadTables,
+    x: float,
+    y: float,
+    hs: np.ndarray,
+    horizon_m: float,
+    approach: bool | None = None,
+) -> np.ndarray:
+    """(K, len(hs)): L_k marched from the exact pose (x, y, hs) on the fine distance grid,
+    by the tables' rule (threshold, or approach: only while coming closer) unless
+    ``approach`` says which."""
+    fc = tb.cell_m / tb.fine
+    s = fc * np.arange(1, math.ceil(horizon_m / fc) + 1)  # (S,)
+    k = tb.curvatures[:, None, None]  # (K, 1, 1)
+    h = hs[None, :, None]
+    ks = np.where(np.abs(k) < 1e-9, 1.0, k)
+    px = np.where(np.abs(k) < 1e-9, x + s * np.cos(h), x + (np.sin(h + ks * s) - np.sin(h)) / ks)
+    py = np.where(np.abs(k) < 1e-9, y + s * np.sin(h), y - (np.cos(h + ks * s) - np.cos(h)) / ks)
+    ii = np.floor((px - tb.x0) / fc).astype(int)
+    jj = np.floor((py - tb.y0) / fc).astype(int)
+    nxf, nyf = tb.dist.shape
+    ok = (ii >= 0) & (ii < nxf) & (jj >= 0) & (jj < nyf)
+    dd = np.where(ok, tb.dist[np.clip(ii, 0, nxf - 1), np.clip(jj, 0, nyf - 1)], -1.0)
+    hit = dd < tb.thresh_m
+    if tb.approach if approach is None else approach:
+        i0 = min(max(int((x - tb.x0) / fc), 0), nxf - 1)
+        j0 = min(max(int((y - tb.y0) / fc), 0), nyf - 1)
+        prev = np.concatenate(
+            [np.broadcast_to(tb.dist[i0, j0], (*dd.shape[:2], 1)), dd[..., :-1]], axis=2
+        )
+        hit &= (dd < prev) | (dd < 0.0)
+    # The table's rule: the walk ends one step before the first hit (none: the horizon).
+    return np.where(hit.any(axis=2), fc * hit.argmax(axis=2), horizon_m)
 
 
 def arc_point(x: float, y: float, h: float, k: float, s: float) -> tuple[float, float, float]:
@@ -460,6 +566,7 @@ class LookaheadController(PoseController[LookaheadConfig]):
         return LookaheadConfig()
 
     _turned_v = 0.0  # virtual yaw turned so far in the current turn in place (rad)
+    _people_grid: tuple[np.ndarray, ...] | None = None
 
     def reset_state(self) -> None:
         """Between runs (the tables are kept)."""
@@ -486,7 +593,7 @@ class LookaheadController(PoseController[LookaheadConfig]):
         person = self._person_ahead(x, y, heading, others)
         if wall is not None or person is not None:
             self._turned_v = 0.0
-            return Steering(0.0, reset=self._reset(tb, x, y, heading, nearest[1], person))
+            return Steering(0.0, reset=self._reset(tb, x, y, heading, nearest[1], person, others))
         v, w = motion.linear_speed_m_s, motion.angular_speed_rad_s
         lim = self.limits
         if abs(v) >= self.config.walking_threshold_m_s:
@@ -528,18 +635,23 @@ class LookaheadController(PoseController[LookaheadConfig]):
         i, j = tb.index(x, y)
         hi = tb.heading_index(h)
         best_k, best_cost = 0.0, math.inf
+        meet, overlap = self._people(tb, x, y, h, others) if others else (None, None)
         for kk, k in enumerate(tb.curvatures):
             free = min(float(tb.free[kk, i, j, hi]), cfg.horizon_m)
+            if meet is not None and cfg.others_as_walls:
+                free = min(free, float(meet[kk]))
             ex, ey, _ = arc_point(x, y, h, float(k), cfg.look_m)
             ei, ej = tb.index(ex, ey)
             eh = tb.heading_index(h + float(k) * cfg.look_m)
             cost = -free - cfg.weight_place * float(tb.place[ei, ej])
+            if cfg.weight_next and tb.next_room is not None:
+                cost -= cfg.weight_next * float(tb.next_room[kk, i, j, hi])
             cost -= cfg.weight_value * float(tb.value[ei, ej, eh])
             if cfg.weight_expected:
                 ahead = free if free < cfg.look_m else cfg.look_m + float(tb.expected[ei, ej, eh])
                 cost -= cfg.weight_expected * ahead
-            if others:
-                cost += cfg.weight_user * self._overlap(x, y, h, float(k), others)
+            if overlap is not None:
+                cost += cfg.weight_user * float(overlap[kk])
             if cost < best_cost - 1e-9:
                 best_k, best_cost = float(k), cost
         return best_k
@@ -565,6 +677,7 @@ class LookaheadController(PoseController[LookaheadConfig]):
         h: float,
         q: np.ndarray,
         person: np.ndarray | None,
+        others: list[tuple[np.ndarray, np.ndarray]],
     ) -> ResetRequest:
         """3. Turn to the away-facing heading of largest V."""
         i, j = tb.index(x, y)
@@ -577,7 +690,9 @@ class LookaheadController(PoseController[LookaheadConfig]):
         facing = (
             (np.cos(hs) * away[0] + np.sin(hs) * away[1]) > 0.0 if norm > 1e-9 else np.ones(n, bool)
         )
-        value = tb.value[i, j].astype(float)
+        value = self._reset_value(tb, x, y, h, hs, others) if self.config.reset_exact else None
+        if value is None:
+            value = tb.value[i, j].astype(float)
         score = np.where(facing, value, -np.inf)
         if not np.any(np.isfinite(score)):
             score = value
@@ -591,6 +706,58 @@ class LookaheadController(PoseController[LookaheadConfig]):
             turn_rad=turn,
             reason="person ahead" if person is not None else "wall ahead",
         )
+
+    def _reset_value(
+        self,
+        tb: LookaheadTables,
+        x: float,
+        y: float,
+        h: float,
+        hs: np.ndarray,
+        others: list[tuple[np.ndarray, np.ndarray]],
+    ) -> np.ndarray:
+        """Q of each heading at the exact pose (``reset_exact``), minus the overlap of the
+        straight walk after the reset with the other walkers' predictions."""
+        cfg = self.config
+        rule = True if cfg.reset_rule == "approach" else None
+        free = free_walks_from(tb, x, y, hs, cfg.horizon_m, approach=rule)
+        ax = x + cfg.reset_look_m * np.cos(hs)
+        ay = y + cfg.reset_look_m * np.sin(hs)
+        ai = np.clip(((ax - tb.x0) / tb.cell_m).astype(int), 0, tb.nx - 1)
+        aj = np.clip(((ay - tb.y0) / tb.cell_m).astype(int), 0, tb.ny - 1)
+        value = (
+            cfg.reset_weight_straight * free[len(tb.curvatures) // 2]
+            + cfg.reset_weight_curved * free.max(axis=0)
+            + cfg.reset_weight_place * tb.place[ai, aj]
+        )
+        if cfg.reset_weight_next and tb.reset_room is not None:
+            run = free[len(tb.curvatures) // 2]
+            ni = np.clip(((x + run * np.cos(hs) - tb.x0) / tb.cell_m).astype(int), 0, tb.nx - 1)
+            nj = np.clip(((y + run * np.sin(hs) - tb.y0) / tb.cell_m).astype(int), 0, tb.ny - 1)
+            value = value + cfg.reset_weight_next * tb.reset_room[ni, nj]
+        if cfg.reset_weight_expected:
+            i, j = tb.index(x, y)
+            value = value + cfg.reset_weight_expected * tb.expected[i, j]
+        if others and (cfg.reset_weight_user or cfg.others_as_walls):
+            turn = np.abs(np.arctan2(np.sin(hs - h), np.cos(hs - h)))
+            t_turn = turn / math.radians(90.0)  # the reset's turn at 90 deg/s, standing
+            ts = np.arange(0.5, cfg.predict_others_s + 1e-9, 0.5)
+            px = x + ts[None, :] * np.cos(hs)[:, None]  # (n_h, T), 1 m/s after the turn
+            py = y + ts[None, :] * np.sin(hs)[:, None]
+            tt = t_turn[:, None] + ts[None, :]
+            near = np.zeros((len(hs), len(ts)), dtype=bool)
+            overlap = np.zeros(len(hs))
+            for p, u in others:
+                ox, oy = p[0] + u[0] * tt, p[1] + u[1] * tt
+                close = np.hypot(px - ox, py - oy) < cfg.person_clearance_m
+                overlap += 0.5 * close.sum(axis=1)
+                near |= close
+            value = value - cfg.reset_weight_user * overlap
+            if cfg.others_as_walls:  # the straight walk ends at the first predicted meeting
+                straight = free[len(tb.curvatures) // 2]
+                meet = np.where(near.any(axis=1), ts[near.argmax(axis=1)] - 0.5, np.inf)
+                value = value - cfg.reset_weight_straight * (straight - np.minimum(straight, meet))
+        return np.asarray(value, dtype=float)
 
     # Multi-user terms (4.).
     @staticmethod
@@ -616,17 +783,42 @@ class LookaheadController(PoseController[LookaheadConfig]):
             return None
         return person_ahead(np.array([x, y]), h, np.array([p for p, _ in others]), trigger)
 
-    def _overlap(
-        self, x: float, y: float, h: float, k: float, others: list[tuple[np.ndarray, np.ndarray]]
-    ) -> float:
-        """Metres of the predicted arc (1 m/s) within the clearance of another walker's
-        constant-velocity prediction at the same time."""
+    def _people(
+        self,
+        tb: LookaheadTables,
+        x: float,
+        y: float,
+        h: float,
+        others: list[tuple[np.ndarray, np.ndarray]],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """For each candidate curvature, along its predicted arc (1 m/s) against the other
+        walkers' constant-velocity predictions (every 0.25 s up to predict_others_s):
+
+        - meet: metres walked before the arc comes within ``person_clearance_m`` of one
+          (inf: never);
+        - overlap: metres of the arc within it, sampled every 0.5 s.
+        """
         cfg = self.config
-        total = 0.0
-        for t in np.arange(0.5, cfg.predict_others_s + 1e-9, 0.5):
-            px, py, _ = arc_point(x, y, h, k, float(t))
-            for p, u in others:
-                ox, oy = float(p[0] + u[0] * t), float(p[1] + u[1] * t)
-                if math.hypot(px - ox, py - oy) < cfg.person_clearance_m:
-                    total += 0.5
-        return total
+        if self._people_grid is None:  # the time samples and curvatures (fixed per config)
+            ts = 0.25 * np.arange(1, math.floor(cfg.predict_others_s / 0.25 + 1e-9) + 1)
+            k = tb.curvatures[:, None]
+            self._people_grid = (
+                ts,
+                np.where(np.abs(k) < 1e-9, 1.0, k) * ts,  # k s
+                np.where(np.abs(k) < 1e-9, 1.0, k),
+                np.abs(k) < 1e-9,
+                np.isclose(ts % 0.5, 0.0),  # the samples at 0.5 s, 1.0 s, ...
+            )
+        ts, kts, ks, straight, half = self._people_grid
+        px = np.where(straight, x + ts * math.cos(h), x + (np.sin(h + kts) - math.sin(h)) / ks)
+        py = np.where(straight, y + ts * math.sin(h), y - (np.cos(h + kts) - math.cos(h)) / ks)
+        pos = np.array([p for p, _ in others], dtype=float)  # (N, 2)
+        vel = np.array([u for _, u in others], dtype=float)
+        ox = pos[:, 0, None] + vel[:, 0, None] * ts  # (N, T)
+        oy = pos[:, 1, None] + vel[:, 1, None] * ts
+        d = np.hypot(px[:, None, :] - ox[None], py[:, None, :] - oy[None])  # (K, N, T)
+        close = d < cfg.person_clearance_m
+        any_t = close.any(axis=1)  # (K, T)
+        meet = np.where(any_t.any(axis=1), ts[any_t.argmax(axis=1)] - 0.25, np.inf)
+        overlap = 0.5 * close[:, :, half].sum(axis=(1, 2))
+        return meet, overlap.astype(float)

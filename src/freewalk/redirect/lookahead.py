@@ -51,9 +51,10 @@ Per frame (the objective: fewer resets, i.e. longer predicted free walks):
 
 Optional (measured, not chosen): the "approach" end rule in the tables
 (``free_walk_rule``) and in the reset's march (``reset_rule``); ``R``, the room to walk
-from the next reset (``weight_next``, ``reset_weight_next``); ``E`` (``build_expected``), the expected free walk
-under the walker model's segments and turns by dynamic programming, as a term of the
-walking cost (``weight_expected``) or of ``Q`` (``reset_weight_expected``).
+from the next reset (``weight_next``, ``reset_weight_next``); ``E`` (``build_expected``),
+the expected free walk under the walker model's segments and turns by dynamic
+programming, as a term of the walking cost (``weight_expected``) or of ``Q``
+(``reset_weight_expected``).
 
 Every output is cut to the frame's allowance (``Limits.clamp_rate``).  The
 parameters (LookaheadConfig) were chosen on training rooms and paths only

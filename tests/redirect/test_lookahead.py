@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from freewalk.logs.rooms import load_room
 from freewalk.redirect.base import Observation, RoomBoundary
 from freewalk.redirect.limits import get_limits
 from freewalk.redirect.lookahead import (
@@ -18,6 +19,10 @@ from freewalk.redirect.lookahead import (
     free_walks_from,
     turn_stretch,
 )
+from freewalk.redirect.registry import make_controller
+from freewalk.sim.multi import simulate_multi
+from freewalk.sim.paths import make_path
+from freewalk.sim.rdw import SimConfig
 from tests.redirect.helpers import motion
 
 ROOM = RoomBoundary.from_polygon(np.array([[0, 0], [10, 0], [10, 10], [0, 10]], dtype=float))
@@ -201,3 +206,15 @@ def test_a_walker_predicted_ahead_is_an_obstacle_for_the_reset_and_the_walk() ->
         others_velocity_xy=np.array([[0.0, 0.0]]),
     )
     assert c.step(motion(1.0, 0.0, heading=0.0), obs).gains["curvature"] > 0.0
+
+
+def test_four_walkers_with_lookahead_never_touch_and_keep_to_the_limits() -> None:
+    plan = load_room("square-9")
+    ctrls = [make_controller("lookahead", "imperceptible", plan) for _ in range(4)]
+    assert all(c.config.others_as_walls for c in ctrls)  # the default
+    paths = [make_path("random", 80.0, seed=500 + k) for k in range(4)]
+    r = simulate_multi(plan, ctrls, paths, config=SimConfig(laser_beams=31), seed=5)
+    assert r.contacts == 0
+    assert sum(m["limit_violations"] for m in r.walkers) == 0
+    assert all(m["virtual_distance_m"] > 70.0 for m in r.walkers)
+    assert sum(m["person_resets"] for m in r.walkers) > 0  # they did meet

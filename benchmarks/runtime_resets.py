@@ -13,6 +13,7 @@ with a 95 % interval (bootstrap over the seeds), and whether the ratio is within
     .venv/bin/python benchmarks/runtime_resets.py          # 4 controllers x 3 seeds x 3 min
     .venv/bin/python benchmarks/runtime_resets.py --quick  # 2 controllers, 1 seed, 0.5 min
     .venv/bin/python benchmarks/runtime_resets.py --controllers s2c --seeds 5 --minutes 5
+    .venv/bin/python benchmarks/runtime_resets.py --controllers lookahead --merge  # one anew
 
 Writes benchmarks/results/runtime_resets.json (``--quick``: runtime_resets_quick.json).
 """
@@ -133,6 +134,11 @@ def markdown_tables(doc: dict[str, Any]) -> str:
         md_table(head, out)
         + f"\n\nsquare-10, imperceptible limits, seeds {doc['seeds']}, {doc['minutes']:g} min "
         f"sessions, measured {doc['measured_at']}, load average {lb[0]:.1f} -> {la[0]:.1f}"
+        + (
+            f" (the other controllers' rows kept from the run of {doc['merged_from']})"
+            if doc.get("merged_from")
+            else ""
+        )
     )
 
 
@@ -143,6 +149,9 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3, help="seeds 1..N (default 3)")
     parser.add_argument("--minutes", type=float, default=3.0, help="per session (default 3)")
     parser.add_argument("--table", action="store_true", help="print the last run's table")
+    parser.add_argument(
+        "--merge", action="store_true", help="keep the last file's rows of other controllers"
+    )
     args = parser.parse_args()
     out = RESULTS / ("runtime_resets_quick.json" if args.quick else "runtime_resets.json")
     if args.table:
@@ -158,6 +167,11 @@ def main() -> None:
         doc = run(controllers[:2], (1,), 0.5)
     else:
         doc = run(controllers, tuple(range(1, args.seeds + 1)), args.minutes)
+    if args.merge and out.exists():
+        last = json.loads(out.read_text())
+        kept = [r for r in last["runs"] if r["controller"] not in controllers]
+        doc["runs"] = kept + doc["runs"]
+        doc["merged_from"] = last.get("measured_at")
     write_text_atomic(out, json.dumps(doc, indent=1, default=float) + "\n")
     print(markdown_tables(doc))
     print(f"wrote {out}")

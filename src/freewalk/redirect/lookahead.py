@@ -573,6 +573,12 @@ class LookaheadController(PoseController[LookaheadConfig]):
         """Between runs (the tables are kept)."""
         self._turned_v = 0.0
 
+    def prepare(self) -> None:
+        """Build the room's tables now (a second or so), not in the first frame that needs
+        them (a session calls this before its loop starts)."""
+        if self.room is not None:
+            self.tables(self.room)
+
     def tables(self, room: RoomBoundary) -> LookaheadTables:
         if self._tables is None or self._room_id != id(room):
             self._tables = build_tables(

@@ -91,6 +91,7 @@ def slow_frames(
     preempted: Sequence[int],
     blocked: Sequence[int],
     waited_fix: Sequence[bool] = (),
+    cpu_s: Sequence[float] = (),
 ) -> dict[str, Any]:
     """Frames over the budget and why: ``preempted`` (the scheduler gave the core away
     during it: the machine's load), ``waited_for_fix`` (not preempted; it waited for a late
@@ -98,6 +99,7 @@ def slow_frames(
     is the same on any machine), ``blocked`` (not preempted; it waited on a lock, the
     interpreter lock or I/O), ``own`` (none of these: the loop's own work); and the wall
     p99 of the frames that were not preempted (what the loop costs when it has its core).
+    A frame whose own CPU time is over the budget is ``own`` whatever else happened in it.
     The switch counts are 0 where the system does not count them per thread."""
     w_ms = np.asarray(frame_s, dtype=float) * 1e3
     n = len(w_ms)
@@ -108,8 +110,11 @@ def slow_frames(
         pre = blk = np.zeros(n, dtype=bool)
     if len(fix) != n:
         fix = np.zeros(n, dtype=bool)
-    fix &= ~pre
-    blk &= ~pre & ~fix
+    cpu = np.asarray(cpu_s, dtype=float)[:n] * 1e3
+    own = cpu > FRAME_BUDGET_MS if len(cpu) == n else np.zeros(n, dtype=bool)
+    pre &= ~own
+    fix &= ~pre & ~own
+    blk &= ~pre & ~fix & ~own
     slow = w_ms > FRAME_BUDGET_MS
     kept = w_ms[~pre]
     return {
@@ -266,7 +271,11 @@ def summarize(
     out["frame_cpu_ms_p50"] = _percentile_ms(s.frame_cpu_s, 50)
     out["frame_cpu_ms_p99"] = _percentile_ms(s.frame_cpu_s, 99)
     out["frame_cpu_ms_max"] = _percentile_ms(s.frame_cpu_s, 100)
-    out.update(slow_frames(s.frame_s, s.frame_preempted, s.frame_blocked, s.frame_waited_fix))
+    out.update(
+        slow_frames(
+            s.frame_s, s.frame_preempted, s.frame_blocked, s.frame_waited_fix, s.frame_cpu_s
+        )
+    )
     out["cpu_split"] = s.cpu_split  # the loop's and the localiser's CPUs (paced runs)
     out.update(motion_figures(run))
     loco = s.locomotion.counts

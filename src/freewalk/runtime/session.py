@@ -580,6 +580,9 @@ class Session:
         # scanned again), automatic collection is off, and the young generations are
         # collected after a frame's pose is out, once a second (the session's own objects
         # die by reference counting; a cycle lives at most until the run ends).
+        prepare = getattr(self.controller, "prepare", None)
+        if callable(prepare):  # a controller's one-off set-up (lookahead's tables), not in a frame
+            prepare()
         gc_enabled = gc.isenabled()
         gc.collect()
         gc.freeze()

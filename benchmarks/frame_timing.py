@@ -57,13 +57,12 @@ def paced_session(room: str, controller: str, seconds: float, seed: int = 1) -> 
     head = {"room": room, "controller": controller, "seconds": seconds}
     if r.get("skipped"):
         return {**head, "skipped": r["skipped"]}
-    keys = ("frame_ms_p50", "frame_ms_p99", "frame_ms_max", "frame_cpu_ms_p99")
+    keys = ("frames", "frame_ms_p50", "frame_ms_p99", "frame_ms_max", "frame_cpu_ms_p99")
     keys += ("frames_over_budget", "frame_ms_p99_not_preempted", "elapsed_s", "load_average")
     loc = r.get("localization") or {}
     return {
         **head,
         **{k: r[k] for k in keys},
-        "frames": round(seconds * 60.0) + 1,
         "localization": {k: loc.get(k) for k in ("ok", "failed", "waits", "late", "skipped_busy")},
     }
 

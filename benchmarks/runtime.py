@@ -64,6 +64,7 @@ from freewalk.sim.walkers import HumanWalker
 
 RESULTS = Path(__file__).resolve().parent / "results"
 KEYS = (
+    "frames",
     "virtual_distance_m",
     "real_distance_m",
     "resets",

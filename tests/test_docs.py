@@ -43,7 +43,8 @@ PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 FREEWALK = Path(sys.executable).parent / "freewalk"
 NEEDS = {ex.command: ex.needs for examples in EXAMPLES.values() for ex in examples}
 DEVICES = ("/dev/ttyACM0", "/dev/ttyUSB0")
-ENV_PREFIX = r"(?:[A-Z][A-Z0-9_]*=\S*\s+)*"  # FREEWALK_SRL_MODELS=... freewalk ...
+ENV_NAME = r"[A-Z][A-Z0-9_]*"
+ENV_PREFIX = rf"(?:{ENV_NAME}=\S*\s+)*"  # FREEWALK_SRL_MODELS=... freewalk ...
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ def doc_commands(page: Path) -> list[DocCommand]:
 
 
 ALL = [c for page in PAGES for c in doc_commands(page)]
-ENV_VAR = re.compile(r"^([A-Z][A-Z0-9_]*)=(\S*)$")
+ENV_VAR = re.compile(rf"^({ENV_NAME})=(\S*)$")
 
 
 def test_the_docs_show_commands() -> None:

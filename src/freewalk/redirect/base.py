@@ -209,7 +209,8 @@ class Controller(Protocol):
       real, continuous motion (the head's yaw rate, the real track's speed, the real
       heading in the map) -- never the stepwise body yaw of Ch. V.  It returns a
       ``Steering``: the injected rate (rad/s, + = the world turns CCW), or a reset request.
-    - ``reset_state()`` between runs.
+    - ``reset_state()`` between runs; optionally ``prepare()``, a one-off set-up the session
+      runs before its first frame rather than in it (``lookahead``'s tables).
     """
 
     name: str

@@ -103,18 +103,16 @@ def slow_frames(
     The switch counts are 0 where the system does not count them per thread."""
     w_ms = np.asarray(frame_s, dtype=float) * 1e3
     n = len(w_ms)
-    pre = np.asarray(preempted, dtype=int)[:n] > 0
-    blk = np.asarray(blocked, dtype=int)[:n] > 0
-    fix = np.asarray(waited_fix, dtype=bool)[:n]
-    if len(pre) != n or len(blk) != n:  # no counts
-        pre = blk = np.zeros(n, dtype=bool)
-    if len(fix) != n:
-        fix = np.zeros(n, dtype=bool)
-    cpu = np.asarray(cpu_s, dtype=float)[:n] * 1e3
-    own = cpu > FRAME_BUDGET_MS if len(cpu) == n else np.zeros(n, dtype=bool)
-    pre &= ~own
-    fix &= ~pre & ~own
-    blk &= ~pre & ~fix & ~own
+
+    def flags(values: Sequence[float], above: float) -> np.ndarray:
+        """values > above per frame; all False when not given for every frame."""
+        v = np.asarray(values, dtype=float)
+        return v > above if len(v) == n else np.zeros(n, dtype=bool)
+
+    own = flags(cpu_s, FRAME_BUDGET_MS / 1e3)
+    pre = flags(preempted, 0.0) & ~own
+    fix = flags(waited_fix, 0.0) & ~pre & ~own
+    blk = flags(blocked, 0.0) & ~pre & ~fix & ~own
     slow = w_ms > FRAME_BUDGET_MS
     kept = w_ms[~pre]
     return {

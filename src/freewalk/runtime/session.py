@@ -258,8 +258,11 @@ class Session:
         self.localizer = localizer
         self.room = room  # the boundary for resets from the pose while the laser is out
         self.sinks: list[SessionSink] = list(sinks) or [NullSink()]
-        if localizer is not None and any(getattr(k, "paces_wall_clock", False) for k in sinks):
-            localizer.wait_for_late = False  # at wall-clock pace the frame loop never waits
+        # held to the wall clock (a live client): the loop never waits for a late fix, and it
+        # keeps a CPU of its own (``_split_cpus``)
+        self.paced = any(getattr(k, "paces_wall_clock", False) for k in sinks)
+        if localizer is not None and self.paced:
+            localizer.wait_for_late = False
         self.health = StreamHealth(self.config.health)
         self._resetter = controller.resetter
         self.limits: Limits = controller.limits
@@ -617,8 +620,7 @@ class Session:
         split (``benchmarks/frame_timing.py``). Only paced sessions (an unpaced run waits
         for its fixes anyway, and parallel runs would share the one CPU), on Linux, with
         the localiser in its own process and two CPUs or more to use."""
-        loc = self.localizer
-        pid = None if loc is None or loc.wait_for_late else loc.worker_pid
+        pid = self.localizer.worker_pid if self.localizer is not None and self.paced else None
         if pid is None or not self.config.split_cpus or not hasattr(os, "sched_setaffinity"):
             return lambda: None
         cpus = os.sched_getaffinity(0)
